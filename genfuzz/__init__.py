@@ -1,0 +1,84 @@
+"""genfuzz: robust adaptive fuzzy tracking control for any robot arm.
+
+The controller of Ho, Wong and Rad (2007), "Robust fuzzy tracking control for
+robotic manipulators", for an arm of any joint count described by a URDF,
+with Pinocchio's rigid-body dynamics as the plant.
+"""
+
+__version__ = "0.1.0"
+
+from .controllers import (  # noqa: E402
+    AdaptiveFuzzyISMC,
+    AFISMCGains,
+    ComputedTorque,
+    Controller,
+    StepController,
+    TrackingError,
+    Universes,
+)
+from .exceptions import (  # noqa: E402
+    ConfigError,
+    DimensionError,
+    DivergenceError,
+    GenfuzzError,
+    InterruptedRun,
+    RobotError,
+    SimulationError,
+    UnknownRobotError,
+)
+from .metrics import Metrics, compute_metrics  # noqa: E402
+from .paper import (  # noqa: E402
+    PAPER_GAINS,
+    PAPER_UNIVERSES,
+    paper_computed_torque,
+    paper_controller,
+    paper_reference,
+    paper_scenario,
+)
+from .reference import Reference, ReferenceSample, Sinusoid  # noqa: E402
+from .result import SimResult  # noqa: E402
+from .robot import JointInfo, Robot  # noqa: E402
+from .scenario import Scenario  # noqa: E402
+from .sim import Plant, simulate  # noqa: E402
+from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402
+
+__all__ = [
+    "PAPER_GAINS",
+    "PAPER_UNIVERSES",
+    "AFISMCGains",
+    "AdaptiveFuzzyISMC",
+    "ComputedTorque",
+    "ConfigError",
+    "Controller",
+    "DimensionError",
+    "Disturbance",
+    "DivergenceError",
+    "Friction",
+    "GenfuzzError",
+    "InterruptedRun",
+    "JointInfo",
+    "Metrics",
+    "Payload",
+    "Plant",
+    "Reference",
+    "ReferenceSample",
+    "Robot",
+    "RobotError",
+    "Scenario",
+    "SimResult",
+    "SimulationError",
+    "Sinusoid",
+    "StepController",
+    "TrackingError",
+    "Uncertainty",
+    "UnknownRobotError",
+    "Universes",
+    "__version__",
+    "compute_metrics",
+    "paper_computed_torque",
+    "paper_controller",
+    "paper_reference",
+    "paper_scenario",
+    "pick_and_place",
+    "simulate",
+]

@@ -1,0 +1,132 @@
+"""The protocol every genfuzz controller follows, and its shared base."""
+
+from __future__ import annotations
+
+import abc
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from .. import _checks
+from ..exceptions import ConfigError
+
+
+@runtime_checkable
+class StepController(Protocol):
+    """Anything :func:`genfuzz.simulate` can drive.
+
+    ``step`` gets the measured state and the reference at one control instant
+    and returns the joint torques [N·m] (shape (n,)) to hold until the next
+    one, ``dt`` [s] later. ``reset`` returns it to its initial state.
+    """
+
+    n: int
+
+    def step(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        dt: float,
+    ) -> np.ndarray: ...
+
+    def reset(self) -> None: ...
+
+
+class TrackingError(NamedTuple):
+    """Tracking error at one control instant, the paper's sign: e = q − q_d."""
+
+    e: np.ndarray
+    """Position error q − q_d [rad], shape (n,)."""
+
+    de: np.ndarray
+    """Velocity error q̇ − q̇_d [rad/s], shape (n,)."""
+
+    ie: np.ndarray
+    """Integral ∫₀ᵗ e dt [rad·s], shape (n,) (rectangle rule, up to this instant)."""
+
+
+class Controller(abc.ABC):
+    """Base of the genfuzz controllers.
+
+    It owns what every tracking controller shares: checking the inputs of
+    :meth:`step`, the tracking error and its integral, and the reset. A
+    subclass implements :meth:`compute`, and :meth:`telemetry` if it has
+    internal signals worth recording (sliding variable, adaptive bound, …).
+
+    Attributes:
+        n: Number of joints.
+        name: Short name used in tables and files.
+
+    """
+
+    name: str = "controller"
+
+    def __init__(self, n: int) -> None:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ConfigError("n", n, "must be a positive integer")
+        self.n = int(n)
+        self._ie = np.zeros(self.n)
+
+    def step(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        dt: float,
+    ) -> np.ndarray:
+        """Torques [N·m], shape (n,), for the state and reference at this instant.
+
+        Args:
+            q: Measured joint positions [rad], shape (n,).
+            dq: Measured joint velocities [rad/s], shape (n,).
+            q_des: Desired positions q_d [rad], shape (n,).
+            dq_des: Desired velocities q̇_d [rad/s], shape (n,).
+            ddq_des: Desired accelerations q̈_d [rad/s²], shape (n,).
+            dt: Time until the next step [s], > 0.
+
+        Raises:
+            ConfigError: dt is not a finite number > 0.
+            DimensionError: An array does not have shape (n,).
+
+        """
+        if not (isinstance(dt, (float, int)) and 0.0 < dt < float("inf")):
+            raise ConfigError("dt", dt, "must be a finite number > 0")
+        n = self.n
+        q = _checks.state("q", q, n)
+        dq = _checks.state("dq", dq, n)
+        q_des = _checks.state("q_des", q_des, n)
+        dq_des = _checks.state("dq_des", dq_des, n)
+        ddq_des = _checks.state("ddq_des", ddq_des, n)
+        e = q - q_des
+        err = TrackingError(e, dq - dq_des, self._ie.copy())
+        tau = self.compute(q, dq, ddq_des, err, float(dt))
+        self._ie += e * dt
+        return tau
+
+    @abc.abstractmethod
+    def compute(
+        self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
+    ) -> np.ndarray:
+        """The control law: torques [N·m], shape (n,).
+
+        Args:
+            q: Measured positions [rad], shape (n,).
+            dq: Measured velocities [rad/s], shape (n,).
+            ddq_des: Desired accelerations [rad/s²], shape (n,).
+            err: Tracking error e = q − q_d, its derivative and integral.
+            dt: Step [s], for the controller's own integrators.
+
+        """
+
+    def reset(self) -> None:
+        """Back to the initial state (zero error integral, initial parameters)."""
+        self._ie = np.zeros(self.n)
+
+    def telemetry(self) -> dict[str, np.ndarray]:
+        """Internal signals after the last step, name → array (for recording)."""
+        return {}

@@ -1,0 +1,129 @@
+"""The one exception hierarchy of genfuzz.
+
+Every error genfuzz raises on purpose derives from :class:`GenfuzzError`, so a
+caller (and the CLI) can catch them all in one place. Each subclass keeps the
+data that explains it as attributes, and its message says what is wrong and,
+where it helps, what would be right.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .result import SimResult
+
+
+class GenfuzzError(Exception):
+    """Base class of every error genfuzz raises on purpose."""
+
+
+class ConfigError(GenfuzzError, ValueError):
+    """A gain, partition, scenario or option value is invalid.
+
+    Attributes:
+        name: Name of the offending parameter.
+        value: The value that was given.
+
+    """
+
+    def __init__(self, name: str, value: Any, reason: str, *, message: str | None = None) -> None:
+        self.name = name
+        self.value = value
+        super().__init__(message or f"{name} {reason}, got {_short(value)}")
+
+
+class DimensionError(GenfuzzError, ValueError):
+    """An array does not have the shape the call needs.
+
+    Attributes:
+        name: Name of the array.
+        expected: Expected shape.
+        actual: Shape that was given.
+
+    """
+
+    def __init__(self, name: str, expected: tuple[int, ...], actual: tuple[int, ...]) -> None:
+        self.name = name
+        self.expected = expected
+        self.actual = actual
+        super().__init__(f"{name} must have shape {expected}, got {actual}")
+
+
+class RobotError(GenfuzzError):
+    """A robot description cannot be used.
+
+    Attributes:
+        path: The URDF file (or robot name) concerned.
+        reason: What is wrong with it.
+
+    """
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class UnknownRobotError(RobotError):
+    """A robot name is neither a file nor a known robot.
+
+    Attributes:
+        name: The name that was asked for.
+        available: The known names.
+        close: Close matches among the known names.
+
+    """
+
+    def __init__(self, name: str, available: list[str], close: list[str]) -> None:
+        self.name = name
+        self.available = available
+        self.close = close
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        super().__init__(
+            name,
+            f"no such file or robot name; {hint}available robots: {', '.join(available)}",
+        )
+
+
+class SimulationError(GenfuzzError):
+    """A simulation could not be completed.
+
+    Attributes:
+        result: The samples computed before the failure (may be empty).
+
+    """
+
+    def __init__(self, message: str, result: SimResult | None = None) -> None:
+        self.result = result
+        super().__init__(message)
+
+
+class DivergenceError(SimulationError):
+    """The closed loop diverged: a non-finite or runaway state.
+
+    Attributes:
+        time: Simulated time of detection [s].
+        joint: Name of the first joint found diverging.
+        result: The samples up to (excluding) the diverging step.
+
+    """
+
+    def __init__(self, time: float, joint: str, what: str, result: SimResult | None) -> None:
+        self.time = time
+        self.joint = joint
+        super().__init__(f"diverged at t = {time:.3f} s on joint {joint!r}: {what}", result)
+
+
+class InterruptedRun(SimulationError):
+    """The user interrupted a simulation (Ctrl-C); ``result`` holds what was done."""
+
+    def __init__(self, time: float, result: SimResult | None) -> None:
+        self.time = time
+        super().__init__(f"interrupted at t = {time:.3f} s", result)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."

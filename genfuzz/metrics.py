@@ -1,0 +1,120 @@
+"""Tracking and effort metrics of a :class:`~genfuzz.result.SimResult`."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _checks
+from .result import SimResult
+
+#: Default tolerance band of :func:`settling_time` [rad].
+DEFAULT_TOLERANCE = 0.05
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Per-joint figures of one run; lists have one entry per joint.
+
+    Attributes:
+        rms_error: RMS of e = q − q_d over the whole run [rad].
+        rms_error_tail: RMS of e over the tail [rad].
+        max_abs_error: max |e| over the whole run [rad].
+        max_abs_error_tail: max |e| over the tail [rad].
+        max_abs_tau: max |τ| applied [N·m].
+        rms_tau: RMS of τ [N·m].
+        effort: Control effort ∫ τ² dt [N²·m²·s].
+        chattering: Total variation of τ per second, Σ|Δτ| / T [N·m/s].
+        settling_time: First time after which |e| stays within the tolerance
+            [s] (None if it never does).
+        tolerance: The band of ``settling_time`` [rad].
+        tail_s: Length of the tail [s].
+        saturated_steps: Steps where some torque was clipped to its limit.
+        samples: Number of samples.
+
+    """
+
+    rms_error: list[float]
+    rms_error_tail: list[float]
+    max_abs_error: list[float]
+    max_abs_error_tail: list[float]
+    max_abs_tau: list[float]
+    rms_tau: list[float]
+    effort: list[float]
+    chattering: list[float]
+    settling_time: list[float | None]
+    tolerance: float
+    tail_s: float
+    saturated_steps: int
+    samples: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (JSON-ready)."""
+        return asdict(self)
+
+
+def compute_metrics(
+    result: SimResult, tail_s: float, tolerance: float = DEFAULT_TOLERANCE
+) -> Metrics:
+    """Metrics of ``result``; the tail is the last ``tail_s`` seconds of the duration.
+
+    For a run that stopped early the tail is still measured against the
+    asked-for duration, so it may hold few or no samples (then NaN).
+    """
+    tail_s = _checks.positive("tail_s", tail_s)
+    tolerance = _checks.positive("tolerance", tolerance)
+    n, dt = result.n, result.dt
+    e, tau = result.e, result.tau
+    end = result.duration if result.duration > 0 else (result.t[-1] + dt if result.t.size else 0.0)
+    tail = result.t >= end - tail_s - 1e-9 * max(end, 1.0)
+    span = result.t.size * dt
+    if result.t.size >= 2:
+        chattering = np.abs(np.diff(tau, axis=0)).sum(axis=0) / span
+    else:
+        chattering = np.zeros(n)
+    return Metrics(
+        rms_error=_rms(e),
+        rms_error_tail=_rms(e[tail]),
+        max_abs_error=_max_abs(e),
+        max_abs_error_tail=_max_abs(e[tail]),
+        max_abs_tau=_max_abs(tau),
+        rms_tau=_rms(tau),
+        effort=[float(x) for x in (tau**2).sum(axis=0) * dt] if tau.size else [0.0] * n,
+        chattering=[float(x) for x in chattering],
+        settling_time=settling_time(result, tolerance),
+        tolerance=tolerance,
+        tail_s=tail_s,
+        saturated_steps=int(result.saturated_steps),
+        samples=int(result.t.size),
+    )
+
+
+def settling_time(result: SimResult, tolerance: float) -> list[float | None]:
+    """Per joint, the time after which |e| stays ≤ ``tolerance`` until the end [s]."""
+    out: list[float | None] = []
+    if result.t.size == 0:
+        return [None] * result.n
+    outside = np.abs(result.e) > tolerance
+    for j in range(result.n):
+        idx = np.flatnonzero(outside[:, j])
+        if idx.size == 0:
+            out.append(float(result.t[0]))
+        elif idx[-1] + 1 < result.t.size and result.complete:
+            out.append(float(result.t[idx[-1] + 1]))
+        else:
+            out.append(None)
+    return out
+
+
+def _rms(x: np.ndarray) -> list[float]:
+    if x.shape[0] == 0:
+        return [float("nan")] * x.shape[1]
+    return [float(v) for v in np.sqrt(np.mean(x**2, axis=0))]
+
+
+def _max_abs(x: np.ndarray) -> list[float]:
+    if x.shape[0] == 0:
+        return [float("nan")] * x.shape[1]
+    return [float(v) for v in np.max(np.abs(x), axis=0)]

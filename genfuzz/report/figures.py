@@ -1,0 +1,118 @@
+"""Figures of a run, in the style of the paper's Figs. 6–7, written as PNG."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..result import SimResult
+from .files import atomic_open
+
+#: Most points drawn per line (series are decimated beyond).
+MAX_POINTS = 3000
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _every(result: SimResult) -> int:
+    return max(1, result.t.size // MAX_POINTS)
+
+
+def _save(fig: Any, path: Path) -> Path:
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+def tracking_figure(result: SimResult, path: str | Path) -> Path:
+    """Per joint: q with q_d, q̇ with q̇_d, and τ (the paper's Figs. 6–7)."""
+    plt = _pyplot()
+    n, k = result.n, _every(result)
+    t = result.t[::k]
+    fig, axes = plt.subplots(n, 3, figsize=(13, 1.9 * n + 1.0), sharex=True, squeeze=False)
+    for j, name in enumerate(result.joint_names):
+        ax = axes[j]
+        ax[0].plot(t, result.q_des[::k, j], "k-", lw=1.2, label="desired")
+        ax[0].plot(t, result.q[::k, j], "C3--", lw=1.0, label="actual")
+        ax[1].plot(t, result.dq_des[::k, j], "k-", lw=1.2, label="desired")
+        ax[1].plot(t, result.dq[::k, j], "C3--", lw=1.0, label="actual")
+        ax[2].plot(t, result.tau[::k, j], "C0-", lw=0.8)
+        ax[0].set_ylabel(f"{name}\nq [rad]")
+        ax[1].set_ylabel("q̇ [rad/s]")
+        ax[2].set_ylabel("τ [N·m]")
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+    fig.suptitle(_title(result, "tracking"))
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def adaptation_figure(result: SimResult, path: str | Path) -> Path:
+    """E per joint, and for an adaptive controller s, ρ, ‖θ_f‖ and ‖θ_m‖."""
+    plt = _pyplot()
+    k = _every(result)
+    t = result.t[::k]
+    panels: list[tuple[str, np.ndarray, Sequence[str]]] = [
+        ("e = q − q_d [rad]", result.e, result.joint_names)
+    ]
+    labels = {
+        "s": "sliding variable s",
+        "rho": "adaptive bound ρ [rad/s²]",
+        "theta_f_norm": "‖θ_f,i‖",
+        "theta_m_norm": "‖θ_m,ij‖",
+    }
+    for key, label in labels.items():
+        if key in result.telemetry:
+            arr = result.telemetry[key]
+            panels.append((label, arr, result._labels(arr.shape[1])))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.3 * len(panels) + 0.8), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, (label, arr, names) in zip(axes, panels):
+        for j in range(arr.shape[1]):
+            ax.plot(t, arr[::k, j], lw=0.9, label=names[j])
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if arr.shape[1] <= 12:
+            ax.legend(loc="upper right", fontsize=7, ncol=min(arr.shape[1], 7))
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(_title(result, "error and adaptation"))
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def error_comparison_figure(results: Sequence[SimResult], path: str | Path) -> Path:
+    """Tracking error of each joint, one line per controller."""
+    plt = _pyplot()
+    n = results[0].n
+    fig, axes = plt.subplots(n, 1, figsize=(10, 1.8 * n + 1.0), sharex=True, squeeze=False)
+    for r in results:
+        k = _every(r)
+        for j in range(n):
+            axes[j, 0].plot(r.t[::k], r.e[::k, j], lw=0.9, label=r.controller)
+    for j, name in enumerate(results[0].joint_names):
+        axes[j, 0].set_ylabel(f"{name}\ne [rad]")
+        axes[j, 0].grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle("tracking error e = q − q_d")
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def _title(result: SimResult, what: str) -> str:
+    extra = f" — {result.message}" if result.message else ""
+    return f"{result.controller}: {what}{extra}"

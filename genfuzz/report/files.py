@@ -1,0 +1,93 @@
+"""Run files: time-series CSV and summary JSON, each written atomically."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from ..result import SimResult
+
+
+@contextmanager
+def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path``; rename it onto ``path`` on success.
+
+    A reader never sees a half-written file, and a failure leaves any
+    previous ``path`` untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        raw: IO[Any] = (
+            os.fdopen(fd, mode)
+            if "b" in mode
+            else os.fdopen(fd, mode, encoding="utf-8", newline="")
+        )
+        with raw as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy types as Python ones and non-finite floats as None."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    """Write ``data`` as indented JSON, atomically."""
+    with atomic_open(path) as fh:
+        json.dump(jsonable(data), fh, indent=2, allow_nan=False)
+        fh.write("\n")
+    return Path(path)
+
+
+def write_csv(path: str | Path, result: SimResult) -> Path:
+    """Write every series of ``result`` as CSV, one row per sample, atomically."""
+    cols = result.columns()
+    header = ",".join(f'"{c}"' if "," in c else c for c in cols)
+    data = np.column_stack(list(cols.values())) if result.t.size else np.empty((0, len(cols)))
+    with atomic_open(path) as fh:
+        fh.write(header + "\n")
+        np.savetxt(fh, data, delimiter=",", fmt="%.9g")
+    return Path(path)
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a CSV written by :func:`write_csv` back into named columns."""
+    import csv
+
+    with open(path, encoding="utf-8", newline="") as fh:
+        header = next(csv.reader([fh.readline()]))
+        data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    if data.size == 0:
+        data = np.empty((0, len(header)))
+    return {name: data[:, i] for i, name in enumerate(header)}

@@ -1,0 +1,211 @@
+"""Run a scenario with several controllers and write the run's files.
+
+This is what ``genfuzz run`` does, as a function: for each controller, a
+closed-loop simulation; then ``summary.json``, one CSV per controller and the
+figures in the output folder. A controller that diverges is recorded as such
+(its samples up to then are kept and written) and the others still run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .controllers import Controller
+from .exceptions import ConfigError, DivergenceError
+from .metrics import compute_metrics
+from .paper import paper_computed_torque, paper_controller, paper_scenario
+from .report import (
+    adaptation_figure,
+    error_comparison_figure,
+    tracking_figure,
+    write_csv,
+    write_json,
+)
+from .result import SimResult
+from .robot import Robot
+from .scenario import Scenario
+from .sim import Progress, simulate
+
+#: Builds a controller for a robot and scenario.
+ControllerFactory = Callable[[Robot, Scenario], Controller]
+
+
+def _afismc(robot: Robot, scenario: Scenario) -> Controller:
+    if robot.n == 2:
+        return paper_controller()
+    from .controllers import AdaptiveFuzzyISMC
+
+    return AdaptiveFuzzyISMC(robot.n)
+
+
+def _ctc(robot: Robot, scenario: Scenario) -> Controller:
+    return paper_computed_torque(robot)
+
+
+#: Controllers by name, as ``--controller`` takes them.
+CONTROLLERS: dict[str, ControllerFactory] = {
+    "afismc": _afismc,
+    "ctc": _ctc,
+}
+
+#: Controllers run when none are named.
+DEFAULT_CONTROLLERS = ("afismc", "ctc")
+
+
+def parse_controllers(spec: str | Sequence[str]) -> list[str]:
+    """Controller names from ``"a,b"`` or a list, checked against :data:`CONTROLLERS`."""
+    names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
+    names = [s for s in names if s]
+    if not names:
+        raise ConfigError("--controller", spec, "names no controller")
+    for name in names:
+        if name not in CONTROLLERS:
+            raise ConfigError(
+                "--controller",
+                name,
+                "is unknown",
+                message=f"unknown controller {name!r}; controllers: {', '.join(CONTROLLERS)}",
+            )
+    if len(set(names)) != len(names):
+        raise ConfigError("--controller", spec, "names a controller twice")
+    return names
+
+
+def default_scenario(robot: Robot) -> Scenario:
+    """The scenario ``genfuzz run`` uses for ``robot``: Section 5 for a 2-joint arm."""
+    if robot.n == 2:
+        return paper_scenario()
+    raise ConfigError("robot", robot.name, f"has {robot.n} joints; the paper scenario needs 2")
+
+
+@dataclass
+class RunReport:
+    """What :func:`run` produced.
+
+    Attributes:
+        out: Output folder.
+        results: One result per controller, in run order.
+        summary: The content of ``summary.json``.
+        files: Paths written.
+        errors: Messages of controllers that diverged.
+
+    """
+
+    out: Path
+    results: list[SimResult]
+    summary: dict[str, Any]
+    files: list[Path] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+
+
+def run(
+    robot: Robot,
+    scenario: Scenario,
+    controllers: Sequence[str] | Mapping[str, Controller],
+    out: str | Path,
+    *,
+    figures: bool = True,
+    progress: Callable[[str], Progress | None] | None = None,
+) -> RunReport:
+    """Run ``scenario`` on ``robot`` with each controller and write the files.
+
+    Args:
+        robot: Nominal model (the plant is a copy with the scenario's uncertainty).
+        scenario: What to track, for how long, under what uncertainty.
+        controllers: Names from :data:`CONTROLLERS`, or name → controller.
+        out: Folder for ``summary.json``, ``<name>.csv`` and PNG figures.
+        figures: Whether to draw the figures.
+        progress: Given a controller name, returns a progress callback.
+
+    Returns:
+        The results, the summary and the files written.
+
+    """
+    if scenario.gravity is not None:
+        robot = robot.copy()
+        robot.set_gravity(scenario.gravity)
+    if isinstance(controllers, Mapping):
+        built = dict(controllers)
+    else:
+        built = {
+            name: CONTROLLERS[name](robot, scenario) for name in parse_controllers(controllers)
+        }
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: list[SimResult] = []
+    errors: list[str] = []
+    for name, controller in built.items():
+        start = time.perf_counter()
+        try:
+            result = simulate(
+                robot,
+                controller,
+                scenario.reference,
+                scenario.duration,
+                dt=scenario.dt,
+                q0=scenario.q0,
+                dq0=scenario.dq0,
+                uncertainty=scenario.uncertainty,
+                torque_limit=scenario.torque_limit,
+                progress=progress(name) if progress else None,
+                name=name,
+            )
+        except DivergenceError as exc:
+            assert exc.result is not None
+            result = exc.result
+            errors.append(f"{name}: {exc}")
+        result.wall_s = time.perf_counter() - start
+        results.append(result)
+    summary = make_summary(robot, scenario, results)
+    report = RunReport(out=out, results=results, summary=summary, errors=errors)
+    for result in results:
+        report.files.append(write_csv(out / f"{result.controller}.csv", result))
+    report.files.append(write_json(out / "summary.json", summary))
+    if figures:
+        for result in results:
+            report.files.append(tracking_figure(result, out / f"tracking_{result.controller}.png"))
+            report.files.append(
+                adaptation_figure(result, out / f"adaptation_{result.controller}.png")
+            )
+        report.files.append(error_comparison_figure(results, out / "errors.png"))
+    return report
+
+
+def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:
+    """The content of ``summary.json``."""
+    controllers: dict[str, Any] = {}
+    for result in results:
+        metrics = compute_metrics(result, scenario.tail_s).to_dict()
+        metrics.update(
+            diverged=result.diverged,
+            stopped_at=result.stopped_at,
+            message=result.message,
+            wall_s=result.wall_s,
+        )
+        if "theta_f_norm" in result.telemetry and result.t.size:
+            metrics["final_rho"] = result.telemetry["rho"][-1].tolist()
+            metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
+            metrics["final_theta_m_norm"] = result.telemetry["theta_m_norm"][-1].tolist()
+        controllers[result.controller] = metrics
+    return {
+        "genfuzz_version": __version__,
+        "robot": {
+            "name": robot.name,
+            "urdf": str(robot.urdf) if robot.urdf else None,
+            "n": robot.n,
+            "joint_names": robot.joint_names,
+            "effort_limit": robot.effort_limit.tolist(),
+            "velocity_limit": robot.velocity_limit.tolist(),
+            "gravity": robot.gravity_magnitude,
+        },
+        "scenario": scenario.name,
+        "duration_s": scenario.duration,
+        "dt_s": scenario.dt,
+        "tail_s": scenario.tail_s,
+        "controllers": controllers,
+    }

@@ -1,0 +1,69 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from genfuzz import Robot
+
+ROOT = Path(__file__).resolve().parents[1]
+TWOLINK = ROOT / "robots" / "twolink.urdf"
+
+
+@pytest.fixture(scope="session")
+def twolink() -> Robot:
+    return Robot.from_urdf(TWOLINK, gravity=9.8)
+
+
+LINK = """
+  <link name="{name}">
+    <inertial>
+      <origin xyz="{com} 0 0"/>
+      <mass value="{mass}"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+    </inertial>
+  </link>"""
+
+JOINT = """
+  <joint name="{name}" type="{kind}">
+    <parent link="{parent}"/>
+    <child link="{child}"/>
+    <origin xyz="{x} 0 0"/>
+    <axis xyz="0 -1 0"/>
+    {limit}
+  </joint>"""
+
+
+def chain_urdf(kinds: list[str], masses: list[float] | None = None, length: float = 0.5) -> str:
+    """URDF text of a serial chain with the given joint types."""
+    masses = masses or [1.0] * len(kinds)
+    parts = ['<?xml version="1.0"?>\n<robot name="chain">', '  <link name="base"/>']
+    for i, (kind, mass) in enumerate(zip(kinds, masses)):
+        parts.append(LINK.format(name=f"l{i}", com=length, mass=mass))
+        limit = (
+            '<limit lower="-3" upper="3" effort="50" velocity="5"/>'
+            if kind in ("revolute", "prismatic")
+            else '<limit effort="50" velocity="5"/>'
+        )
+        parts.append(
+            JOINT.format(
+                name=f"j{i}",
+                kind=kind,
+                parent="base" if i == 0 else f"l{i - 1}",
+                child=f"l{i}",
+                x=0.0 if i == 0 else length,
+                limit=limit,
+            )
+        )
+    parts.append("</robot>")
+    return "\n".join(parts)
+
+
+@pytest.fixture
+def write_urdf(tmp_path: Path):
+    def write(text: str, name: str = "robot.urdf") -> Path:
+        path = tmp_path / name
+        path.write_text(text)
+        return path
+
+    return write

@@ -1,0 +1,112 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from genfuzz.cli import main
+from tests.conftest import ROOT, TWOLINK
+
+
+def test_run_end_to_end(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    code = main(["run", str(TWOLINK), "--duration", "3", "--out", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "afismc" in printed and "ctc" in printed and "rms e tail" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["robot"]["name"] == "twolink"
+    assert summary["robot"]["n"] == 2
+    assert summary["robot"]["joint_names"] == ["joint1", "joint2"]
+    assert summary["robot"]["effort_limit"] == [200.0, 100.0]
+    assert summary["duration_s"] == 3.0 and summary["dt_s"] == 0.001
+    assert summary["tail_s"] == pytest.approx(1.0)
+    for name in ("afismc", "ctc"):
+        c = summary["controllers"][name]
+        for key in ("rms_error", "rms_error_tail", "max_abs_error_tail", "max_abs_tau", "rms_tau"):
+            assert len(c[key]) == 2
+        assert c["diverged"] is False and c["wall_s"] > 0
+        header = (out / f"{name}.csv").read_text().splitlines()[0]
+        assert header.startswith("t,q[joint1],q[joint2],q_des[joint1]")
+        assert len((out / f"{name}.csv").read_text().splitlines()) == 3001
+        assert (out / f"tracking_{name}.png").stat().st_size > 10_000
+        assert (out / f"adaptation_{name}.png").stat().st_size > 10_000
+    assert (out / "errors.png").exists()
+    assert "s[joint1]" in (out / "afismc.csv").read_text().splitlines()[0]
+
+
+def test_run_one_controller_no_figures(tmp_path) -> None:
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "run",
+                str(TWOLINK),
+                "--controller",
+                "ctc",
+                "--duration",
+                "0.5",
+                "--no-figures",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["controllers"]) == ["ctc"]
+    assert not list(out.glob("*.png"))
+
+
+def run_cli(argv: list[str]) -> int:
+    try:
+        return main(argv)
+    except SystemExit as exc:  # argparse's usage errors
+        return int(exc.code)
+
+
+@pytest.mark.parametrize(
+    ("argv", "code", "message"),
+    [
+        (["run", "nope.urdf"], 1, "genfuzz: error: nope.urdf: file not found"),
+        (
+            ["run", str(TWOLINK), "--duration", "0"],
+            2,
+            "genfuzz: error: argument --duration: '0' must be a finite number > 0",
+        ),
+        (
+            ["run", str(TWOLINK), "--dt", "-1"],
+            2,
+            "genfuzz: error: argument --dt: '-1' must be a finite number > 0",
+        ),
+        (
+            ["run", str(TWOLINK), "--duration", "abc"],
+            2,
+            "genfuzz: error: argument --duration: 'abc' is not a number",
+        ),
+        (
+            ["run", str(TWOLINK), "--controller", "pid"],
+            2,
+            "genfuzz: error: unknown controller 'pid'; controllers: afismc, ctc",
+        ),
+    ],
+)
+def test_errors_are_one_line(tmp_path, capsys, argv, code, message) -> None:
+    assert run_cli([*argv, "--out", str(tmp_path / "o")]) == code
+    err = capsys.readouterr().err
+    assert err == message + "\n"
+    assert not (tmp_path / "o").exists()
+
+
+def test_console_script_runs() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "genfuzz", "run", "missing.urdf"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=False,
+    )
+    assert proc.returncode == 1
+    assert proc.stderr == "genfuzz: error: missing.urdf: file not found\n"

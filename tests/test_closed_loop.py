@@ -1,0 +1,67 @@
+"""The controller on a plant it was not tuned on, driven only through ``step``.
+
+The plant here is the closed form of PAPER.md with other masses, viscous and
+Coulomb friction and a bounded disturbance, integrated by RK4 in this file:
+neither Pinocchio nor :func:`genfuzz.simulate` is involved.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from genfuzz import paper_controller, paper_reference
+
+
+def plant_acceleration(q, dq, tau, t, m1=1.6, m2=0.7, l1=1.0, l2=0.8, g=9.8):
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    m = np.array(
+        [
+            [
+                (m1 + m2) * l1**2 + m2 * l2**2 + 2 * m2 * l1 * l2 * c2,
+                m2 * l2**2 + m2 * l1 * l2 * c2,
+            ],
+            [m2 * l2**2 + m2 * l1 * l2 * c2, m2 * l2**2],
+        ]
+    )
+    cdq = np.array(
+        [-m2 * l1 * l2 * s2 * (dq[1] ** 2 + 2 * dq[0] * dq[1]), m2 * l1 * l2 * s2 * dq[0] ** 2]
+    )
+    grav = np.array(
+        [
+            m2 * l2 * g * np.cos(q[0] + q[1]) + (m1 + m2) * l1 * g * np.cos(q[0]),
+            m2 * l2 * g * np.cos(q[0] + q[1]),
+        ]
+    )
+    friction = np.array([0.8, 0.4]) * dq + np.array([0.3, 0.2]) * np.sign(dq)
+    disturbance = np.array([0.5, 0.3]) * np.sin(2.0 * t + np.array([0.0, 1.0]))
+    return np.linalg.solve(m, tau - cdq - grav - friction - disturbance)
+
+
+def test_converges_on_an_untuned_plant() -> None:
+    ctrl = paper_controller()
+    ref = paper_reference()
+    dt, duration = 1e-3, 60.0
+    q, dq = np.array([0.5, -0.5]), np.zeros(2)
+    errors = []
+    for k in range(int(duration / dt)):
+        t = k * dt
+        r = ref(t)
+        tau = ctrl.step(q, dq, r.q, r.dq, r.ddq, dt)
+        errors.append(q - r.q)
+        # RK4 with the torque held over the step.
+        a1 = plant_acceleration(q, dq, tau, t)
+        a2 = plant_acceleration(q + 0.5 * dt * dq, dq + 0.5 * dt * a1, tau, t + 0.5 * dt)
+        v2 = dq + 0.5 * dt * a1
+        a3 = plant_acceleration(q + 0.5 * dt * v2, dq + 0.5 * dt * a2, tau, t + 0.5 * dt)
+        v3 = dq + 0.5 * dt * a2
+        a4 = plant_acceleration(q + dt * v3, dq + dt * a3, tau, t + dt)
+        v4 = dq + dt * a3
+        q = q + dt / 6 * (dq + 2 * v2 + 2 * v3 + v4)
+        dq = dq + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        assert np.all(np.isfinite(q))
+    e = np.array(errors)
+    n = e.shape[0]
+    early = np.sqrt(np.mean(e[: n // 3] ** 2, axis=0))
+    late = np.sqrt(np.mean(e[2 * n // 3 :] ** 2, axis=0))
+    assert np.all(late < early)
+    assert np.all(late < 0.05)

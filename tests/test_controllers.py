@@ -1,0 +1,173 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from genfuzz import (
+    AdaptiveFuzzyISMC,
+    AFISMCGains,
+    ComputedTorque,
+    ConfigError,
+    Controller,
+    DimensionError,
+    StepController,
+    Universes,
+    paper_controller,
+)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"c": 0.0}, "c must be > 0, got array([0.])"),
+        ({"k": -1.0}, "k must be > 0, got array([-1.])"),
+        ({"phi": [0.1, 0.0]}, "phi must be > 0, got array([0.1, 0. ])"),
+        ({"gamma_f": 0.0}, "gamma_f must be > 0, got 0.0"),
+        ({"gamma_m": -0.5}, "gamma_m must be > 0, got -0.5"),
+        ({"gamma_rho": float("nan")}, "gamma_rho must be finite, got nan"),
+        ({"bound_f": 0}, "bound_f must be > 0, got 0"),
+        ({"bound_m": -80.0}, "bound_m must be > 0, got -80.0"),
+        ({"eta": -0.01}, "eta must be >= 0, got array([-0.01])"),
+        ({"rho_max": 0.0}, "rho_max must be > 0 (inf for no bound), got 0.0"),
+        ({"projection": "cube"}, "projection must be one of 'rule', 'ball', got 'cube'"),
+        (
+            {"m_law": "magic"},
+            "m_law must be one of 'gradient', 'printed', 'printed-tau', got 'magic'",
+        ),
+    ],
+)
+def test_gains_are_validated(changes, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        AFISMCGains(**changes)
+    assert str(info.value) == message
+
+
+def test_unknown_gain() -> None:
+    with pytest.raises(ConfigError, match="unknown gain 'gamma'; gains: c, k, phi"):
+        AFISMCGains().replace(gamma=1.0)
+
+
+def test_per_joint_gains_must_match_n() -> None:
+    with pytest.raises(DimensionError, match=r"c must have shape \(3,\), got \(2,\)"):
+        AdaptiveFuzzyISMC(3, AFISMCGains(c=[1.0, 2.0]))
+
+
+@pytest.mark.parametrize("dt", [0.0, -1e-3, float("nan"), float("inf"), "0.001"])
+def test_dt_is_validated_each_step(dt) -> None:
+    ctrl = paper_controller()
+    z = np.zeros(2)
+    with pytest.raises(ConfigError, match="dt must be a finite number > 0"):
+        ctrl.step(z, z, z, z, z, dt)
+
+
+def test_state_shapes_are_checked() -> None:
+    ctrl = paper_controller()
+    z = np.zeros(2)
+    with pytest.raises(DimensionError) as info:
+        ctrl.step(np.zeros(3), z, z, z, z, 1e-3)
+    assert str(info.value) == "q must have shape (2,), got (3,)"
+
+
+def test_protocol() -> None:
+    assert isinstance(paper_controller(), StepController)
+    assert isinstance(paper_controller(), Controller)
+
+
+def test_paper_controller_configuration() -> None:
+    ctrl = paper_controller()
+    g = ctrl.gains
+    np.testing.assert_allclose(g.c, [1.2, 0.8])
+    np.testing.assert_allclose(g.k, [0.5, 0.5])
+    assert (g.gamma_f, g.gamma_m, g.gamma_rho) == (50.0, 0.5, 0.1)
+    assert (g.bound_f, g.bound_m) == (40.0, 80.0)
+    np.testing.assert_allclose(g.phi, 0.1)
+    np.testing.assert_allclose(g.eta, 0.01)
+    np.testing.assert_allclose(ctrl.rho, 0.2)
+    assert g.projection == "ball"
+    assert ctrl.f_hat.rule_base.n_rules == 81 and ctrl.m_hat.rule_base.n_rules == 9
+    assert ctrl.f_hat.n_out == 2 and ctrl.m_hat.n_out == 4
+    # No prior knowledge: zero consequents, hence zero torque at the start.
+    z = np.zeros(2)
+    tau = ctrl.step(np.array([0.5, -0.5]), z, z, z, z, 1e-3)
+    np.testing.assert_array_equal(tau, 0.0)
+
+
+def test_sliding_surface_and_laws_one_step() -> None:
+    """One step against a hand computation of (13), (39), (23), (26)–(28)."""
+    ctrl = paper_controller()
+    dt = 1e-3
+    q, dq = np.array([0.4, -0.3]), np.array([0.1, 0.2])
+    qd, dqd, ddqd = np.array([0.0, 0.8]), np.array([1.0, 0.0]), np.array([0.0, -0.8])
+    ctrl.step(q, dq, qd, dqd, ddqd, dt)  # ∫e = 0 here; now ∫e = e dt
+    e, de = q - qd, dq - dqd
+    f_before = ctrl.f_hat(np.concatenate((q, dq))).copy()
+    m_before = ctrl.m_hat(q).reshape(2, 2).copy()
+    rho_before = ctrl.rho.copy()
+    tau = ctrl.step(q, dq, qd, dqd, ddqd, dt)
+    c, k = np.array([1.2, 0.8]), np.array([0.5, 0.5])
+    s = c * e + de + k * e * dt
+    np.testing.assert_allclose(ctrl.s, s, atol=1e-15)
+    v = ddqd - c * de - k * e - (rho_before + 0.01) * np.clip(s / 0.1, -1, 1)
+    a = v - f_before
+    np.testing.assert_allclose(tau, m_before @ a, atol=1e-12)
+    np.testing.assert_allclose(ctrl.rho, rho_before + dt * 0.1 * np.abs(s), atol=1e-15)
+    # F̂ moved along +γ_f s ξ, M̂ along −γ_m s aᵀ ξ (ξ sums to 1 at the same x).
+    np.testing.assert_allclose(
+        ctrl.f_hat(np.concatenate((q, dq))) - f_before, dt * 50 * s * _xi_sq(ctrl.f_hat, q, dq)
+    )
+    dm = ctrl.m_hat(q).reshape(2, 2) - m_before
+    assert np.sign(dm[0, 0]) == -np.sign(s[0] * a[0])
+
+
+def _xi_sq(system, q, dq):
+    rules = system.rule_base
+    _, xi = rules.active(np.concatenate((q, dq)))
+    return float(xi @ xi)
+
+
+def test_reset_restores_initial_state() -> None:
+    ctrl = paper_controller()
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        ctrl.step(
+            rng.normal(size=2), rng.normal(size=2), np.zeros(2), np.zeros(2), np.zeros(2), 1e-2
+        )
+    ctrl.reset()
+    np.testing.assert_allclose(ctrl.rho, 0.2)
+    assert ctrl.f_hat.table.n_stored == 0
+    z = np.zeros(2)
+    np.testing.assert_array_equal(ctrl.step(z + 0.5, z, z, z, z, 1e-3), 0.0)
+
+
+def test_universes_must_match() -> None:
+    with pytest.raises(ConfigError, match="universes must cover 3 joints"):
+        AdaptiveFuzzyISMC(3, universes=Universes.symmetric(2, 1.0, 1.0))
+
+
+def test_computed_torque_on_exact_model(twolink) -> None:
+    ctrl = ComputedTorque(twolink, 50, 20)
+    q, dq = np.array([0.3, -0.2]), np.array([0.1, 0.4])
+    qd, dqd, ddqd = np.array([0.0, 0.5]), np.array([1.0, 0.0]), np.array([0.2, -0.1])
+    tau = ctrl.step(q, dq, qd, dqd, ddqd, 1e-3)
+    ddq = twolink.forward_dynamics(q, dq, tau)
+    # Error dynamics ë + k_v ė + k_p e = 0 with e = q_d − q.
+    e, de = qd - q, dqd - dq
+    np.testing.assert_allclose(ddqd - ddq + 20 * de + 50 * e, 0.0, atol=1e-9)
+
+
+def test_computed_torque_gains_validated(twolink) -> None:
+    with pytest.raises(ConfigError, match="kp must be > 0"):
+        ComputedTorque(twolink, kp=0.0)
+
+
+def test_computed_torque_with_the_printed_sign_is_unstable(twolink) -> None:
+    """Deviation D2: the paper's e = q − q_d in the law makes the loop unstable."""
+    from genfuzz import DivergenceError, paper_scenario, simulate
+
+    class PrintedSign(ComputedTorque):
+        def compute(self, q, dq, ddq_des, err, dt):
+            return self.robot.inverse_dynamics(q, dq, ddq_des + self.kv * err.de + self.kp * err.e)
+
+    sc = paper_scenario(payload=False)
+    with pytest.raises(DivergenceError):
+        simulate(twolink, PrintedSign(twolink), sc.reference, 5.0, q0=sc.q0)

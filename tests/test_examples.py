@@ -1,0 +1,36 @@
+"""The examples run headless, as a user would start them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import ROOT
+
+EXAMPLES = {
+    "paper_section5.py": ["--duration", "2"],
+    "custom_controller.py": ["--duration", "2"],
+}
+
+
+def test_every_example_is_listed() -> None:
+    assert {p.name for p in (ROOT / "examples").glob("*.py")} == set(EXAMPLES)
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLES))
+def test_example_runs(tmp_path, name: str) -> None:
+    args = EXAMPLES[name]
+    if name == "paper_section5.py":
+        args = [*args, "--out", str(tmp_path)]
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / name), *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
+        env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "RMS error" in proc.stdout or "tail RMS" in proc.stdout

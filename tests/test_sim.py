@@ -1,0 +1,143 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from genfuzz import (
+    ComputedTorque,
+    ConfigError,
+    Controller,
+    DivergenceError,
+    Friction,
+    Payload,
+    Plant,
+    Sinusoid,
+    Uncertainty,
+    paper_controller,
+    paper_scenario,
+    simulate,
+)
+
+
+class Constant(Controller):
+    name = "constant"
+
+    def __init__(self, tau):
+        super().__init__(len(tau))
+        self.tau = np.asarray(tau, dtype=float)
+
+    def compute(self, q, dq, ddq_des, err, dt):
+        return self.tau
+
+
+def test_free_fall_conserves_energy(twolink) -> None:
+    """RK4 on ABA: with no torque (τ = G cancels nothing), energy is conserved."""
+    ref = Sinusoid(amplitude=[0.0, 0.0])
+    res = simulate(twolink, Constant([0.0, 0.0]), ref, 2.0, q0=[0.3, 0.5], dt=1e-3)
+
+    def energy(q, dq):
+        m = twolink.mass_matrix(q)
+        l1, l2 = 1.0, 0.8
+        h1 = l1 * np.sin(q[0])
+        h2 = h1 + l2 * np.sin(q[0] + q[1])
+        return 0.5 * dq @ m @ dq + 9.8 * (h1 + h2)
+
+    e0 = energy(res.q[0], res.dq[0])
+    e1 = energy(res.q[-1], res.dq[-1])
+    assert abs(e1 - e0) < 1e-6 * 20
+
+
+def test_result_shapes(twolink) -> None:
+    sc = paper_scenario()
+    res = simulate(twolink, paper_controller(), sc.reference, 0.5, q0=sc.q0)
+    assert res.t.shape == (500,) and res.q.shape == (500, 2) and res.tau.shape == (500, 2)
+    assert set(res.telemetry) == {"s", "rho", "theta_f_norm", "theta_m_norm"}
+    assert res.telemetry["theta_m_norm"].shape == (500, 4)
+    assert res.complete and not res.diverged
+    np.testing.assert_allclose(res.q[0], sc.q0)
+    np.testing.assert_allclose(res.t[1] - res.t[0], 1e-3)
+
+
+def test_divergence_names_time_and_joint_and_keeps_samples(twolink) -> None:
+    sc = paper_scenario()
+    with pytest.raises(DivergenceError) as info:
+        simulate(
+            twolink,
+            paper_controller(m_law="printed"),
+            sc.reference,
+            5.0,
+            q0=sc.q0,
+            uncertainty=sc.uncertainty,
+        )
+    exc = info.value
+    assert 0.0 < exc.time < 1.0
+    assert exc.joint in ("joint1", "joint2")
+    assert str(exc).startswith(f"diverged at t = {exc.time:.3f} s on joint {exc.joint!r}")
+    res = exc.result
+    assert res is not None and res.diverged and res.stopped_at == exc.time
+    assert res.t.size == round(exc.time / 1e-3)
+    assert np.all(np.isfinite(res.q))
+
+
+def test_non_finite_torque_is_divergence(twolink) -> None:
+    with pytest.raises(DivergenceError, match="controller returned a non-finite torque"):
+        simulate(twolink, Constant([np.nan, 0.0]), Sinusoid(amplitude=[0, 0]), 0.1)
+
+
+def test_payload_changes_the_plant(twolink) -> None:
+    payload = Payload(1, times=[0.0, 1.0], masses=[0.0, 0.5], point=[0.8, 0, 0])
+    plant = Plant(twolink, Uncertainty(payloads=(payload,)))
+    q = np.array([0.2, 0.1])
+    plant.set_time(0.0)
+    assert plant.robot.mass_matrix(q)[1, 1] == pytest.approx(0.64)
+    plant.set_time(0.5)
+    assert plant.robot.mass_matrix(q)[1, 1] == pytest.approx(1.25 * 0.64)
+    plant.set_time(3.0)
+    assert plant.robot.mass_matrix(q)[1, 1] == pytest.approx(1.5 * 0.64)
+    # The nominal model is untouched.
+    assert twolink.mass_matrix(q)[1, 1] == pytest.approx(0.64)
+
+
+def test_payload_cannot_remove_all_mass(twolink) -> None:
+    payload = Payload("joint2", times=[0.0], masses=[-1.0])
+    with pytest.raises(ConfigError, match="would leave the body without mass"):
+        Plant(twolink, Uncertainty(payloads=(payload,)))
+
+
+def test_friction_enters_the_plant(twolink) -> None:
+    plant = Plant(twolink, Uncertainty(friction=Friction(viscous=[2.0, 1.0], coulomb=0.5)))
+    q, dq, tau = np.array([0.1, 0.2]), np.array([1.0, -2.0]), np.array([5.0, 1.0])
+    expected = twolink.forward_dynamics(q, dq, tau - (np.array([2.0, -2.0]) + 0.5 * np.sign(dq)))
+    np.testing.assert_allclose(plant.acceleration(0.0, q, dq, tau), expected)
+
+
+def test_torque_limit_saturates_and_counts(twolink) -> None:
+    res = simulate(
+        twolink, Constant([500.0, 0.0]), Sinusoid(amplitude=[0, 0]), 0.05, torque_limit="urdf"
+    )
+    assert np.all(res.tau[:, 0] == 200.0)
+    assert res.saturated_steps == res.t.size
+
+
+def test_computed_torque_tracks_exact_model(twolink) -> None:
+    sc = paper_scenario(payload=False)
+    res = simulate(twolink, ComputedTorque(twolink), sc.reference, 10.0, q0=sc.q0)
+    assert np.max(np.abs(res.e[res.t > 5])) < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"duration": 0.0}, "duration must be > 0, got 0.0"),
+        ({"duration": 1.0, "dt": -1.0}, "dt must be > 0, got -1.0"),
+        ({"duration": 1.0, "substeps": 0}, "substeps must be an integer >= 1, got 0"),
+        (
+            {"duration": 1.0, "integrator": "rk45"},
+            "integrator must be one of 'rk4', 'euler', got 'rk45'",
+        ),
+    ],
+)
+def test_bad_arguments(twolink, kwargs, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), **kwargs)
+    assert str(info.value) == message
