@@ -30,7 +30,12 @@ def test_example_runs(tmp_path, name: str) -> None:
         text=True,
         cwd=tmp_path,
         check=False,
-        env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+        env={
+            "MPLBACKEND": "Agg",
+            "PATH": "/usr/bin:/bin",
+            "HOME": str(tmp_path),
+            "PYTHONPATH": str(ROOT),  # this checkout, not another installed copy
+        },
     )
     assert proc.returncode == 0, proc.stderr
     assert "RMS error" in proc.stdout or "tail RMS" in proc.stdout
