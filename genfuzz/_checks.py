@@ -93,3 +93,15 @@ def state(name: str, value: Any, n: int) -> np.ndarray:
     if arr.shape != (n,):
         raise DimensionError(name, (n,), arr.shape)
     return arr
+
+
+def known_gains(given: Any, allowed: Sequence[str]) -> None:
+    """Raise if ``given`` (a mapping) has a key not in ``allowed``."""
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise ConfigError(
+            "gain",
+            unknown[0],
+            "is unknown",
+            message=f"unknown gain {unknown[0]!r}; gains: {', '.join(allowed)}",
+        )

@@ -270,6 +270,25 @@ class Robot:
         """F(q, q̇) = −M⁻¹(C q̇ + G), the unforced acceleration, shape (n,); (11)."""
         return self.forward_dynamics(q, dq, np.zeros(self.n))
 
+    def torque_regressor(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Y(q, q̇, q̈) with RNEA(q, q̇, q̈) = Y π, shape (n, 10·n_bodies).
+
+        ``pin.computeJointTorqueRegressor``; π is :meth:`dynamic_parameters`.
+        """
+        return pin.computeJointTorqueRegressor(
+            self.model, self.data, self.configuration(q), dq, ddq
+        ).copy()
+
+    def dynamic_parameters(self) -> np.ndarray:
+        """π: per body [m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz], shape (10·nb,).
+
+        Units per body: [kg], [kg·m] ×3, [kg·m²] ×6, in the joint frame, the
+        order of :meth:`torque_regressor`'s columns.
+        """
+        return np.concatenate(
+            [self.model.inertias[j].toDynamicParameters() for j in range(1, self.model.njoints)]
+        )
+
     def neutral(self) -> np.ndarray:
         """A configuration inside the limits: 0 where allowed, else the middle."""
         lo, hi = self.lower, self.upper

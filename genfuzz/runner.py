@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .controllers import Controller
+from . import __version__, _checks
+from .controllers import ComputedTorque, Controller, PDGravity, SlidingMode, SlotineLi
 from .exceptions import ConfigError, DivergenceError
 from .metrics import compute_metrics
-from .paper import paper_computed_torque, paper_controller, paper_scenario
+from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller, paper_scenario
 from .report import (
     adaptation_figure,
     error_comparison_figure,
@@ -31,26 +31,45 @@ from .robot import Robot
 from .scenario import Scenario
 from .sim import Progress, simulate
 
-#: Builds a controller for a robot and scenario.
-ControllerFactory = Callable[[Robot, Scenario], Controller]
+#: Builds a controller for a robot and scenario; keyword arguments override
+#: its gains (unknown ones raise :class:`ConfigError`).
+ControllerFactory = Callable[..., Controller]
 
 
-def _afismc(robot: Robot, scenario: Scenario) -> Controller:
+def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
     if robot.n == 2:
-        return paper_controller()
-    from .controllers import AdaptiveFuzzyISMC
+        return paper_controller(**gains)
+    from .controllers import AdaptiveFuzzyISMC, AFISMCGains
 
-    return AdaptiveFuzzyISMC(robot.n)
-
-
-def _ctc(robot: Robot, scenario: Scenario) -> Controller:
-    return paper_computed_torque(robot)
+    return AdaptiveFuzzyISMC(robot.n, AFISMCGains().replace(**gains))
 
 
-#: Controllers by name, as ``--controller`` takes them.
+def _ctc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    if not gains:
+        return paper_computed_torque(robot)
+    _checks.known_gains(gains, ("kp", "kv"))
+    return ComputedTorque(robot, gains.get("kp", PAPER_KP), gains.get("kv", PAPER_KV))
+
+
+def _pdg(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return PDGravity.for_robot(robot, **gains)
+
+
+def _smc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return SlidingMode.for_robot(robot, **gains)
+
+
+def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return SlotineLi.for_robot(robot, **gains)
+
+
+#: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
 CONTROLLERS: dict[str, ControllerFactory] = {
     "afismc": _afismc,
     "ctc": _ctc,
+    "pdg": _pdg,
+    "smc": _smc,
+    "slotine-li": _slotine_li,
 }
 
 #: Controllers run when none are named.
@@ -61,6 +80,8 @@ def parse_controllers(spec: str | Sequence[str]) -> list[str]:
     """Controller names from ``"a,b"`` or a list, checked against :data:`CONTROLLERS`."""
     names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
     names = [s for s in names if s]
+    if names == ["all"]:
+        return list(CONTROLLERS)
     if not names:
         raise ConfigError("--controller", spec, "names no controller")
     for name in names:
@@ -69,7 +90,8 @@ def parse_controllers(spec: str | Sequence[str]) -> list[str]:
                 "--controller",
                 name,
                 "is unknown",
-                message=f"unknown controller {name!r}; controllers: {', '.join(CONTROLLERS)}",
+                message=f"unknown controller {name!r}; controllers: "
+                f"{', '.join(CONTROLLERS)} (or all)",
             )
     if len(set(names)) != len(names):
         raise ConfigError("--controller", spec, "names a controller twice")
@@ -140,26 +162,11 @@ def run(
     results: list[SimResult] = []
     errors: list[str] = []
     for name, controller in built.items():
-        start = time.perf_counter()
-        try:
-            result = simulate(
-                robot,
-                controller,
-                scenario.reference,
-                scenario.duration,
-                dt=scenario.dt,
-                q0=scenario.q0,
-                dq0=scenario.dq0,
-                uncertainty=scenario.uncertainty,
-                torque_limit=scenario.torque_limit,
-                progress=progress(name) if progress else None,
-                name=name,
-            )
-        except DivergenceError as exc:
-            assert exc.result is not None
-            result = exc.result
-            errors.append(f"{name}: {exc}")
-        result.wall_s = time.perf_counter() - start
+        result = simulate_scenario(
+            robot, scenario, controller, name, progress(name) if progress else None
+        )
+        if result.diverged:
+            errors.append(f"{name}: {result.message}")
         results.append(result)
     summary = make_summary(robot, scenario, results)
     report = RunReport(out=out, results=results, summary=summary, errors=errors)
@@ -174,6 +181,41 @@ def run(
             )
         report.files.append(error_comparison_figure(results, out / "errors.png"))
     return report
+
+
+def simulate_scenario(
+    robot: Robot,
+    scenario: Scenario,
+    controller: Controller,
+    name: str,
+    progress: Progress | None = None,
+) -> SimResult:
+    """One closed-loop run of ``scenario``; a divergence is kept in the result.
+
+    ``robot`` must already carry the scenario's gravity (as in :func:`run`).
+    The result's ``wall_s`` is the run's wall-clock time [s]; if it diverged,
+    ``diverged`` is set and ``message`` says where.
+    """
+    start = time.perf_counter()
+    try:
+        result = simulate(
+            robot,
+            controller,
+            scenario.reference,
+            scenario.duration,
+            dt=scenario.dt,
+            q0=scenario.q0,
+            dq0=scenario.dq0,
+            uncertainty=scenario.uncertainty,
+            torque_limit=scenario.torque_limit,
+            progress=progress,
+            name=name,
+        )
+    except DivergenceError as exc:
+        assert exc.result is not None
+        result = exc.result
+    result.wall_s = time.perf_counter() - start
+    return result
 
 
 def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:

@@ -3,6 +3,9 @@
 from .afismc import M_LAWS, AdaptiveFuzzyISMC, AFISMCGains, Universes
 from .computed_torque import ComputedTorque
 from .controller import Controller, StepController, TrackingError
+from .pd_gravity import PDGravity
+from .sliding_mode import SlidingMode
+from .slotine_li import SlotineLi
 
 __all__ = [
     "M_LAWS",
@@ -10,6 +13,9 @@ __all__ = [
     "AdaptiveFuzzyISMC",
     "ComputedTorque",
     "Controller",
+    "PDGravity",
+    "SlidingMode",
+    "SlotineLi",
     "StepController",
     "TrackingError",
     "Universes",
