@@ -92,16 +92,22 @@ def compute_metrics(
 
 
 def settling_time(result: SimResult, tolerance: float) -> list[float | None]:
-    """Per joint, the time after which |e| stays ≤ ``tolerance`` until the end [s]."""
+    """Per joint, the time to enter and stay inside |e| ≤ ``tolerance`` [s].
+
+    The first sample time after which |e| stays ≤ ``tolerance`` to the end;
+    None if the last sample is outside, or the run stopped early.
+    """
     out: list[float | None] = []
     if result.t.size == 0:
+        return [None] * result.n
+    if not result.complete:  # stopped early: "until the end" is unknown
         return [None] * result.n
     outside = np.abs(result.e) > tolerance
     for j in range(result.n):
         idx = np.flatnonzero(outside[:, j])
         if idx.size == 0:
             out.append(float(result.t[0]))
-        elif idx[-1] + 1 < result.t.size and result.complete:
+        elif idx[-1] + 1 < result.t.size:
             out.append(float(result.t[idx[-1] + 1]))
         else:
             out.append(None)
