@@ -7,14 +7,20 @@ Errors are one line on stderr, no traceback (``--debug`` shows it): exit code
 from __future__ import annotations
 
 import argparse
+import shlex
+import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
-from typing import NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .config import Study
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -46,12 +52,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     run = sub.add_parser("run", help="simulate controllers on an arm and write the results")
-    run.add_argument("robot", metavar="ROBOT", help="URDF file")
+    run.add_argument("robot", metavar="ROBOT", nargs="?", help="URDF file or robot name")
     run.add_argument(
         "--controller",
         default=None,
-        help="comma-separated controllers (default: afismc,ctc)",
+        help="comma-separated controllers, or all (default: afismc,ctc)",
     )
+    run.add_argument(
+        "--scenario",
+        default=None,
+        help="nominal, payload, friction, disturbance, comma-separated, or all "
+        "(default: the robot's default scenario)",
+    )
+    run.add_argument("--config", type=Path, default=None, help="study file (TOML)")
     run.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     run.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     run.add_argument("--out", type=Path, default=None, help="output folder")
@@ -59,6 +72,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
+
+    cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
+    cmp.add_argument("robots", metavar="ROBOT", nargs="*", help="URDF files or robot names")
+    cmp.add_argument("--controller", default=None, help="comma-separated controllers, or all")
+    cmp.add_argument("--scenario", default=None, help="comma-separated scenarios, or all")
+    cmp.add_argument("--config", type=Path, default=None, help="study file (TOML)")
+    cmp.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
+    cmp.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
+    cmp.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    cmp.add_argument("--out", type=Path, default=Path("genfuzz-out/compare"), help="output folder")
+    cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
+    cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
+    cmp.add_argument("--quiet", action="store_true", help="no progress display")
+    cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    cmp.set_defaults(func=cmd_compare)
     return parser
 
 
@@ -66,6 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return int(args.func(args))
     except KeyboardInterrupt:
@@ -113,29 +142,131 @@ class ProgressBar:
         return update
 
 
+def _study(args: argparse.Namespace) -> Study:
+    """The study of ``--config`` (or an empty one) with ``--duration``/``--dt`` applied."""
+    from .config import Study, load_study
+
+    study = load_study(args.config) if args.config else Study()
+    changes = {k: getattr(args, k) for k in ("duration", "dt") if getattr(args, k) is not None}
+    if changes:
+        study = replace(study, settings={**study.settings, **changes})
+    return study
+
+
+def _copy_config(args: argparse.Namespace, out: Path) -> None:
+    if args.config:
+        out.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(args.config, out / args.config.name)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
-    from .robot import Robot
-    from .runner import DEFAULT_CONTROLLERS, default_scenario, parse_controllers, run
+    from .config import RobotSpec
+    from .runner import DEFAULT_CONTROLLERS, parse_controllers, run
+    from .scenarios import parse_scenarios
 
-    names = parse_controllers(args.controller or ",".join(DEFAULT_CONTROLLERS))
-    robot = Robot.from_urdf(args.robot)
-    scenario = default_scenario(robot)
-    changes = {}
-    if args.duration is not None:
-        changes["duration"] = args.duration
-    if args.dt is not None:
-        changes["dt"] = args.dt
-    if changes:
-        scenario = scenario.with_(**changes)
+    study = _study(args)
+    robots = [RobotSpec(args.robot)] if args.robot else list(study.robots)
+    if len(robots) != 1:
+        raise ConfigError(
+            "ROBOT",
+            len(robots),
+            "",
+            message="run needs one robot: give ROBOT or robot in --config"
+            if not robots
+            else f"run takes one robot, --config names {len(robots)} (use genfuzz compare)",
+        )
+    names = parse_controllers(
+        args.controller or list(study.controllers) or ",".join(DEFAULT_CONTROLLERS)
+    )
+    scenarios: list[str | None] = (
+        list(parse_scenarios(args.scenario)) if args.scenario else list(study.scenarios or [None])
+    )
+    robot = robots[0].load()
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
-    report = run(robot, scenario, names, out, figures=not args.no_figures, progress=progress)
-    print(format_table(report.summary))
-    print(f"wrote {len(report.files)} files to {out}")
-    for message in report.errors:
-        print(f"genfuzz: error: {message}", file=sys.stderr)
-    return EXIT_FAILURE if report.errors else EXIT_OK
+    failed = False
+    for scenario_name in scenarios:
+        scenario = study.scenario(robot, scenario_name)
+        built = study.build_controllers(robot, scenario, names)
+        where = out if len(scenarios) == 1 else out / scenario.name
+        report = run(robot, scenario, built, where, figures=not args.no_figures, progress=progress)
+        print(format_table(report.summary))
+        print(f"wrote {len(report.files)} files to {where}")
+        for message in report.errors:
+            print(f"genfuzz: error: {message}", file=sys.stderr)
+        failed = failed or bool(report.errors)
+    _copy_config(args, out)
+    return EXIT_FAILURE if failed else EXIT_OK
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``genfuzz compare``."""
+    from .compare import check_jobs, compare, make_jobs, write_outputs
+    from .config import RobotSpec
+    from .executor import LocalProcessExecutor, SerialExecutor
+    from .runner import CONTROLLERS, parse_controllers
+    from .scenarios import parse_scenarios
+
+    study = _study(args)
+    robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
+    if not robots:
+        raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
+    names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
+    scenarios: list[str | None] = (
+        list(parse_scenarios(args.scenario)) if args.scenario else list(study.scenarios or [None])
+    )
+    jobs = make_jobs(robots, scenarios, names, study)
+    check_jobs(jobs)
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError("--jobs", args.jobs, "must be >= 1")
+    executor = SerialExecutor() if args.jobs == 1 else LocalProcessExecutor(args.jobs)
+    display = None if args.quiet else JobProgress(sys.stderr, len(jobs))
+    rows = compare(jobs, executor, display)
+    command = "genfuzz " + " ".join(shlex.quote(a) for a in (args.argv or []))
+    files = write_outputs(
+        rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
+    )
+    _copy_config(args, args.out)
+    from .compare import markdown_table
+
+    print(markdown_table(rows))
+    print(f"wrote {len(files)} files to {args.out}")
+    diverged = [r for r in rows if r["diverged"]]
+    for r in diverged:
+        print(
+            f"genfuzz: error: {r['robot']} {r['scenario']} {r['controller']}: {r['message']}",
+            file=sys.stderr,
+        )
+    return EXIT_FAILURE if diverged else EXIT_OK
+
+
+class JobProgress:
+    """One progress display for a set of jobs: a bar on a terminal, else a line per job."""
+
+    def __init__(self, stream: TextIO, total: int, width: int = 30) -> None:
+        self.stream = stream
+        self.total = total
+        self.width = width
+        self.count = 0
+        self.tty = stream.isatty()
+        self.start = time.perf_counter()
+
+    def __call__(self, index: int, job: Any, row: dict) -> None:
+        self.count += 1
+        what = f"{row['robot']} {row['scenario']} {row['controller']}"
+        elapsed = time.perf_counter() - self.start
+        if self.tty:
+            done = int(self.width * self.count / self.total)
+            bar = "#" * done + "." * (self.width - done)
+            self.stream.write(
+                f"\r[{bar}] {self.count}/{self.total} {elapsed:6.1f} s  {what:<40.40}"
+            )
+            if self.count == self.total:
+                self.stream.write("\n")
+        else:
+            self.stream.write(f"[{self.count}/{self.total}] {what} ({row['wall_s']:.1f} s)\n")
+        self.stream.flush()
 
 
 def format_table(summary: dict) -> str:

@@ -148,9 +148,7 @@ def run(
         The results, the summary and the files written.
 
     """
-    if scenario.gravity is not None:
-        robot = robot.copy()
-        robot.set_gravity(scenario.gravity)
+    robot = with_gravity(robot, scenario)
     if isinstance(controllers, Mapping):
         built = dict(controllers)
     else:
@@ -181,6 +179,15 @@ def run(
             )
         report.files.append(error_comparison_figure(results, out / "errors.png"))
     return report
+
+
+def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
+    """``robot``, or a copy with the scenario's gravity if it sets one."""
+    if scenario.gravity is None:
+        return robot
+    robot = robot.copy()
+    robot.set_gravity(scenario.gravity)
+    return robot
 
 
 def simulate_scenario(

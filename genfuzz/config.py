@@ -1,0 +1,394 @@
+"""Study files: a TOML description of a reproducible run or comparison.
+
+``genfuzz run --config study.toml`` and ``genfuzz compare --config study.toml``
+read one; the file is copied into the output folder. Every key is optional
+except a robot (here or on the command line)::
+
+    robot = "robots/twolink.urdf"      # a URDF path (relative to this file) or a name;
+                                       # a list of them for compare; or a table:
+                                       # [robot] source = "ur5"  lock = { wrist_3_joint = 0.0 }
+    scenario = "payload"               # nominal | payload | friction | disturbance | all
+                                       # (or a list); omitted: the robot's default scenario
+    duration = 20.0                    # [s]
+    dt = 0.001                         # controller period [s]
+    tail_fraction = 0.25               # share of the run the tail metrics cover
+    gravity = 9.81                     # [m/s²]
+    torque_limit = "urdf"              # "urdf", "none", a number or a list [N·m]
+    q0 = [0.5, -0.5]                   # [rad]
+    dq0 = [0.0, 0.0]                   # [rad/s]
+    tolerance = 0.05                   # settling band [rad]
+
+    [reference]                        # q_d,i = offset + amplitude sin(omega t + phase)
+    amplitude = [1.0, 0.8]
+    omega = 1.0
+    phase = [0.0, 1.5708]
+    offset = 0.0
+
+    [uncertainty]                      # replaces the scenario's (then no `scenario` key)
+    payload = [{ joint = 0, times = [0, 10, 12], masses = [0, 0, 1.2], point = [1, 0, 0] }]
+    friction = { viscous = 0.5, coulomb = 0.2 }
+    disturbance = { amplitude = 1.0, omega = 2.0, phase = 0.0 }
+
+    [controllers.ctc]                  # controllers to run, in order, with gain overrides
+    kp = 50
+    kv = 20
+    [controllers.slotine-li]
+    gamma = 1.0
+
+Errors are one :class:`~genfuzz.exceptions.ConfigError` line that names the file
+and the key.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import _checks
+from .controllers import Controller
+from .exceptions import ConfigError, DimensionError
+from .reference import Sinusoid
+from .robot import Robot
+from .scenario import Scenario
+from .scenarios import parse_scenarios, scenario_variant
+from .uncertainty import Disturbance, Friction, Payload, Uncertainty
+
+_TOP = (
+    "robot",
+    "scenario",
+    "duration",
+    "dt",
+    "tail_fraction",
+    "gravity",
+    "torque_limit",
+    "q0",
+    "dq0",
+    "tolerance",
+    "reference",
+    "uncertainty",
+    "controllers",
+)
+_REFERENCE = ("amplitude", "omega", "phase", "offset")
+_UNCERTAINTY = ("payload", "friction", "disturbance")
+_PAYLOAD = ("joint", "times", "masses", "point")
+_FRICTION = ("viscous", "coulomb")
+_DISTURBANCE = ("amplitude", "omega", "phase")
+_ROBOT = ("source", "lock")
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A robot to load: a URDF path or a known name, and joints to lock.
+
+    Attributes:
+        source: URDF path or robot name.
+        lock: Joints to hold, (name, position [rad or m]) pairs.
+
+    """
+
+    source: str
+    lock: tuple[tuple[str, float], ...] = ()
+
+    def load(self) -> Robot:
+        """The robot (``genfuzz.load_robot`` when available, else the URDF)."""
+        import genfuzz
+
+        loader = getattr(genfuzz, "load_robot", None)
+        lock = dict(self.lock) or None
+        if loader is not None:
+            robot: Robot = loader(self.source, lock=lock)
+            return robot
+        return Robot.from_urdf(self.source, lock=lock)
+
+    @property
+    def label(self) -> str:
+        """What to call it in tables: the file stem or the name."""
+        return Path(self.source).stem if self.source.endswith(".urdf") else self.source
+
+
+@dataclass(frozen=True)
+class Study:
+    """A parsed study file (or the command line's equivalent).
+
+    Attributes:
+        robots: Robots to run on (may be empty when the command line gives them).
+        scenarios: Scenario names (:data:`genfuzz.scenarios.SCENARIOS`), or
+            None for each robot's default scenario.
+        settings: Scenario fields that replace the default's (``duration``,
+            ``dt``, ``q0``, ``reference``, ``uncertainty``, …).
+        controllers: Controller name → gain overrides, in run order (empty:
+            the command line's or the defaults).
+        tolerance: Settling band of the metrics [rad], or None for the default.
+        source: Where it came from (for messages).
+        text: The file's text.
+
+    """
+
+    robots: tuple[RobotSpec, ...] = ()
+    scenarios: tuple[str, ...] | None = None
+    settings: Mapping[str, Any] = field(default_factory=dict)
+    controllers: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    tolerance: float | None = None
+    source: str = "<study>"
+    text: str = ""
+
+    def scenario(self, robot: Robot, name: str | None) -> Scenario:
+        """The scenario ``name`` (or the default) for ``robot``, with the settings applied.
+
+        Raises:
+            ConfigError: A setting does not fit the robot (e.g. ``q0``'s length).
+
+        """
+        from .runner import default_scenario
+
+        base = default_scenario(robot)
+        if self.settings:
+            try:
+                base = replace(base, **self.settings)
+            except (ConfigError, DimensionError) as exc:
+                raise _error(self.source, exc) from None
+        return scenario_variant(robot, base, name) if name else base
+
+    def build_controllers(
+        self, robot: Robot, scenario: Scenario, names: list[str]
+    ) -> dict[str, Controller]:
+        """Controllers ``names`` with this study's gains for ``robot``.
+
+        Raises:
+            ConfigError: ``controllers.<name>: <what is wrong>``.
+
+        """
+        from .runner import CONTROLLERS, with_gravity
+
+        robot = with_gravity(robot, scenario)
+        built: dict[str, Controller] = {}
+        for name in names:
+            gains = dict(self.controllers.get(name, {}))
+            try:
+                built[name] = CONTROLLERS[name](robot, scenario, **gains)
+            except (ConfigError, DimensionError) as exc:
+                raise ConfigError(
+                    f"controllers.{name}",
+                    gains,
+                    "",
+                    message=f"{self.source}: controllers.{name}: {exc}",
+                ) from None
+        return built
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and check a study file.
+
+    Raises:
+        ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
+
+    """
+    import tomllib
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError("--config", str(path), "", message=f"{path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(
+            "--config", str(path), "", message=f"{path}: invalid TOML: {exc}"
+        ) from None
+    return parse_study(data, source=str(path), base_dir=path.parent, text=text)
+
+
+def parse_study(
+    data: Mapping[str, Any], source: str = "<study>", base_dir: Path | None = None, text: str = ""
+) -> Study:
+    """Check the content of a study file (a TOML document as a dict); see the module doc."""
+    try:
+        return _parse(data, source, base_dir or Path("."), text)
+    except (ConfigError, DimensionError) as exc:
+        if str(exc).startswith(f"{source}: "):
+            raise
+        raise _error(source, exc) from None
+
+
+def _error(source: str, exc: Exception) -> ConfigError:
+    name = getattr(exc, "name", "config")
+    return ConfigError(name, getattr(exc, "value", None), "", message=f"{source}: {exc}")
+
+
+def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> Study:
+    _keys("", data, _TOP)
+    robots = _robots(data.get("robot"), base_dir)
+    scenarios: tuple[str, ...] | None = None
+    if "scenario" in data:
+        spec = data["scenario"]
+        if not isinstance(spec, (str, list)):
+            raise ConfigError("scenario", spec, "must be a name or a list of names")
+        try:
+            scenarios = tuple(parse_scenarios(spec))
+        except ConfigError as exc:
+            raise ConfigError(
+                "scenario", spec, "", message=str(exc).replace("--scenario", "scenario")
+            ) from None
+    settings: dict[str, Any] = {}
+    for key in ("duration", "dt", "tail_fraction"):
+        if key in data:
+            settings[key] = _checks.positive(key, data[key])
+    if "gravity" in data:
+        settings["gravity"] = _checks.nonnegative("gravity", data["gravity"])
+    if "torque_limit" in data:
+        settings["torque_limit"] = _torque_limit(data["torque_limit"])
+    for key in ("q0", "dq0"):
+        if key in data:
+            settings[key] = _checks.vector(key, data[key])
+    if "reference" in data:
+        settings["reference"] = _reference(_table("reference", data["reference"]))
+    if "uncertainty" in data:
+        if scenarios is not None:
+            raise ConfigError(
+                "uncertainty", None, "", message="uncertainty cannot be combined with scenario"
+            )
+        settings["uncertainty"] = _uncertainty(_table("uncertainty", data["uncertainty"]))
+        settings["name"] = "custom"
+    tolerance = None
+    if "tolerance" in data:
+        tolerance = _checks.positive("tolerance", data["tolerance"])
+    controllers = _controllers(data.get("controllers", {}))
+    return Study(robots, scenarios, settings, controllers, tolerance, source, text)
+
+
+def _keys(prefix: str, table: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        key = f"{prefix}{unknown[0]}"
+        raise ConfigError(
+            key, table[unknown[0]], "", message=f"unknown key {key!r}; keys: {', '.join(allowed)}"
+        )
+
+
+def _table(key: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(key, value, "must be a table")
+    return value
+
+
+def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
+    if value is None:
+        return ()
+    items = value if isinstance(value, list) else [value]
+    specs = []
+    for i, item in enumerate(items):
+        key = "robot" if not isinstance(value, list) else f"robot[{i}]"
+        lock: dict[str, Any] = {}
+        if isinstance(item, Mapping):
+            _keys(f"{key}.", item, _ROBOT)
+            if "source" not in item:
+                raise ConfigError(f"{key}.source", None, "", message=f"{key}.source is missing")
+            lock = dict(_table(f"{key}.lock", item.get("lock", {})))
+            item = item["source"]
+        if not isinstance(item, str) or not item:
+            raise ConfigError(key, item, "must be a URDF path or a robot name")
+        if item.endswith(".urdf") and not Path(item).is_absolute():
+            item = str(base_dir / item)
+        specs.append(
+            RobotSpec(
+                item,
+                tuple((str(j), _checks.finite(f"{key}.lock.{j}", v)) for j, v in lock.items()),
+            )
+        )
+    return tuple(specs)
+
+
+def _torque_limit(value: Any) -> Any:
+    if value == "none":
+        return None
+    if value == "urdf":
+        return "urdf"
+    if isinstance(value, str):
+        raise ConfigError("torque_limit", value, "must be 'urdf', 'none', a number or a list")
+    if isinstance(value, list):
+        return _checks.positive_vector("torque_limit", value)
+    return _checks.positive("torque_limit", value)
+
+
+def _reference(table: Mapping[str, Any]) -> Sinusoid:
+    _keys("reference.", table, _REFERENCE)
+    if "amplitude" not in table:
+        raise ConfigError("reference.amplitude", None, "", message="reference.amplitude is missing")
+    amplitude = _checks.vector("reference.amplitude", np.atleast_1d(table["amplitude"]))
+    n = amplitude.shape[0]
+    rest = {k: _checks.vector(f"reference.{k}", table.get(k, d), n) for k, d in _SIN_DEFAULTS}
+    return Sinusoid(amplitude=amplitude, **rest)
+
+
+_SIN_DEFAULTS = (("omega", 1.0), ("phase", 0.0), ("offset", 0.0))
+
+
+def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
+    _keys("uncertainty.", table, _UNCERTAINTY)
+    payloads = []
+    items = table.get("payload", [])
+    if not isinstance(items, list):
+        items = [items]
+    for i, item in enumerate(items):
+        key = f"uncertainty.payload[{i}]"
+        item = _table(key, item)
+        _keys(f"{key}.", item, _PAYLOAD)
+        for required in ("joint", "times", "masses"):
+            if required not in item:
+                raise ConfigError(
+                    f"{key}.{required}", None, "", message=f"{key}.{required} is missing"
+                )
+        joint = item["joint"]
+        if isinstance(joint, bool) or not isinstance(joint, (int, str)):
+            raise ConfigError(f"{key}.joint", joint, "must be a joint index or name")
+        times = _checks.vector(f"{key}.times", np.atleast_1d(item["times"]))
+        masses = _checks.vector(f"{key}.masses", np.atleast_1d(item["masses"]), times.shape[0])
+        if times.shape[0] > 1 and not np.all(np.diff(times) > 0):
+            raise ConfigError(f"{key}.times", item["times"], "must be strictly increasing")
+        point = _checks.vector(f"{key}.point", item.get("point", (0.0, 0.0, 0.0)), 3)
+        payloads.append(Payload(joint, times, masses, point))
+    friction = None
+    if "friction" in table:
+        f = _table("uncertainty.friction", table["friction"])
+        _keys("uncertainty.friction.", f, _FRICTION)
+        friction = Friction(
+            **{
+                k: _checks.nonnegative_vector(f"uncertainty.friction.{k}", np.atleast_1d(v))
+                for k, v in f.items()
+            }
+        )
+    disturbance = None
+    if "disturbance" in table:
+        d = _table("uncertainty.disturbance", table["disturbance"])
+        _keys("uncertainty.disturbance.", d, _DISTURBANCE)
+        values = {
+            k: _checks.vector(f"uncertainty.disturbance.{k}", np.atleast_1d(v))
+            for k, v in d.items()
+        }
+        if "amplitude" in values:
+            _checks.nonnegative_vector("uncertainty.disturbance.amplitude", values["amplitude"])
+        disturbance = Disturbance(**values)
+    return Uncertainty(tuple(payloads), friction, disturbance)
+
+
+def _controllers(value: Any) -> dict[str, dict[str, Any]]:
+    from .runner import CONTROLLERS
+
+    table = _table("controllers", value)
+    out: dict[str, dict[str, Any]] = {}
+    for name, gains in table.items():
+        if name not in CONTROLLERS:
+            raise ConfigError(
+                f"controllers.{name}",
+                name,
+                "",
+                message=f"unknown controller 'controllers.{name}'; controllers: "
+                + ", ".join(CONTROLLERS),
+            )
+        out[name] = dict(_table(f"controllers.{name}", gains))
+    return out
