@@ -287,7 +287,8 @@ def bar_chart(rows: Sequence[Row], path: str | Path) -> Path:
         squeeze=False,
     )
     by_key = {(r["robot"], r["scenario"], r["controller"]): r for r in rows}
-    colours = {c: f"C{i % 10}" for i, c in enumerate(controllers)}
+    palette = [f"C{i}" for i in range(10) if i != 3]  # no red: red marks divergence
+    colours = {c: palette[i % len(palette)] for i, c in enumerate(controllers)}
     for i, robot in enumerate(robots):
         for k, scenario in enumerate(scenarios):
             ax = axes[i, k]

@@ -231,9 +231,8 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> S
         try:
             scenarios = tuple(parse_scenarios(spec))
         except ConfigError as exc:
-            raise ConfigError(
-                "scenario", spec, "", message=str(exc).replace("--scenario", "scenario")
-            ) from None
+            reason = str(exc).removeprefix("--scenario ")
+            raise ConfigError("scenario", spec, "", message=f"scenario: {reason}") from None
     settings: dict[str, Any] = {}
     for key in ("duration", "dt", "tail_fraction"):
         if key in data:
@@ -387,7 +386,7 @@ def _controllers(value: Any) -> dict[str, dict[str, Any]]:
                 f"controllers.{name}",
                 name,
                 "",
-                message=f"unknown controller 'controllers.{name}'; controllers: "
+                message=f"controllers.{name}: unknown controller {name!r}; controllers: "
                 + ", ".join(CONTROLLERS),
             )
         out[name] = dict(_table(f"controllers.{name}", gains))

@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from genfuzz.cli import main
+from genfuzz.runner import CONTROLLERS
 from tests.conftest import ROOT, TWOLINK
 
 
@@ -89,7 +90,9 @@ def run_cli(argv: list[str]) -> int:
         (
             ["run", str(TWOLINK), "--controller", "pid"],
             2,
-            "genfuzz: error: unknown controller 'pid'; controllers: afismc, ctc",
+            "genfuzz: error: unknown controller 'pid'; controllers: "
+            + ", ".join(CONTROLLERS)
+            + " (or all)",
         ),
     ],
 )
@@ -110,3 +113,52 @@ def test_console_script_runs() -> None:
     )
     assert proc.returncode == 1
     assert proc.stderr == "genfuzz: error: missing.urdf: file not found\n"
+
+
+def test_run_scenarios_and_config(tmp_path, capsys) -> None:
+    study = tmp_path / "study.toml"
+    study.write_text(f'robot = "{TWOLINK}"\nduration = 0.3\n[controllers.pdg]\nkp = 100\n')
+    out = tmp_path / "run"
+    argv = ["run", "--config", str(study), "--scenario", "nominal,friction", "--no-figures"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert (out / "study.toml").read_text() == study.read_text()
+    for name in ("nominal", "friction"):
+        summary = json.loads((out / name / "summary.json").read_text())
+        assert summary["scenario"] == name and list(summary["controllers"]) == ["pdg"]
+        assert summary["duration_s"] == 0.3
+
+
+def test_compare_end_to_end(tmp_path, capsys) -> None:
+    out = tmp_path / "cmp"
+    argv = ["compare", str(TWOLINK), "--scenario", "payload", "--controller", "ctc,pdg"]
+    assert main([*argv, "--duration", "0.3", "--jobs", "1", "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "| twolink | payload | pdg |" in printed
+    rows = json.loads((out / "compare.json").read_text())
+    assert [(r["robot"], r["scenario"], r["controller"]) for r in rows] == [
+        ("twolink", "payload", "ctc"),
+        ("twolink", "payload", "pdg"),
+    ]
+    assert (out / "compare.png").stat().st_size > 10_000
+    assert "genfuzz compare" in (out / "compare.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (
+            ["run", str(TWOLINK), "--scenario", "wind"],
+            "genfuzz: error: unknown scenario 'wind'; scenarios: nominal, payload, friction, "
+            "disturbance (or all)",
+        ),
+        (["run"], "genfuzz: error: run needs one robot: give ROBOT or robot in --config"),
+        (["compare"], "genfuzz: error: compare needs a robot: ROBOT... or --config"),
+        (
+            ["compare", str(TWOLINK), "--jobs", "0"],
+            "genfuzz: error: --jobs must be >= 1, got 0",
+        ),
+    ],
+)
+def test_compare_and_scenario_usage_errors(argv, message, capsys) -> None:
+    assert run_cli(argv) == 2
+    assert capsys.readouterr().err.strip() == message

@@ -1,0 +1,86 @@
+"""Comparisons and their executors (genfuzz/compare.py, genfuzz/executor.py)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from genfuzz import ConfigError
+from genfuzz.compare import compare, make_jobs, markdown_table, summarize, write_outputs
+from genfuzz.config import RobotSpec, Study
+from genfuzz.executor import LocalProcessExecutor, SerialExecutor
+from tests.conftest import TWOLINK
+
+STUDY = Study(settings={"duration": 0.4}, controllers={"smc": {"k": 10.0}})
+
+
+def jobs():
+    return make_jobs([RobotSpec(str(TWOLINK))], ["nominal", "friction"], ["ctc", "smc"], STUDY)
+
+
+def strip(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def test_serial_and_process_executors_give_the_same_rows() -> None:
+    seen = []
+    serial = compare(jobs(), SerialExecutor(), lambda i, job, row: seen.append(i))
+    parallel = compare(jobs(), LocalProcessExecutor(2))
+    assert seen == [0, 1, 2, 3]
+    assert strip(serial) == strip(parallel)
+    assert [(r["scenario"], r["controller"]) for r in serial] == [
+        ("nominal", "ctc"),
+        ("nominal", "smc"),
+        ("friction", "ctc"),
+        ("friction", "smc"),
+    ]
+    assert serial[0]["robot"] == "twolink" and serial[0]["vs_ctc"] == 1.0
+    assert len(serial[1]["rms_error_tail"]) == 2 and serial[1]["samples"] == 400
+
+
+def test_executor_rejects_bad_worker_count() -> None:
+    with pytest.raises(ConfigError, match="workers must be a positive integer, got 0"):
+        LocalProcessExecutor(0)
+
+
+def test_summarize_by_hand() -> None:
+    m = {
+        "rms_error_tail": [3.0, 4.0],
+        "rms_error": [1.0, 1.0],
+        "max_abs_error_tail": [0.5, 0.7],
+        "rms_tau": [2.0, 0.0],
+        "effort": [1.0, 2.0],
+        "chattering": [0.5, 0.25],
+        "settling_time": [1.0, None],
+    }
+    s = summarize(m)
+    assert s["tail_rms_error"] == pytest.approx((12.5) ** 0.5)
+    assert s["max_error_tail"] == 0.7 and s["rms_torque"] == pytest.approx(2**0.5)
+    assert s["effort_total"] == 3.0 and s["chattering_total"] == 0.75
+    assert s["settling_time_max"] is None
+
+
+def test_outputs(tmp_path) -> None:
+    rows = compare(jobs()[:2])
+    files = write_outputs(rows, tmp_path, command="genfuzz compare x", markdown=tmp_path / "d/r.md")
+    assert {f.name for f in files} == {
+        "compare.json",
+        "compare.csv",
+        "compare.png",
+        "compare.md",
+        "r.md",
+    }
+    data = json.loads((tmp_path / "compare.json").read_text())
+    assert [r["controller"] for r in data] == ["ctc", "smc"]
+    assert {"robot", "scenario", "controller", "rms_error_tail", "chattering", "effort"} <= set(
+        data[0]
+    )
+    with open(tmp_path / "compare.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert float(table[1]["rms_error_tail[1]"]) == pytest.approx(rows[1]["rms_error_tail"][1])
+    md = (tmp_path / "compare.md").read_text()
+    assert "genfuzz compare x" in md and markdown_table(rows) in md
+    assert "![tail RMS error per controller](compare.png)" in md
+    assert "](../compare.png)" in (tmp_path / "d/r.md").read_text()

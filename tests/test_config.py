@@ -1,0 +1,147 @@
+"""Study files (genfuzz/config.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import tomllib
+
+from genfuzz import ConfigError, Robot, Sinusoid
+from genfuzz.config import RobotSpec, load_study, parse_study
+from genfuzz.runner import CONTROLLERS
+from tests.conftest import TWOLINK
+
+STUDY = f"""
+robot = "{TWOLINK}"
+duration = 2.0
+dt = 0.002
+tail_fraction = 0.5
+gravity = 9.8
+torque_limit = "urdf"
+q0 = [0.1, -0.1]
+tolerance = 0.02
+
+[reference]
+amplitude = [0.5, 0.4]
+omega = 2.0
+phase = [0.0, 1.5]
+
+[uncertainty]
+payload = [{{ joint = "joint2", times = [0, 1], masses = [0, 0.5], point = [0.8, 0, 0] }}]
+friction = {{ viscous = 0.5, coulomb = [0.2, 0.1] }}
+disturbance = {{ amplitude = 1.0 }}
+
+[controllers.slotine-li]
+gamma = 1.0
+[controllers.ctc]
+kp = 40
+"""
+
+
+def test_full_study(tmp_path, twolink: Robot) -> None:
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY)
+    study = load_study(path)
+    assert study.robots == (RobotSpec(str(TWOLINK)),)
+    assert list(study.controllers) == ["slotine-li", "ctc"]
+    scenario = study.scenario(twolink, None)
+    assert scenario.name == "custom" and scenario.duration == 2.0 and scenario.dt == 0.002
+    assert scenario.tail_s == 1.0 and scenario.gravity == 9.8 and scenario.torque_limit == "urdf"
+    assert isinstance(scenario.reference, Sinusoid)
+    np.testing.assert_array_equal(scenario.reference.omega, [2.0, 2.0])
+    u = scenario.uncertainty
+    assert u.payloads[0].joint == "joint2" and u.payloads[0].mass(1.0) == 0.5
+    np.testing.assert_array_equal(u.friction.coulomb, [0.2, 0.1])
+    np.testing.assert_array_equal(u.disturbance.amplitude, [1.0])
+    built = study.build_controllers(twolink, scenario, ["ctc", "slotine-li"])
+    np.testing.assert_array_equal(built["ctc"].kp, [40.0, 40.0])
+    assert built["slotine-li"].gamma == 1.0
+    assert study.tolerance == 0.02
+
+
+def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
+    study = parse_study({"robot": ["a/b.urdf", "ur5"]}, base_dir=tmp_path)
+    assert [r.source for r in study.robots] == [str(tmp_path / "a/b.urdf"), "ur5"]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "durration = 3",
+            "unknown key 'durration'; keys: robot, scenario, duration, dt, "
+            "tail_fraction, gravity, torque_limit, q0, dq0, tolerance, reference, uncertainty, "
+            "controllers",
+        ),
+        ("duration = -1", "duration must be > 0, got -1"),
+        ('dt = "fast"', "dt must be a number, got 'fast'"),
+        (
+            'scenario = "wind"',
+            "scenario: unknown scenario 'wind'; scenarios: nominal, payload, "
+            "friction, disturbance (or all)",
+        ),
+        (
+            'torque_limit = "max"',
+            "torque_limit must be 'urdf', 'none', a number or a list, got 'max'",
+        ),
+        ("[reference]\nomega = 1", "reference.amplitude is missing"),
+        (
+            "[reference]\namplitude = [1, 2]\nphase = [0, 1, 2]",
+            "reference.phase must have shape (2,), got (3,)",
+        ),
+        (
+            "[reference]\namplitude = 1\nspeed = 1",
+            "unknown key 'reference.speed'; keys: amplitude, omega, phase, offset",
+        ),
+        ('scenario = "payload"\n[uncertainty]', "uncertainty cannot be combined with scenario"),
+        (
+            "[uncertainty]\nwind = 1",
+            "unknown key 'uncertainty.wind'; keys: payload, friction, disturbance",
+        ),
+        (
+            "[[uncertainty.payload]]\njoint = 0\ntimes = [0, 2, 1]\nmasses = [0, 1, 1]",
+            "uncertainty.payload[0].times must be strictly increasing, got [0, 2, 1]",
+        ),
+        (
+            "[[uncertainty.payload]]\njoint = 0\ntimes = [0, 1]",
+            "uncertainty.payload[0].masses is missing",
+        ),
+        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock"),
+        ('robot = {source = "ur5", lock = {a = "x"}}', "robot.lock.a must be a number, got 'x'"),
+        (
+            "[controllers.pid]",
+            "controllers.pid: unknown controller 'pid'; controllers: " + ", ".join(CONTROLLERS),
+        ),
+    ],
+)
+def test_bad_study_one_line_naming_the_key(text, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_study(tomllib.loads(text), source="study.toml")
+    assert str(info.value) == f"study.toml: {message}"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[controllers.pdg]\nkq = 1", "controllers.pdg: unknown gain 'kq'; gains: kp, kd"),
+        ("[controllers.ctc]\nkp = -1", "controllers.ctc: kp must be > 0, got -1"),
+        ("[controllers.smc]\nk = [1, 2, 3]", "controllers.smc: k must have shape (2,), got (3,)"),
+        ("q0 = [1, 2, 3]", "q0 must have shape (2,), got (3,)"),
+    ],
+)
+def test_bad_study_for_the_robot(text, message, twolink: Robot) -> None:
+    study = parse_study(tomllib.loads(text), source="study.toml")
+    with pytest.raises(ConfigError) as info:
+        scenario = study.scenario(twolink, None)
+        study.build_controllers(twolink, scenario, list(study.controllers))
+    assert str(info.value) == f"study.toml: {message}"
+
+
+def test_unreadable_and_invalid_files(tmp_path) -> None:
+    with pytest.raises(ConfigError) as info:
+        load_study(tmp_path / "none.toml")
+    assert str(info.value) == f"{tmp_path / 'none.toml'}: No such file or directory"
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration = \n")
+    with pytest.raises(ConfigError, match=r"bad.toml: invalid TOML: Invalid value \(at line 1"):
+        load_study(bad)
