@@ -11,10 +11,13 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn, TextIO
+from typing import TYPE_CHECKING, NoReturn, TextIO
 
 from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .robot import Robot
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -34,6 +37,70 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= 1")
+    return value
+
+
+def _float_list(text: str) -> list[float]:
+    values = []
+    for part in text.split(","):
+        try:
+            values.append(float(part))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{part!r} is not a number") from None
+    return values
+
+
+def parse_lock(text: str) -> dict[str, float]:
+    """``JOINT[=VALUE],...`` → {joint: value}; a joint without value is locked at 0.
+
+    Raises:
+        ConfigError: Malformed entry or non-numeric value.
+
+    """
+    lock: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, value = part.strip().partition("=")
+        name = name.strip()
+        if not name or (sep and not value.strip()):
+            raise ConfigError(
+                "--lock",
+                text,
+                "is malformed",
+                message=f"--lock: malformed entry {part!r}, expected JOINT or JOINT=VALUE",
+            )
+        try:
+            number = float(value) if sep else 0.0
+        except ValueError:
+            raise ConfigError(
+                "--lock",
+                text,
+                "is malformed",
+                message=f"--lock: value of {name!r} is not a number: {value!r}",
+            ) from None
+        if number != number or abs(number) == float("inf"):
+            raise ConfigError(
+                "--lock", text, "is malformed", message=f"--lock: value of {name!r} is not finite"
+            )
+        lock[name] = number
+    return lock
+
+
+def _add_lock(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--lock",
+        default=None,
+        metavar="JOINT[=VALUE],...",
+        help="hold joints fixed (value in rad or m, default 0); adds to a named robot's locks",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``genfuzz``."""
     parser = _Parser(
@@ -46,19 +113,44 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     run = sub.add_parser("run", help="simulate controllers on an arm and write the results")
-    run.add_argument("robot", metavar="ROBOT", help="URDF file")
+    run.add_argument(
+        "robot", metavar="ROBOT", help="robot name (see 'genfuzz robots') or URDF file"
+    )
     run.add_argument(
         "--controller",
         default=None,
-        help="comma-separated controllers (default: afismc,ctc)",
+        help="comma-separated controllers (default: afismc,ctc for the paper's arm, "
+        "afismc,afismc-prior,ctc otherwise)",
     )
     run.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     run.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     run.add_argument("--out", type=Path, default=None, help="output folder")
+    _add_lock(run)
+    run.add_argument(
+        "--reference", type=Path, default=None, help="CSV of t and q_d per joint to track"
+    )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
+
+    robots = sub.add_parser("robots", help="list the robots known by name")
+    robots.set_defaults(func=cmd_robots)
+
+    info = sub.add_parser("info", help="joints, fuzzy systems and default scenario of a robot")
+    info.add_argument("robot", metavar="ROBOT", help="robot name or URDF file")
+    _add_lock(info)
+    info.set_defaults(func=cmd_info)
+
+    make_arm = sub.add_parser("make-arm", help="write a planar N-link arm URDF")
+    make_arm.add_argument("n", metavar="N", type=_positive_int, help="number of links")
+    make_arm.add_argument("--out", type=Path, required=True, help="URDF file to write")
+    make_arm.add_argument(
+        "--lengths", type=_float_list, default=[0.5], help="link lengths [m], comma-separated"
+    )
+    make_arm.add_argument(
+        "--masses", type=_float_list, default=[1.0], help="tip masses [kg], comma-separated"
+    )
+    make_arm.set_defaults(func=cmd_make_arm)
     return parser
 
 
@@ -113,21 +205,50 @@ class ProgressBar:
         return update
 
 
+def _load(args: argparse.Namespace) -> Robot:
+    from .robots import load_robot
+
+    lock = parse_lock(args.lock) if args.lock else None
+    return load_robot(args.robot, lock=lock)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
-    from .robot import Robot
-    from .runner import DEFAULT_CONTROLLERS, default_scenario, parse_controllers, run
+    from .reference import CsvReference
+    from .runner import default_controllers, parse_controllers, run
+    from .scenarios import arm_scenario, default_scenario
 
-    names = parse_controllers(args.controller or ",".join(DEFAULT_CONTROLLERS))
-    robot = Robot.from_urdf(args.robot)
-    scenario = default_scenario(robot)
-    changes = {}
+    robot = _load(args)
+    names = parse_controllers(args.controller or ",".join(default_controllers(robot)))
+    if args.reference is not None:
+        reference = CsvReference(args.reference)
+        if reference.n != robot.n:
+            raise ConfigError(
+                "--reference",
+                str(args.reference),
+                "",
+                message=f"{args.reference}: has {reference.n} joint columns, "
+                f"{robot.name} has {robot.n} joints ({', '.join(robot.joint_names)})",
+            )
+        scenario = arm_scenario(
+            robot, args.duration or max(reference.t_end, 1.0), reference=reference
+        )
+    else:
+        scenario = default_scenario(robot)
+    changes: dict[str, float] = {}
     if args.duration is not None:
         changes["duration"] = args.duration
     if args.dt is not None:
         changes["dt"] = args.dt
     if changes:
         scenario = scenario.with_(**changes)
+    for joint in robot.joints:
+        if joint.effort == float("inf") and scenario.torque_limit == "urdf":
+            print(
+                f"note: joint {joint.name!r} has no effort limit in the URDF (0 or missing): "
+                "its torque is not saturated",
+                file=sys.stderr,
+            )
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
     report = run(robot, scenario, names, out, figures=not args.no_figures, progress=progress)
@@ -136,6 +257,36 @@ def cmd_run(args: argparse.Namespace) -> int:
     for message in report.errors:
         print(f"genfuzz: error: {message}", file=sys.stderr)
     return EXIT_FAILURE if report.errors else EXIT_OK
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    """``genfuzz robots``."""
+    from .robots import CATALOGUE
+
+    width = max(len(name) for name in CATALOGUE)
+    for name in sorted(CATALOGUE):
+        print(f"{name:<{width}}  {CATALOGUE[name].description}")
+    return EXIT_OK
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """``genfuzz info``."""
+    from .info import describe
+
+    print(describe(_load(args)))
+    return EXIT_OK
+
+
+def cmd_make_arm(args: argparse.Namespace) -> int:
+    """``genfuzz make-arm``."""
+    from .robots import planar
+
+    n = args.n
+    lengths = args.lengths * n if len(args.lengths) == 1 else args.lengths
+    masses = args.masses * n if len(args.masses) == 1 else args.masses
+    path = planar(n, lengths, masses, path=args.out)
+    print(f"wrote {path} ({n} links)")
+    return EXIT_OK
 
 
 def format_table(summary: dict) -> str:

@@ -87,6 +87,21 @@ class UnknownRobotError(RobotError):
         )
 
 
+class ReferenceFileError(GenfuzzError):
+    """A reference trajectory (e.g. a CSV file) cannot be used.
+
+    Attributes:
+        path: The file concerned.
+        reason: What is wrong with it.
+
+    """
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
 class SimulationError(GenfuzzError):
     """A simulation could not be completed.
 

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from . import _checks
+from .exceptions import ReferenceFileError
 
 
 class ReferenceSample(NamedTuple):
@@ -62,11 +64,17 @@ class Sinusoid(Reference):
     The paper's Section 5 reference, q_d1 = sin t and q_d2 = 0.8 cos t, is
     ``Sinusoid(amplitude=(1.0, 0.8), omega=1.0, phase=(0.0, pi/2))``.
 
+    With ``ramp > 0`` the amplitude grows from 0 over the first ``ramp``
+    seconds by the quintic smoothstep r(t) = 10u³ − 15u⁴ + 6u⁵, u = t/ramp,
+    so the trajectory starts at rest at the offset and stays C² (a real arm
+    starts at its home configuration).
+
     Attributes:
         amplitude: A_i [rad], shape (n,).
         omega: Angular frequency ω_i [rad/s], scalar or shape (n,).
         phase: Phase φ_i [rad], scalar or shape (n,).
         offset: Centre o_i [rad], scalar or shape (n,).
+        ramp: Duration of the smooth start [s], >= 0 (0: none).
 
     """
 
@@ -74,6 +82,7 @@ class Sinusoid(Reference):
     omega: np.ndarray | float = 1.0
     phase: np.ndarray | float = 0.0
     offset: np.ndarray | float = 0.0
+    ramp: float = 0.0
     _n: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -83,6 +92,7 @@ class Sinusoid(Reference):
         object.__setattr__(self, "omega", _checks.vector("omega", self.omega, n))
         object.__setattr__(self, "phase", _checks.vector("phase", self.phase, n))
         object.__setattr__(self, "offset", _checks.vector("offset", self.offset, n))
+        object.__setattr__(self, "ramp", _checks.nonnegative("ramp", self.ramp))
         object.__setattr__(self, "_n", n)
 
     @property
@@ -94,8 +104,105 @@ class Sinusoid(Reference):
         arg = w * t + self.phase
         sin, cos = np.sin(arg), np.cos(arg)
         a = np.asarray(self.amplitude)
+        if self.ramp > 0.0 and t < self.ramp:
+            u = max(t, 0.0) / self.ramp
+            r = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+            dr = 30.0 * u**2 * (1.0 - u) ** 2 / self.ramp
+            ddr = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / self.ramp**2
+            return ReferenceSample(
+                q=self.offset + r * a * sin,
+                dq=a * (dr * sin + r * w * cos),
+                ddq=a * (ddr * sin + 2.0 * dr * w * cos - r * w * w * sin),
+            )
         return ReferenceSample(
             q=self.offset + a * sin,
             dq=a * w * cos,
             ddq=-a * w * w * sin,
         )
+
+
+class CsvReference(Reference):
+    """A reference from a CSV file of ``t`` and q_d per joint.
+
+    The first row is a header: ``t`` then one column per joint (any names;
+    joint names make the file self-describing). Times must be finite and
+    strictly increasing. q̇_d and q̈_d come from a cubic spline through the
+    samples with zero end velocities (``bc_type="clamped"``); before the first
+    and after the last time the end positions are held at rest.
+
+    Args:
+        path: The CSV file.
+
+    Raises:
+        ReferenceFileError: The file cannot be read or its content is invalid
+            (the message names the file and the row or column).
+
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        from scipy.interpolate import CubicSpline
+
+        self.path = Path(path)
+        self.columns, t, q = _read_reference_csv(self.path)
+        self.t_start, self.t_end = float(t[0]), float(t[-1])
+        self._spline = CubicSpline(t, q, axis=0, bc_type="clamped")
+        self._d1 = self._spline.derivative(1)
+        self._d2 = self._spline.derivative(2)
+        self._first, self._last = q[0].copy(), q[-1].copy()
+        self._n = q.shape[1]
+
+    @property
+    def n(self) -> int:
+        return self._n
+
+    def __call__(self, t: float) -> ReferenceSample:
+        if t <= self.t_start or t >= self.t_end:
+            end = self._first if t <= self.t_start else self._last
+            return ReferenceSample(end.copy(), np.zeros(self._n), np.zeros(self._n))
+        return ReferenceSample(
+            np.asarray(self._spline(t)), np.asarray(self._d1(t)), np.asarray(self._d2(t))
+        )
+
+
+def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
+    import csv
+
+    if not path.is_file():
+        raise ReferenceFileError(path, "file not found")
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            rows = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ReferenceFileError(path, f"cannot read: {exc}") from None
+    if not rows:
+        raise ReferenceFileError(path, "file is empty")
+    header = [c.strip() for c in rows[0]]
+    if len(header) < 2 or header[0] != "t":
+        raise ReferenceFileError(
+            path, f"header must be 't' then one column per joint, got {','.join(header)!r}"
+        )
+    data = []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ReferenceFileError(
+                path, f"row {line} has {len(row)} columns, the header has {len(header)}"
+            )
+        try:
+            values = [float(c) for c in row]
+        except ValueError:
+            raise ReferenceFileError(
+                path, f"row {line} holds a value that is not a number"
+            ) from None
+        if not all(np.isfinite(values)):
+            bad = header[int(np.flatnonzero(~np.isfinite(values))[0])]
+            raise ReferenceFileError(path, f"row {line}, column {bad!r} is not finite")
+        data.append(values)
+    if len(data) < 2:
+        raise ReferenceFileError(path, "needs at least two rows of samples")
+    arr = np.array(data)
+    t = arr[:, 0]
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        line = int(np.flatnonzero(steps <= 0)[0]) + 3
+        raise ReferenceFileError(path, f"time is not strictly increasing at row {line}")
+    return header[1:], t, arr[:, 1:]

@@ -87,6 +87,8 @@ class Robot:
         joints: Per-joint metadata, in velocity order.
         locked: Joints removed from the model and the values they are held at.
         package_dirs: Folders where ``package://`` mesh URIs resolve.
+        home: Home configuration [rad], shape (n,): the catalogue's named one,
+            else :meth:`neutral`.
 
     """
 
@@ -118,6 +120,7 @@ class Robot:
             if j.kind == "continuous"
         ]
         _check_masses(self, source)
+        self.home = self.neutral()
 
     # ------------------------------------------------------------------ build
     @classmethod

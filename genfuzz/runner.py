@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .controllers import Controller
+from .controllers import AdaptiveFuzzyISMC, Controller
 from .exceptions import ConfigError, DivergenceError
 from .metrics import compute_metrics
-from .paper import paper_computed_torque, paper_controller, paper_scenario
+from .paper import paper_computed_torque, paper_controller
 from .report import (
     adaptation_figure,
     error_comparison_figure,
@@ -29,6 +29,7 @@ from .report import (
 from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
+from .scenarios import is_paper_arm
 from .sim import Progress, simulate
 
 #: Builds a controller for a robot and scenario.
@@ -36,11 +37,13 @@ ControllerFactory = Callable[[Robot, Scenario], Controller]
 
 
 def _afismc(robot: Robot, scenario: Scenario) -> Controller:
-    if robot.n == 2:
+    if scenario.name == "paper":
         return paper_controller()
-    from .controllers import AdaptiveFuzzyISMC
+    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration)
 
-    return AdaptiveFuzzyISMC(robot.n)
+
+def _afismc_prior(robot: Robot, scenario: Scenario) -> Controller:
+    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration, prior=True)
 
 
 def _ctc(robot: Robot, scenario: Scenario) -> Controller:
@@ -50,11 +53,18 @@ def _ctc(robot: Robot, scenario: Scenario) -> Controller:
 #: Controllers by name, as ``--controller`` takes them.
 CONTROLLERS: dict[str, ControllerFactory] = {
     "afismc": _afismc,
+    "afismc-prior": _afismc_prior,
     "ctc": _ctc,
 }
 
-#: Controllers run when none are named.
-DEFAULT_CONTROLLERS = ("afismc", "ctc")
+#: Controllers run when none are named: for the paper's arm, and for any other.
+PAPER_CONTROLLERS = ("afismc", "ctc")
+DEFAULT_CONTROLLERS = ("afismc", "afismc-prior", "ctc")
+
+
+def default_controllers(robot: Robot) -> tuple[str, ...]:
+    """The controllers ``genfuzz run`` uses when ``--controller`` is not given."""
+    return PAPER_CONTROLLERS if is_paper_arm(robot) else DEFAULT_CONTROLLERS
 
 
 def parse_controllers(spec: str | Sequence[str]) -> list[str]:
@@ -74,13 +84,6 @@ def parse_controllers(spec: str | Sequence[str]) -> list[str]:
     if len(set(names)) != len(names):
         raise ConfigError("--controller", spec, "names a controller twice")
     return names
-
-
-def default_scenario(robot: Robot) -> Scenario:
-    """The scenario ``genfuzz run`` uses for ``robot``: Section 5 for a 2-joint arm."""
-    if robot.n == 2:
-        return paper_scenario()
-    raise ConfigError("robot", robot.name, f"has {robot.n} joints; the paper scenario needs 2")
 
 
 @dataclass

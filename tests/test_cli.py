@@ -89,7 +89,28 @@ def run_cli(argv: list[str]) -> int:
         (
             ["run", str(TWOLINK), "--controller", "pid"],
             2,
-            "genfuzz: error: unknown controller 'pid'; controllers: afismc, ctc",
+            "genfuzz: error: unknown controller 'pid'; controllers: afismc, afismc-prior, ctc",
+        ),
+        (
+            ["run", str(TWOLINK), "--lock", "joint1=abc"],
+            2,
+            "genfuzz: error: --lock: value of 'joint1' is not a number: 'abc'",
+        ),
+        (
+            ["run", str(TWOLINK), "--lock", "=1"],
+            2,
+            "genfuzz: error: --lock: malformed entry '=1', expected JOINT or JOINT=VALUE",
+        ),
+        (
+            ["run", str(TWOLINK), "--lock", "elbow"],
+            1,
+            f"genfuzz: error: {TWOLINK}: cannot lock unknown joint 'elbow'; joints: joint1, joint2",
+        ),
+        (
+            ["run", "ur55"],
+            1,
+            "genfuzz: error: ur55: no such file or robot name; did you mean ur5, ur3, ur10? "
+            "available robots: double_pendulum, kinova, panda, twolink, ur10, ur3, ur5, xarm7, z1",
         ),
     ],
 )
@@ -110,3 +131,89 @@ def test_console_script_runs() -> None:
     )
     assert proc.returncode == 1
     assert proc.stderr == "genfuzz: error: missing.urdf: file not found\n"
+
+
+def test_robots_lists_names(capsys) -> None:
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "ur5" in out and "panda" in out and "twolink" in out
+
+
+def test_info(capsys) -> None:
+    assert main(["info", "panda"]) == 0
+    out = capsys.readouterr().out
+    assert "n = 7 joints" in out
+    assert "14 inputs, 4,782,969 rules, 16,384 fire per step" in out
+    assert "payload on panda_joint7" in out
+
+
+def test_make_arm_then_run_it(tmp_path, capsys) -> None:
+    urdf = tmp_path / "arm3.urdf"
+    assert main(["make-arm", "3", "--out", str(urdf), "--lengths", "0.5,0.4,0.3"]) == 0
+    out = tmp_path / "run"
+    assert (
+        main(["run", str(urdf), "--duration", "2", "--no-figures", "--quiet", "--out", str(out)])
+        == 0
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["robot"]["n"] == 3
+    assert list(summary["controllers"]) == ["afismc", "afismc-prior", "ctc"]
+    for c in summary["controllers"].values():
+        assert c["diverged"] is False and "saturated_steps" in c
+
+
+def test_continuous_joint_urdf_runs_end_to_end(tmp_path, write_urdf) -> None:
+    from tests.conftest import chain_urdf
+
+    urdf = write_urdf(chain_urdf(["continuous", "revolute", "prismatic"]))
+    out = tmp_path / "run"
+    assert (
+        main(["run", str(urdf), "--duration", "2", "--no-figures", "--quiet", "--out", str(out)])
+        == 0
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["robot"]["joint_names"] == ["j0", "j1", "j2"]
+    assert all(not c["diverged"] for c in summary["controllers"].values())
+
+
+def test_run_with_csv_reference(tmp_path) -> None:
+    import numpy as np
+
+    t = np.linspace(0, 3, 61)
+    rows = "\n".join(f"{a},{0.3 * np.sin(a)},{0.2 * np.cos(a)}" for a in t)
+    ref = tmp_path / "ref.csv"
+    ref.write_text("t,joint1,joint2\n" + rows + "\n")
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "run",
+                str(TWOLINK),
+                "--reference",
+                str(ref),
+                "--controller",
+                "ctc",
+                "--no-figures",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["duration_s"] == 3.0
+    # Tracks the file's q_d (the arm scenario's payload leaves computed torque an error).
+    assert max(summary["controllers"]["ctc"]["rms_error_tail"]) < 0.1
+    assert summary["controllers"]["ctc"]["diverged"] is False
+
+
+def test_csv_reference_with_wrong_joint_count(tmp_path, capsys) -> None:
+    ref = tmp_path / "ref.csv"
+    ref.write_text("t,a\n0,0\n1,1\n")
+    assert (
+        run_cli(["run", str(TWOLINK), "--reference", str(ref), "--out", str(tmp_path / "o")]) == 2
+    )
+    assert capsys.readouterr().err == (
+        f"genfuzz: error: {ref}: has 1 joint columns, twolink has 2 joints (joint1, joint2)\n"
+    )

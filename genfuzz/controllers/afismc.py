@@ -11,6 +11,8 @@ import numpy as np
 from .. import _checks
 from ..exceptions import ConfigError
 from ..fuzzy import FuzzySystem, RuleBase, TriangularPartition
+from ..reference import Reference
+from ..robot import Robot
 from .controller import Controller, TrackingError
 
 #: Adaptive laws for M̂ (docs/deviations.md, D1).
@@ -235,6 +237,58 @@ class AdaptiveFuzzyISMC(Controller):
         self._eta = np.asarray(g.eta)
         self._x = np.empty(2 * self.n)
         self.reset()
+
+    @classmethod
+    def for_robot(
+        cls,
+        robot: Robot,
+        reference: Reference | None = None,
+        duration: float = 2.0 * np.pi,
+        *,
+        prior: bool = False,
+        sets: int = 3,
+        universes: Universes | None = None,
+        name: str | None = None,
+        **gain_overrides: Any,
+    ) -> AdaptiveFuzzyISMC:
+        """The controller sized for ``robot`` tracking ``reference``.
+
+        Universes cover the reference over ``duration`` with a margin,
+        clipped to the limits; bounds and learning rates scale with the
+        nominal model (:mod:`genfuzz.controllers.design` gives each rule).
+        The URDF is used only here, to size things, and, with ``prior``, to
+        initialise each consequent at its rule centre when the rule first
+        fires (F̂ from −M⁻¹(Cq̇ + G), M̂ from M); at run time the controller
+        still sees only q, q̇ and the reference.
+
+        Args:
+            robot: The nominal model.
+            reference: What the arm will track; ±0.5 rad around home if None.
+            duration: Time span of ``reference`` to cover [s].
+            prior: Initialise the consequents from the nominal model.
+            sets: Triangular sets per input.
+            universes: Use these instead of deriving them.
+            name: Name in tables; ``"afismc-prior"`` / ``"afismc"``.
+            **gain_overrides: Changes to the derived :class:`AFISMCGains`.
+
+        """
+        from . import design
+
+        universes = universes or design.universes_for(robot, reference, duration, sets)
+        gains = design.gains_for(robot, universes)
+        if gain_overrides:
+            gains = gains.replace(**gain_overrides)
+        f_prior = m_prior = None
+        if prior:
+            f_prior, m_prior = design.model_priors(robot)
+        return cls(
+            robot.n,
+            gains,
+            universes,
+            f_prior=f_prior,
+            m_prior=m_prior,
+            name=name or ("afismc-prior" if prior else "afismc"),
+        )
 
     def reset(self) -> None:
         """Zero ∫e, consequents back to the prior (or 0), ρ back to ρ(0)."""

@@ -1,0 +1,121 @@
+"""How :meth:`AdaptiveFuzzyISMC.for_robot` derives its defaults from a robot.
+
+The paper tunes its gains for 1 kg links. For an arbitrary arm genfuzz
+derives, from the URDF and the reference (never from the plant's
+uncertainty), each default as documented here and in docs/design.md:
+
+- **Universes** cover where the arm will move: the reference's range over the
+  run with a margin, clipped to the position limits (a continuous joint has
+  none, and is never given ±2π); velocities the same against the velocity
+  limits.
+- **Bounds** M_f, M_m: twice the largest |F_i| = |M⁻¹(Cq̇ + G)|_i and
+  |M_ij| of the nominal model over samples of the universes, so the
+  projection never cuts a consequent the arm needs.
+- **Learning rates** scale with those bounds as the paper's do with its own:
+  γ_f = 50 · M_f / 40, γ_m = 0.5 · M_m / 80.
+- **Surface and robust term**: c = k = 8 (the error obeys ë + 8ė + 8e = ṡ
+  on the surface: poles at −1.2 and −6.8 rad/s), Φ = 0.05, η = 0.1,
+  γ_ρ = 20, ρ(0) = 0.2, and ρ capped at M_f. PAPER.md item 6 measured
+  c = k = 5, γ_ρ = 20 on a UR5; on the Panda without prior, c = k = 5 and 6.5
+  left joint 4 at 0.035 / 0.031 rad tail RMS over 20 s, c = k = 8 at 0.007
+  (docs/design.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..reference import Reference
+from ..robot import Robot
+from .afismc import AFISMCGains, Universes
+
+#: Relative margin added to each side of the reference's range.
+Q_MARGIN = 0.3
+#: Smallest margin on each side [rad].
+Q_MARGIN_MIN = 0.1
+#: Velocity universe: this factor times the largest |q̇_d| ...
+DQ_FACTOR = 1.5
+#: ... plus this [rad/s].
+DQ_MIN = 0.3
+#: Samples of the nominal model used to size the bounds.
+BOUND_SAMPLES = 512
+
+
+def universes_for(
+    robot: Robot, reference: Reference | None, duration: float, sets: int = 3
+) -> Universes:
+    """Universes covering ``reference`` over ``duration`` s on ``robot``.
+
+    Without a reference, ±0.5 rad around the robot's home and ±1 rad/s.
+    """
+    if reference is None:
+        lo_q, hi_q = robot.home - 0.5, robot.home + 0.5
+        lo_dq, hi_dq = -np.ones(robot.n), np.ones(robot.n)
+    else:
+        lo_q, hi_q = reference.bounds(duration)
+        lo_dq, hi_dq = reference.velocity_bounds(duration)
+    margin = np.maximum(Q_MARGIN * (hi_q - lo_q), Q_MARGIN_MIN)
+    q_lower = np.maximum(lo_q - margin, robot.lower)
+    q_upper = np.minimum(hi_q + margin, robot.upper)
+    dq_half = DQ_FACTOR * np.maximum(np.abs(lo_dq), np.abs(hi_dq)) + DQ_MIN
+    dq_half = np.minimum(dq_half, robot.velocity_limit)
+    return Universes(q_lower, q_upper, -dq_half, dq_half, sets)
+
+
+def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> tuple[float, float]:
+    """(max |F_i|, max |M_ij|) of the nominal model over samples of the universes."""
+    rng = np.random.default_rng(seed)
+    f_max = m_max = 0.0
+    for _ in range(BOUND_SAMPLES):
+        q = rng.uniform(universes.q_lower, universes.q_upper)
+        dq = rng.uniform(universes.dq_lower, universes.dq_upper)
+        f_max = max(f_max, float(np.max(np.abs(robot.drift(q, dq)))))
+        m_max = max(m_max, float(np.max(np.abs(robot.mass_matrix(q)))))
+    return f_max, m_max
+
+
+def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
+    """Default gains for ``robot`` (see the module docstring)."""
+    f_max, m_max = model_bounds(robot, universes)
+    bound_f = max(2.0 * f_max, 1.0)
+    bound_m = max(2.0 * m_max, 1e-3)
+    return AFISMCGains(
+        c=8.0,
+        k=8.0,
+        phi=0.05,
+        eta=0.1,
+        gamma_f=50.0 * bound_f / 40.0,
+        gamma_m=0.5 * bound_m / 80.0,
+        gamma_rho=20.0,
+        rho0=0.2,
+        rho_max=bound_f,
+        bound_f=bound_f,
+        bound_m=bound_m,
+        projection="rule",
+        m_law="gradient",
+    )
+
+
+def model_priors(
+    robot: Robot,
+) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
+    """Consequent priors from the nominal model, evaluated at rule centres.
+
+    Returns:
+        ``(f_prior, m_prior)``: F̂'s maps centres (k, 2n) of (q, q̇) to
+        F = −M⁻¹(Cq̇ + G), shape (k, n); M̂'s maps centres (k, n) of q to
+        M(q) row-major, shape (k, n·n).
+
+    """
+    model = robot.copy()
+    n = robot.n
+
+    def f_prior(centres: np.ndarray) -> np.ndarray:
+        return np.array([model.drift(c[:n], c[n:]) for c in centres])
+
+    def m_prior(centres: np.ndarray) -> np.ndarray:
+        return np.array([model.mass_matrix(c).ravel() for c in centres])
+
+    return f_prior, m_prior

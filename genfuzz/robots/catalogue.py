@@ -1,0 +1,220 @@
+"""Robots by name: the arms of example-robot-data, and genfuzz's own.
+
+example-robot-data 6.0 ships its URDFs and meshes as data only (no Python
+module): they are found from the installed distribution, never from a
+hard-coded path, and ``package://`` URIs resolve against its ``share``
+folder.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib.metadata
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import RobotError, UnknownRobotError
+from ..robot import Robot
+
+#: Folder of genfuzz's own URDFs (``robots/`` of the source tree).
+OWN_ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A named robot.
+
+    Attributes:
+        name: Name on the command line.
+        urdf: Path of the URDF relative to its source folder.
+        source: ``"example-robot-data"`` or ``"genfuzz"``.
+        lock: Joints that are not part of the arm, held at a value.
+        home: Named home configuration, joint name → position [rad]; joints
+            not named sit at 0 (or mid-range when 0 is outside the limits).
+        description: One line for ``genfuzz robots``.
+
+    """
+
+    name: str
+    urdf: str
+    source: str = "example-robot-data"
+    lock: Mapping[str, float] = field(default_factory=dict)
+    home: Mapping[str, float] = field(default_factory=dict)
+    description: str = ""
+
+
+_UR_HOME = {
+    "shoulder_pan_joint": 0.0,
+    "shoulder_lift_joint": -1.2,
+    "elbow_joint": 1.4,
+    "wrist_1_joint": -1.8,
+    "wrist_2_joint": -1.5708,
+    "wrist_3_joint": 0.0,
+}
+
+#: The robots genfuzz knows by name.
+CATALOGUE: dict[str, RobotSpec] = {
+    spec.name: spec
+    for spec in (
+        RobotSpec(
+            "twolink",
+            "twolink.urdf",
+            source="genfuzz",
+            description="the paper's two-link arm (Section 5), point masses, 2 joints",
+        ),
+        RobotSpec(
+            "ur3",
+            "ur_description/urdf/ur3_robot.urdf",
+            home=_UR_HOME,
+            description="Universal Robots UR3, 6 joints",
+        ),
+        RobotSpec(
+            "ur5",
+            "ur_description/urdf/ur5_robot.urdf",
+            home=_UR_HOME,
+            description="Universal Robots UR5, 6 joints",
+        ),
+        RobotSpec(
+            "ur10",
+            "ur_description/urdf/ur10_robot.urdf",
+            home=_UR_HOME,
+            description="Universal Robots UR10, 6 joints",
+        ),
+        RobotSpec(
+            "panda",
+            "panda_description/urdf/panda.urdf",
+            lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+            home={
+                "panda_joint1": 0.0,
+                "panda_joint2": -0.785398,
+                "panda_joint3": 0.0,
+                "panda_joint4": -2.35619,
+                "panda_joint5": 0.0,
+                "panda_joint6": 1.5707,
+                "panda_joint7": 0.785398,
+            },
+            description="Franka Emika Panda, 7 joints (fingers locked)",
+        ),
+        RobotSpec(
+            "z1",
+            "z1_description/urdf/z1.urdf",
+            lock={"jointGripper": 0.0},
+            home={"joint2": 1.0, "joint3": -1.0},
+            description="Unitree Z1, 6 joints (gripper locked)",
+        ),
+        RobotSpec(
+            "kinova",
+            "kinova_description/robots/kinova.urdf",
+            home={
+                "j2s6s200_joint_2": 2.9,
+                "j2s6s200_joint_3": 1.3,
+                "j2s6s200_joint_5": 1.5,
+            },
+            description="Kinova Jaco2 j2s6s200, 6 joints (three continuous)",
+        ),
+        RobotSpec(
+            "xarm7",
+            "xarm_description/urdf/xarm7.urdf",
+            home={"joint4": 1.0},
+            description="UFACTORY xArm7, 7 joints",
+        ),
+        RobotSpec(
+            "double_pendulum",
+            "double_pendulum_description/urdf/double_pendulum.urdf",
+            description="a double pendulum, 2 joints, no limits",
+        ),
+    )
+}
+
+
+def example_robot_data_share() -> Path:
+    """The ``share`` folder of the installed example-robot-data.
+
+    Raises:
+        RobotError: example-robot-data is not installed.
+
+    """
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        raise RobotError(
+            "example-robot-data", "not installed, try: pip install example-robot-data"
+        ) from None
+    return Path(str(dist.locate_file("cmeel.prefix/share")))
+
+
+def available_robots() -> list[str]:
+    """Names :func:`load_robot` accepts, sorted."""
+    return sorted(CATALOGUE)
+
+
+def robot_spec(name: str) -> RobotSpec:
+    """The :class:`RobotSpec` of ``name``.
+
+    Raises:
+        UnknownRobotError: Not a known name (close matches listed).
+
+    """
+    try:
+        return CATALOGUE[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, list(CATALOGUE), n=3, cutoff=0.5)
+        raise UnknownRobotError(name, available_robots(), close) from None
+
+
+def urdf_path(spec: RobotSpec) -> tuple[Path, list[str]]:
+    """The URDF file of ``spec`` and the folders its ``package://`` URIs resolve in."""
+    if spec.source == "genfuzz":
+        return OWN_ROBOTS / spec.urdf, [str(OWN_ROBOTS)]
+    share = example_robot_data_share()
+    return share / "example-robot-data" / "robots" / spec.urdf, [str(share)]
+
+
+def load_robot(
+    name_or_path: str | Path,
+    *,
+    lock: Mapping[str, float] | None = None,
+    gravity: float | None = None,
+) -> Robot:
+    """Load a robot by name (``"ur5"``, ``"panda"``, …) or from a URDF path.
+
+    A string that names an existing file, or ends in ``.urdf``, is a path;
+    anything else is looked up in :data:`CATALOGUE`.
+
+    Args:
+        name_or_path: Robot name or URDF file.
+        lock: Joints to hold fixed, name → position; for a named robot this
+            is added to (and overrides) its default locks, e.g. Panda's
+            fingers.
+        gravity: |g| [m/s²] along −z; Pinocchio's 9.81 if None.
+
+    Returns:
+        The robot; ``robot.home`` holds its named home configuration (the
+        neutral one for a path).
+
+    Raises:
+        UnknownRobotError: Neither a file nor a known name.
+        RobotError: The URDF cannot be used.
+
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if isinstance(name_or_path, Path) or path.suffix.lower() == ".urdf" or path.exists():
+        robot = Robot.from_urdf(path, lock=lock, gravity=gravity, package_dirs=[str(path.parent)])
+        robot.home = robot.neutral()
+        return robot
+    spec = robot_spec(text)
+    urdf, package_dirs = urdf_path(spec)
+    locks = {**spec.lock, **(lock or {})}
+    robot = Robot.from_urdf(
+        urdf, lock=locks, gravity=gravity, name=spec.name, package_dirs=package_dirs
+    )
+    home = robot.neutral()
+    for joint, value in spec.home.items():
+        if joint in robot.joint_names:
+            home[robot.joint_names.index(joint)] = value
+    robot.home = np.clip(home, robot.lower, robot.upper)
+    return robot

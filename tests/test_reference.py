@@ -1,0 +1,89 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from genfuzz import ConfigError, Sinusoid
+from genfuzz.exceptions import ReferenceFileError
+from genfuzz.reference import CsvReference
+
+
+def _numeric_derivative(f, t, h=1e-5):
+    return (f(t + h) - f(t - h)) / (2 * h)
+
+
+def test_sinusoid_derivatives() -> None:
+    ref = Sinusoid(amplitude=[1.0, 0.3], omega=[1.0, 2.0], phase=[0.1, 1.0], offset=[0.5, -1])
+    for t in np.linspace(0.1, 10, 20):
+        np.testing.assert_allclose(_numeric_derivative(lambda s: ref(s).q, t), ref(t).dq, atol=1e-8)
+        np.testing.assert_allclose(
+            _numeric_derivative(lambda s: ref(s).dq, t), ref(t).ddq, atol=1e-7
+        )
+
+
+def test_ramped_sinusoid_starts_at_rest_and_is_smooth() -> None:
+    ref = Sinusoid(amplitude=[0.5, 0.4], phase=[0.3, 2.0], offset=[1.0, -0.5], ramp=2.0)
+    start = ref(0.0)
+    np.testing.assert_allclose(start.q, [1.0, -0.5])
+    np.testing.assert_allclose(start.dq, 0.0)
+    np.testing.assert_allclose(start.ddq, 0.0)
+    for t in np.concatenate((np.linspace(0.05, 1.95, 15), [2.5, 4.0])):
+        np.testing.assert_allclose(_numeric_derivative(lambda s: ref(s).q, t), ref(t).dq, atol=1e-8)
+        np.testing.assert_allclose(
+            _numeric_derivative(lambda s: ref(s).dq, t), ref(t).ddq, atol=1e-6
+        )
+    # Continuous at the end of the ramp.
+    a, b = ref(2.0 - 1e-9), ref(2.0 + 1e-9)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-8)
+    np.testing.assert_allclose(a.dq, b.dq, atol=1e-7)
+
+
+def test_sinusoid_rejects_bad_values() -> None:
+    with pytest.raises(ConfigError, match="ramp must be >= 0"):
+        Sinusoid(amplitude=[1.0], ramp=-1.0)
+
+
+def _write(tmp_path, text, name="ref.csv"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_csv_reference_follows_a_sampled_sinusoid(tmp_path) -> None:
+    t = np.linspace(0, 10, 1001)
+    rows = "\n".join(f"{a:.10f},{np.sin(a):.10f},{0.5 * np.cos(a):.10f}" for a in t)
+    ref = CsvReference(_write(tmp_path, "t,j1,j2\n" + rows + "\n"))
+    assert ref.n == 2 and ref.columns == ["j1", "j2"]
+    for s in np.linspace(1, 9, 17):
+        sample = ref(s)
+        np.testing.assert_allclose(sample.q, [np.sin(s), 0.5 * np.cos(s)], atol=1e-6)
+        np.testing.assert_allclose(sample.dq, [np.cos(s), -0.5 * np.sin(s)], atol=1e-4)
+        np.testing.assert_allclose(sample.ddq, [-np.sin(s), -0.5 * np.cos(s)], atol=1e-2)
+    # Held at rest beyond the samples.
+    end = ref(20.0)
+    np.testing.assert_allclose(end.q, [np.sin(10), 0.5 * np.cos(10)], atol=1e-9)
+    np.testing.assert_array_equal(end.dq, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [
+        ("", "file is empty"),
+        ("time,a\n0,1\n1,2\n", "header must be 't' then one column per joint, got 'time,a'"),
+        ("t,a\n0,1\n1,nan\n", "row 3, column 'a' is not finite"),
+        ("t,a\n0,1\n1,x\n", "row 3 holds a value that is not a number"),
+        ("t,a,b\n0,1,2\n1,2\n", "row 3 has 2 columns, the header has 3"),
+        ("t,a\n0,1\n1,2\n1,3\n", "time is not strictly increasing at row 4"),
+        ("t,a\n0,1\n", "needs at least two rows of samples"),
+    ],
+)
+def test_csv_reference_errors(tmp_path, text, reason) -> None:
+    path = _write(tmp_path, text)
+    with pytest.raises(ReferenceFileError) as info:
+        CsvReference(path)
+    assert str(info.value) == f"{path}: {reason}"
+
+
+def test_csv_reference_missing(tmp_path) -> None:
+    with pytest.raises(ReferenceFileError, match="nope.csv: file not found"):
+        CsvReference(tmp_path / "nope.csv")
