@@ -21,6 +21,7 @@ from .exceptions import ConfigError, DimensionError, GenfuzzError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import Study
+    from .robot import Robot
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -40,6 +41,70 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= 1")
+    return value
+
+
+def _float_list(text: str) -> list[float]:
+    values = []
+    for part in text.split(","):
+        try:
+            values.append(float(part))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{part!r} is not a number") from None
+    return values
+
+
+def parse_lock(text: str) -> dict[str, float]:
+    """``JOINT[=VALUE],...`` → {joint: value}; a joint without value is locked at 0.
+
+    Raises:
+        ConfigError: Malformed entry or non-numeric value.
+
+    """
+    lock: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, value = part.strip().partition("=")
+        name = name.strip()
+        if not name or (sep and not value.strip()):
+            raise ConfigError(
+                "--lock",
+                text,
+                "is malformed",
+                message=f"--lock: malformed entry {part!r}, expected JOINT or JOINT=VALUE",
+            )
+        try:
+            number = float(value) if sep else 0.0
+        except ValueError:
+            raise ConfigError(
+                "--lock",
+                text,
+                "is malformed",
+                message=f"--lock: value of {name!r} is not a number: {value!r}",
+            ) from None
+        if number != number or abs(number) == float("inf"):
+            raise ConfigError(
+                "--lock", text, "is malformed", message=f"--lock: value of {name!r} is not finite"
+            )
+        lock[name] = number
+    return lock
+
+
+def _add_lock(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--lock",
+        default=None,
+        metavar="JOINT[=VALUE],...",
+        help="hold joints fixed (value in rad or m, default 0); adds to a named robot's locks",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``genfuzz``."""
     parser = _Parser(
@@ -52,11 +117,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     run = sub.add_parser("run", help="simulate controllers on an arm and write the results")
-    run.add_argument("robot", metavar="ROBOT", nargs="?", help="URDF file or robot name")
+    run.add_argument(
+        "robot",
+        metavar="ROBOT",
+        nargs="?",
+        help="robot name (see 'genfuzz robots') or URDF file (or robot in --config)",
+    )
     run.add_argument(
         "--controller",
         default=None,
-        help="comma-separated controllers, or all (default: afismc,ctc)",
+        help="comma-separated controllers, or all (default: afismc,ctc for the paper's arm, "
+        "afismc,afismc-prior,ctc otherwise)",
     )
     run.add_argument(
         "--scenario",
@@ -68,9 +139,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     run.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     run.add_argument("--out", type=Path, default=None, help="output folder")
+    _add_lock(run)
+    run.add_argument(
+        "--reference", type=Path, default=None, help="CSV of t and q_d per joint to track"
+    )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
@@ -85,8 +159,26 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
     cmp.add_argument("--quiet", action="store_true", help="no progress display")
-    cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     cmp.set_defaults(func=cmd_compare)
+
+    robots = sub.add_parser("robots", help="list the robots known by name")
+    robots.set_defaults(func=cmd_robots)
+
+    info = sub.add_parser("info", help="joints, fuzzy systems and default scenario of a robot")
+    info.add_argument("robot", metavar="ROBOT", help="robot name or URDF file")
+    _add_lock(info)
+    info.set_defaults(func=cmd_info)
+
+    make_arm = sub.add_parser("make-arm", help="write a planar N-link arm URDF")
+    make_arm.add_argument("n", metavar="N", type=_positive_int, help="number of links")
+    make_arm.add_argument("--out", type=Path, required=True, help="URDF file to write")
+    make_arm.add_argument(
+        "--lengths", type=_float_list, default=[0.5], help="link lengths [m], comma-separated"
+    )
+    make_arm.add_argument(
+        "--masses", type=_float_list, default=[1.0], help="tip masses [kg], comma-separated"
+    )
+    make_arm.set_defaults(func=cmd_make_arm)
     return parser
 
 
@@ -142,6 +234,13 @@ class ProgressBar:
         return update
 
 
+def _load(args: argparse.Namespace) -> Robot:
+    from .robots import load_robot
+
+    lock = parse_lock(args.lock) if args.lock else None
+    return load_robot(args.robot, lock=lock)
+
+
 def _study(args: argparse.Namespace) -> Study:
     """The study of ``--config`` (or an empty one) with ``--duration``/``--dt`` applied."""
     from .config import Study, load_study
@@ -161,35 +260,58 @@ def _copy_config(args: argparse.Namespace, out: Path) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
-    from .config import RobotSpec
-    from .runner import DEFAULT_CONTROLLERS, parse_controllers, run
-    from .scenarios import parse_scenarios
+    from .reference import CsvReference
+    from .runner import default_controllers, parse_controllers, run
+    from .scenario import Scenario
+    from .scenarios import arm_scenario, parse_scenarios
 
     study = _study(args)
-    robots = [RobotSpec(args.robot)] if args.robot else list(study.robots)
-    if len(robots) != 1:
+    if args.robot:
+        robot = _load(args)
+    elif len(study.robots) == 1:
+        robot = study.robots[0].load()
+    else:
         raise ConfigError(
             "ROBOT",
-            len(robots),
+            len(study.robots),
             "",
             message="run needs one robot: give ROBOT or robot in --config"
-            if not robots
-            else f"run takes one robot, --config names {len(robots)} (use genfuzz compare)",
+            if not study.robots
+            else f"run takes one robot, --config names {len(study.robots)} (use genfuzz compare)",
         )
     names = parse_controllers(
-        args.controller or list(study.controllers) or ",".join(DEFAULT_CONTROLLERS)
+        args.controller or list(study.controllers) or ",".join(default_controllers(robot))
     )
-    scenarios: list[str | None] = (
+    base: Scenario | None = None
+    if args.reference is not None:
+        reference = CsvReference(args.reference)
+        if reference.n != robot.n:
+            raise ConfigError(
+                "--reference",
+                str(args.reference),
+                "",
+                message=f"{args.reference}: has {reference.n} joint columns, "
+                f"{robot.name} has {robot.n} joints ({', '.join(robot.joint_names)})",
+            )
+        base = arm_scenario(robot, args.duration or max(reference.t_end, 1.0), reference=reference)
+    scenario_names: list[str | None] = (
         list(parse_scenarios(args.scenario)) if args.scenario else list(study.scenarios or [None])
     )
-    robot = robots[0].load()
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
     failed = False
-    for scenario_name in scenarios:
-        scenario = study.scenario(robot, scenario_name)
+    for k, scenario_name in enumerate(scenario_names):
+        scenario = study.scenario(robot, scenario_name, base)
+        if k == 0:
+            for joint in robot.joints:
+                if joint.effort == float("inf") and scenario.torque_limit == "urdf":
+                    print(
+                        f"note: joint {joint.name!r} has no effort limit in the URDF (0 or "
+                        "missing): its torque is not saturated",
+                        file=sys.stderr,
+                    )
         built = study.build_controllers(robot, scenario, names)
-        where = out if len(scenarios) == 1 else out / scenario.name
+        where = out if len(scenario_names) == 1 else out / scenario.name
         report = run(robot, scenario, built, where, figures=not args.no_figures, progress=progress)
         print(format_table(report.summary))
         print(f"wrote {len(report.files)} files to {where}")
@@ -267,6 +389,36 @@ class JobProgress:
         else:
             self.stream.write(f"[{self.count}/{self.total}] {what} ({row['wall_s']:.1f} s)\n")
         self.stream.flush()
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    """``genfuzz robots``."""
+    from .robots import CATALOGUE
+
+    width = max(len(name) for name in CATALOGUE)
+    for name in sorted(CATALOGUE):
+        print(f"{name:<{width}}  {CATALOGUE[name].description}")
+    return EXIT_OK
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """``genfuzz info``."""
+    from .info import describe
+
+    print(describe(_load(args)))
+    return EXIT_OK
+
+
+def cmd_make_arm(args: argparse.Namespace) -> int:
+    """``genfuzz make-arm``."""
+    from .robots import planar
+
+    n = args.n
+    lengths = args.lengths * n if len(args.lengths) == 1 else args.lengths
+    masses = args.masses * n if len(args.masses) == 1 else args.masses
+    path = planar(n, lengths, masses, path=args.out)
+    print(f"wrote {path} ({n} links)")
+    return EXIT_OK
 
 
 def format_table(summary: dict) -> str:

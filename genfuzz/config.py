@@ -18,7 +18,8 @@ except a robot (here or on the command line)::
     dq0 = [0.0, 0.0]                   # [rad/s]
     tolerance = 0.05                   # settling band [rad]
 
-    [reference]                        # q_d,i = offset + amplitude sin(omega t + phase)
+    [reference]                        # q_d,i = offset + amplitude sin(omega t + phase),
+                                       # amplitude ramped in over `ramp` s (default 0)
     amplitude = [1.0, 0.8]
     omega = 1.0
     phase = [0.0, 1.5708]
@@ -72,7 +73,7 @@ _TOP = (
     "uncertainty",
     "controllers",
 )
-_REFERENCE = ("amplitude", "omega", "phase", "offset")
+_REFERENCE = ("amplitude", "omega", "phase", "offset", "ramp")
 _UNCERTAINTY = ("payload", "friction", "disturbance")
 _PAYLOAD = ("joint", "times", "masses", "point")
 _FRICTION = ("viscous", "coulomb")
@@ -94,20 +95,10 @@ class RobotSpec:
     lock: tuple[tuple[str, float], ...] = ()
 
     def load(self) -> Robot:
-        """The robot (``genfuzz.load_robot`` when available, else the URDF)."""
-        import genfuzz
+        """The robot (:func:`genfuzz.robots.load_robot`)."""
+        from .robots import load_robot
 
-        loader = getattr(genfuzz, "load_robot", None)
-        lock = dict(self.lock) or None
-        if loader is not None:
-            robot: Robot = loader(self.source, lock=lock)
-            return robot
-        return Robot.from_urdf(self.source, lock=lock)
-
-    @property
-    def label(self) -> str:
-        """What to call it in tables: the file stem or the name."""
-        return Path(self.source).stem if self.source.endswith(".urdf") else self.source
+        return load_robot(self.source, lock=dict(self.lock) or None)
 
 
 @dataclass(frozen=True)
@@ -136,16 +127,22 @@ class Study:
     source: str = "<study>"
     text: str = ""
 
-    def scenario(self, robot: Robot, name: str | None) -> Scenario:
-        """The scenario ``name`` (or the default) for ``robot``, with the settings applied.
+    def scenario(self, robot: Robot, name: str | None, base: Scenario | None = None) -> Scenario:
+        """The scenario ``name`` (or the base) for ``robot``, with the settings applied.
+
+        Args:
+            robot: The robot.
+            name: One of :data:`genfuzz.scenarios.SCENARIOS`, or None for the base.
+            base: The scenario the settings and the variant apply to;
+                :func:`genfuzz.scenarios.default_scenario` if None.
 
         Raises:
             ConfigError: A setting does not fit the robot (e.g. ``q0``'s length).
 
         """
-        from .runner import default_scenario
+        from .scenarios import default_scenario
 
-        base = default_scenario(robot)
+        base = base or default_scenario(robot)
         if self.settings:
             try:
                 base = replace(base, **self.settings)
@@ -320,11 +317,13 @@ def _reference(table: Mapping[str, Any]) -> Sinusoid:
         raise ConfigError("reference.amplitude", None, "", message="reference.amplitude is missing")
     amplitude = _checks.vector("reference.amplitude", np.atleast_1d(table["amplitude"]))
     n = amplitude.shape[0]
-    rest = {k: _checks.vector(f"reference.{k}", table.get(k, d), n) for k, d in _SIN_DEFAULTS}
-    return Sinusoid(amplitude=amplitude, **rest)
-
-
-_SIN_DEFAULTS = (("omega", 1.0), ("phase", 0.0), ("offset", 0.0))
+    return Sinusoid(
+        amplitude=amplitude,
+        omega=_checks.vector("reference.omega", table.get("omega", 1.0), n),
+        phase=_checks.vector("reference.phase", table.get("phase", 0.0), n),
+        offset=_checks.vector("reference.offset", table.get("offset", 0.0), n),
+        ramp=_checks.nonnegative("reference.ramp", table.get("ramp", 0.0)),
+    )
 
 
 def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:

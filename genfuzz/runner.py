@@ -15,10 +15,17 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__, _checks
-from .controllers import ComputedTorque, Controller, PDGravity, SlidingMode, SlotineLi
+from .controllers import (
+    AdaptiveFuzzyISMC,
+    ComputedTorque,
+    Controller,
+    PDGravity,
+    SlidingMode,
+    SlotineLi,
+)
 from .exceptions import ConfigError, DivergenceError
 from .metrics import compute_metrics
-from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller, paper_scenario
+from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
 from .report import (
     adaptation_figure,
     error_comparison_figure,
@@ -29,6 +36,7 @@ from .report import (
 from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
+from .scenarios import is_paper_arm, is_paper_scenario
 from .sim import Progress, simulate
 
 #: Builds a controller for a robot and scenario; keyword arguments override
@@ -37,11 +45,15 @@ ControllerFactory = Callable[..., Controller]
 
 
 def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    if robot.n == 2:
+    if is_paper_scenario(robot, scenario):
         return paper_controller(**gains)
-    from .controllers import AdaptiveFuzzyISMC, AFISMCGains
+    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration, **gains)
 
-    return AdaptiveFuzzyISMC(robot.n, AFISMCGains().replace(**gains))
+
+def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return AdaptiveFuzzyISMC.for_robot(
+        robot, scenario.reference, scenario.duration, prior=True, **gains
+    )
 
 
 def _ctc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
@@ -66,14 +78,21 @@ def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
 #: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
 CONTROLLERS: dict[str, ControllerFactory] = {
     "afismc": _afismc,
+    "afismc-prior": _afismc_prior,
     "ctc": _ctc,
     "pdg": _pdg,
     "smc": _smc,
     "slotine-li": _slotine_li,
 }
 
-#: Controllers run when none are named.
-DEFAULT_CONTROLLERS = ("afismc", "ctc")
+#: Controllers run when none are named: for the paper's arm, and for any other.
+PAPER_CONTROLLERS = ("afismc", "ctc")
+DEFAULT_CONTROLLERS = ("afismc", "afismc-prior", "ctc")
+
+
+def default_controllers(robot: Robot) -> tuple[str, ...]:
+    """The controllers ``genfuzz run`` uses when ``--controller`` is not given."""
+    return PAPER_CONTROLLERS if is_paper_arm(robot) else DEFAULT_CONTROLLERS
 
 
 def parse_controllers(spec: str | Sequence[str]) -> list[str]:
@@ -96,13 +115,6 @@ def parse_controllers(spec: str | Sequence[str]) -> list[str]:
     if len(set(names)) != len(names):
         raise ConfigError("--controller", spec, "names a controller twice")
     return names
-
-
-def default_scenario(robot: Robot) -> Scenario:
-    """The scenario ``genfuzz run`` uses for ``robot``: Section 5 for a 2-joint arm."""
-    if robot.n == 2:
-        return paper_scenario()
-    raise ConfigError("robot", robot.name, f"has {robot.n} joints; the paper scenario needs 2")
 
 
 @dataclass

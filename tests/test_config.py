@@ -91,7 +91,7 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
         ),
         (
             "[reference]\namplitude = 1\nspeed = 1",
-            "unknown key 'reference.speed'; keys: amplitude, omega, phase, offset",
+            "unknown key 'reference.speed'; keys: amplitude, omega, phase, offset, ramp",
         ),
         ('scenario = "payload"\n[uncertainty]', "uncertainty cannot be combined with scenario"),
         (
