@@ -231,12 +231,30 @@ def markdown_report(rows: Sequence[Row], command: str = "", chart: str | None = 
         "are in compare.json and compare.csv."
     )
     parts += ["", markdown_table(rows), ""]
+    findings = _findings(rows)
+    if findings:
+        parts += ["Per robot and scenario (lowest tail RMS e first):", "", *findings, ""]
     for r in rows:
         if r["diverged"]:
             parts.append(f"- {r['robot']} / {r['scenario']} / {r['controller']}: {r['message']}")
     if chart:
         parts += ["", f"![tail RMS error per controller]({chart})", ""]
     return "\n".join(parts).rstrip() + "\n"
+
+
+def _findings(rows: Sequence[Row]) -> list[str]:
+    groups: dict[tuple[str, str], list[Row]] = {}
+    for r in rows:
+        groups.setdefault((r["robot"], r["scenario"]), []).append(r)
+    lines = []
+    for (robot, scenario), group in groups.items():
+        ok = [r for r in group if not r["diverged"] and r["tail_rms_error"] is not None]
+        ranked = sorted(ok, key=lambda r: r["tail_rms_error"])
+        order = " < ".join(f"{r['controller']} {_cell(r['tail_rms_error'], 4)}" for r in ranked)
+        failed = [r["controller"] for r in group if r not in ok]
+        extra = f"; diverged: {', '.join(failed)}" if failed else ""
+        lines.append(f"- **{robot} / {scenario}**: {order} rad{extra}")
+    return lines
 
 
 def write_csv(path: str | Path, rows: Sequence[Row]) -> Path:
