@@ -145,3 +145,18 @@ def test_unreadable_and_invalid_files(tmp_path) -> None:
     bad.write_text("duration = \n")
     with pytest.raises(ConfigError, match=r"bad.toml: invalid TOML: Invalid value \(at line 1"):
         load_study(bad)
+
+
+def test_example_study_parses_and_builds(twolink: Robot) -> None:
+    from tests.conftest import ROOT
+
+    study = load_study(ROOT / "examples" / "study.toml")
+    assert study.robots[0].source == str(ROOT / "examples" / "../robots/twolink.urdf")
+    assert study.scenarios == ("friction",)
+    scenario = study.scenario(twolink, "friction")
+    assert scenario.duration == 20.0 and scenario.uncertainty.friction is not None
+    assert set(study.build_controllers(twolink, scenario, list(study.controllers))) == {
+        "ctc",
+        "smc",
+        "slotine-li",
+    }
