@@ -252,6 +252,22 @@ def _study(args: argparse.Namespace) -> Study:
     return study
 
 
+def _scenario_names(args: argparse.Namespace, study: Study) -> list[str | None]:
+    """``--scenario``'s names, else the study's, else [None] (the default scenario)."""
+    from .scenarios import parse_scenarios
+
+    if not args.scenario:
+        return list(study.scenarios or [None])
+    if "uncertainty" in study.settings:
+        raise ConfigError(
+            "--scenario",
+            args.scenario,
+            "",
+            message="--scenario cannot be combined with [uncertainty] in --config",
+        )
+    return list(parse_scenarios(args.scenario))
+
+
 def _copy_config(args: argparse.Namespace, out: Path) -> None:
     if args.config:
         out.mkdir(parents=True, exist_ok=True)
@@ -263,7 +279,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .reference import CsvReference
     from .runner import default_controllers, parse_controllers, run
     from .scenario import Scenario
-    from .scenarios import arm_scenario, parse_scenarios
+    from .scenarios import arm_scenario
 
     study = _study(args)
     if args.robot:
@@ -294,9 +310,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 f"{robot.name} has {robot.n} joints ({', '.join(robot.joint_names)})",
             )
         base = arm_scenario(robot, args.duration or max(reference.t_end, 1.0), reference=reference)
-    scenario_names: list[str | None] = (
-        list(parse_scenarios(args.scenario)) if args.scenario else list(study.scenarios or [None])
-    )
+    scenario_names = _scenario_names(args, study)
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
     failed = False
@@ -328,16 +342,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .config import RobotSpec
     from .executor import LocalProcessExecutor, SerialExecutor
     from .runner import CONTROLLERS, parse_controllers
-    from .scenarios import parse_scenarios
 
     study = _study(args)
     robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
     if not robots:
         raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
-    scenarios: list[str | None] = (
-        list(parse_scenarios(args.scenario)) if args.scenario else list(study.scenarios or [None])
-    )
+    scenarios = _scenario_names(args, study)
     jobs = make_jobs(robots, scenarios, names, study)
     check_jobs(jobs)
     if args.jobs is not None and args.jobs < 1:

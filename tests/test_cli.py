@@ -269,3 +269,16 @@ def test_compare_end_to_end(tmp_path, capsys) -> None:
 def test_compare_and_scenario_usage_errors(argv, message, capsys) -> None:
     assert run_cli(argv) == 2
     assert capsys.readouterr().err.strip() == message
+
+
+def test_scenario_and_config_uncertainty_exclude_each_other(tmp_path, capsys) -> None:
+    study = tmp_path / "study.toml"
+    study.write_text("[uncertainty]\nfriction = { viscous = 1.0 }\n")
+    argv = ["run", str(TWOLINK), "--config", str(study), "--scenario", "payload"]
+    assert run_cli(argv) == 2
+    assert capsys.readouterr().err == (
+        "genfuzz: error: --scenario cannot be combined with [uncertainty] in --config\n"
+    )
+    study.write_text("duration = -2\n")
+    assert run_cli(["run", str(TWOLINK), "--config", str(study)]) == 2
+    assert capsys.readouterr().err == f"genfuzz: error: {study}: duration must be > 0, got -2\n"
