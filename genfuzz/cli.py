@@ -292,27 +292,32 @@ def cmd_make_arm(args: argparse.Namespace) -> int:
 def format_table(summary: dict) -> str:
     """The per-controller, per-joint table printed by ``genfuzz run``."""
     tail = summary["tail_s"]
+    joints = summary["robot"]["joint_names"]
+    cw = max([len("controller"), *(len(c) for c in summary["controllers"])]) + 2
+    jw = max([len("joint"), *(len(j) for j in joints)]) + 2
     head = (
-        f"{'controller':<14}{'joint':<14}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
+        f"{'controller':<{cw}}{'joint':<{jw}}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
         f"{'max|τ|':>10}{'wall':>8}"
     )
-    units = f"{'':<28}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}{'[s]':>8}"
+    units = f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}{'[s]':>8}"
     lines = [
         f"{summary['robot']['name']}: {summary['duration_s']:g} s at dt = "
-        f"{summary['dt_s']:g} s, tail = last {tail:g} s",
+        f"{summary['dt_s']:g} s, tail = last {tail:.3g} s",
         head,
         units,
     ]
     for name, m in summary["controllers"].items():
-        for j, joint in enumerate(summary["robot"]["joint_names"]):
-            wall = f"{m['wall_s']:8.2f}" if j == 0 else " " * 8
+        for j, joint in enumerate(joints):
+            wall = f"{m['wall_s']:8.2f}" if j == 0 else ""
             lines.append(
-                f"{name if j == 0 else '':<14}{joint:<14}{_num(m['rms_error'][j]):>10}"
+                f"{name if j == 0 else '':<{cw}}{joint:<{jw}}{_num(m['rms_error'][j]):>10}"
                 f"{_num(m['rms_error_tail'][j]):>12}{_num(m['max_abs_error_tail'][j]):>13}"
                 f"{_num(m['max_abs_tau'][j], 1):>10}{wall}"
             )
+        if m.get("saturated_steps"):
+            lines.append(f"{'':<{cw}}torque saturated on {m['saturated_steps']} steps")
         if m["diverged"]:
-            lines.append(f"{'':<14}DIVERGED: {m['message']}")
+            lines.append(f"{'':<{cw}}DIVERGED: {m['message']}")
     return "\n".join(lines)
 
 
