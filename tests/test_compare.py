@@ -84,3 +84,18 @@ def test_outputs(tmp_path) -> None:
     assert "genfuzz compare x" in md and markdown_table(rows) in md
     assert "![tail RMS error per controller](compare.png)" in md
     assert "](../compare.png)" in (tmp_path / "d/r.md").read_text()
+
+
+def test_progress_display_without_a_terminal() -> None:
+    import io
+
+    from genfuzz.cli import JobProgress
+
+    stream = io.StringIO()
+    show = JobProgress(stream, 2)
+    row = {"robot": "twolink", "scenario": "payload", "controller": "smc", "wall_s": 1.25}
+    show(0, None, row)
+    show(1, None, {**row, "controller": "ctc"})
+    assert stream.getvalue() == (
+        "[1/2] twolink payload smc (1.2 s)\n[2/2] twolink payload ctc (1.2 s)\n"
+    )
