@@ -282,3 +282,20 @@ def test_scenario_and_config_uncertainty_exclude_each_other(tmp_path, capsys) ->
     study.write_text("duration = -2\n")
     assert run_cli(["run", str(TWOLINK), "--config", str(study)]) == 2
     assert capsys.readouterr().err == f"genfuzz: error: {study}: duration must be > 0, got -2\n"
+
+
+def test_compare_from_config_with_a_diverging_controller(tmp_path, capsys) -> None:
+    study = tmp_path / "study.toml"
+    study.write_text(
+        f'robot = ["{TWOLINK}"]\nduration = 1.0\nscenario = "nominal"\n'
+        '[controllers.afismc]\nm_law = "printed"\n[controllers.ctc]\n'
+    )
+    out = tmp_path / "cmp"
+    assert main(["compare", "--config", str(study), "--jobs", "1", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "genfuzz: error: twolink nominal afismc: diverged at t = " in err
+    rows = json.loads((out / "compare.json").read_text())
+    assert [(r["controller"], r["diverged"]) for r in rows] == [("afismc", True), ("ctc", False)]
+    assert rows[0]["settling_time"] == [None, None] and rows[0]["vs_ctc"] is None
+    assert (out / "study.toml").read_text() == study.read_text()
+    assert "(diverged)" in (out / "compare.md").read_text()
