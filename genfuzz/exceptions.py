@@ -124,6 +124,21 @@ class InterruptedRun(SimulationError):
         super().__init__(f"interrupted at t = {time:.3f} s", result)
 
 
+class VizError(GenfuzzError):
+    """The robot cannot be drawn, or the viewer cannot be started."""
+
+
+class MeshcatNotFound(VizError):
+    """meshcat, the optional viewer, is not installed."""
+
+    def __init__(self) -> None:
+        super().__init__("meshcat not found, try: pip install 'genfuzz[viz]'")
+
+
+class VizWarning(UserWarning):
+    """Something of the robot could not be drawn as described (e.g. a missing mesh)."""
+
+
 def _short(value: Any) -> str:
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
