@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import NoReturn, TextIO
 
@@ -57,8 +59,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=None, help="output folder")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--viz", action="store_true", help="animate the run in the browser (meshcat, 127.0.0.1)"
+    )
+    run.add_argument(
+        "--speed", type=_positive_float, default=None, help="--viz playback speed (default 1)"
+    )
+    run.add_argument("--html", type=Path, default=None, help="write an HTML replay to this file")
     run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
+
+    replay = sub.add_parser("replay", help="write the HTML replay of a finished run")
+    replay.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="output folder of a run")
+    replay.add_argument("--html", type=Path, required=True, help="HTML file to write")
+    replay.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    replay.set_defaults(func=cmd_replay)
     return parser
 
 
@@ -67,7 +82,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        with _one_line_warnings():
+            return int(args.func(args))
     except KeyboardInterrupt:
         print("genfuzz: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -130,12 +146,73 @@ def cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.with_(**changes)
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
-    report = run(robot, scenario, names, out, figures=not args.no_figures, progress=progress)
-    print(format_table(report.summary))
-    print(f"wrote {len(report.files)} files to {out}")
+    if args.speed is not None and not args.viz:
+        raise ConfigError("--speed", args.speed, "needs --viz", message="--speed needs --viz")
+    viewer = None
+    if args.html is not None:
+        from .viz import require_meshcat
+
+        require_meshcat()  # before the simulation, not after it
+    if args.viz:
+        from .viz import LiveViewer
+
+        viewer = LiveViewer(robot, speed=args.speed or 1.0)
+        print(f"meshcat: {viewer.url}", flush=True)
+    try:
+        report = run(
+            robot,
+            scenario,
+            names,
+            out,
+            figures=not args.no_figures,
+            progress=progress,
+            observer=viewer.observer if viewer else None,
+        )
+        print(format_table(report.summary))
+        print(f"wrote {len(report.files)} files to {out}")
+        if args.html is not None:
+            from .viz import write_replay
+
+            print(f"wrote replay {write_replay(robot, report.results, args.html)}")
+        if viewer is not None:
+            print("meshcat: playing (Ctrl-C to stop)", flush=True)
+            try:
+                viewer.wait()
+            except KeyboardInterrupt:
+                pass
+    finally:
+        if viewer is not None:
+            viewer.close()
     for message in report.errors:
         print(f"genfuzz: error: {message}", file=sys.stderr)
     return EXIT_FAILURE if report.errors else EXIT_OK
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """``genfuzz replay``."""
+    from .viz import load_run, write_replay
+
+    robot, results = load_run(args.run_dir)
+    print(f"wrote replay {write_replay(robot, results, args.html)}")
+    return EXIT_OK
+
+
+@contextmanager
+def _one_line_warnings() -> Iterator[None]:
+    """Show genfuzz's viewer warnings as ``genfuzz: warning: …`` lines."""
+    from .exceptions import VizWarning
+
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+        if issubclass(category, VizWarning):
+            print(f"genfuzz: warning: {message}", file=sys.stderr)
+        else:
+            original(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
 
 
 def format_table(summary: dict) -> str:

@@ -29,7 +29,7 @@ from .report import (
 from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
-from .sim import Progress, simulate
+from .sim import Observer, Progress, simulate
 
 #: Builds a controller for a robot and scenario.
 ControllerFactory = Callable[[Robot, Scenario], Controller]
@@ -111,6 +111,7 @@ def run(
     *,
     figures: bool = True,
     progress: Callable[[str], Progress | None] | None = None,
+    observer: Callable[[str], Observer | None] | None = None,
 ) -> RunReport:
     """Run ``scenario`` on ``robot`` with each controller and write the files.
 
@@ -121,6 +122,8 @@ def run(
         out: Folder for ``summary.json``, ``<name>.csv`` and PNG figures.
         figures: Whether to draw the figures.
         progress: Given a controller name, returns a progress callback.
+        observer: Given a controller name, returns an observer of its samples
+            (``simulate``'s ``observer``), e.g. a live viewer's.
 
     Returns:
         The results, the summary and the files written.
@@ -153,6 +156,7 @@ def run(
                 uncertainty=scenario.uncertainty,
                 torque_limit=scenario.torque_limit,
                 progress=progress(name) if progress else None,
+                observer=observer(name) if observer else None,
                 name=name,
             )
         except DivergenceError as exc:

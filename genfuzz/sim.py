@@ -28,6 +28,9 @@ INTEGRATORS = ("rk4", "euler")
 #: Progress callback: fraction done in [0, 1].
 Progress = Callable[[float], None]
 
+#: Observer of every sample: t [s], q (n,) [rad] and q_des (n,) [rad] (e.g. a live viewer).
+Observer = Callable[[float, np.ndarray, np.ndarray], None]
+
 
 class Plant:
     """The true arm: a private copy of the model with the uncertainty applied.
@@ -99,6 +102,7 @@ def simulate(
     integrator: str = "rk4",
     runaway_velocity: float | None = None,
     progress: Progress | None = None,
+    observer: Observer | None = None,
     name: str | None = None,
 ) -> SimResult:
     """Run ``controller`` on the plant of ``robot`` along ``reference``.
@@ -121,6 +125,7 @@ def simulate(
             diverged; 10× the velocity limit (at least 100) where the URDF
             gives one, else 1000.
         progress: Called with the fraction done, about 100 times.
+        observer: Called with (t, q, q_des) at every sample, as recorded.
         name: Name of the run in the result; the controller's ``name``.
 
     Returns:
@@ -178,6 +183,8 @@ def simulate(
                 if np.any(tau != tau_cmd):
                     rec.saturated += 1
             rec.store(k, t, q, dq, ref.q, ref.dq, tau, tau_cmd, telemetry() if telemetry else None)
+            if observer is not None:
+                observer(t, q, ref.q)
             for i in range(substeps):
                 ts = t + i * h
                 plant.set_time(ts)

@@ -113,7 +113,9 @@ class Browser:
                 self.requests.append(data["params"]["request"]["url"])
             elif data.get("method") == "Runtime.consoleAPICalled":
                 args = data["params"].get("args", [])
-                self.console.append(" ".join(str(a.get("value", a.get("description"))) for a in args))
+                self.console.append(
+                    " ".join(str(a.get("value", a.get("description"))) for a in args)
+                )
 
     def send(self, method: str, timeout: float = 60.0, **params: Any) -> dict[str, Any]:
         """Call a DevTools method; return its result."""
@@ -183,7 +185,11 @@ class Browser:
 
 
 def remote_requests(urls: list[str]) -> list[str]:
-    """The URLs that would leave the machine (any scheme but file/data/blob/about/chrome, or a non-loopback host)."""
+    """The URLs that would leave the machine.
+
+    That is any scheme but file, data, blob, about and chrome, and any host
+    but loopback.
+    """
     out = []
     for url in urls:
         scheme, _, rest = url.partition(":")

@@ -27,7 +27,7 @@ def require() -> Path:
 
 @lru_cache(maxsize=1)
 def viewer_script() -> str:
-    """meshcat's viewer JavaScript (``main.min.js``), to inline in a page."""
+    """The viewer JavaScript of meshcat (``main.min.js``), to inline in a page."""
     path = require() / "viewer" / "dist" / "main.min.js"
     if not path.is_file():
         raise MeshcatNotFound()

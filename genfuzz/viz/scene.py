@@ -59,7 +59,9 @@ class RobotDrawing:
                 self._frame[shape.link] = model.getFrameId(shape.link)
         self.shapes = [s for s in self.shapes if s.link in self._frame]
         self.links = list(self._frame)
-        self.moving = [name for name in self.links if model.frames[self._frame[name]].parentJoint > 0]
+        self.moving = [
+            name for name in self.links if model.frames[self._frame[name]].parentJoint > 0
+        ]
         if ee_frame is None:
             last = max(j.index for j in robot.joints)
             ee_frame = [f.name for f in model.frames if f.parentJoint == last][-1]
@@ -157,7 +159,12 @@ def label(path: str, text: str, height: float, *, color: str = "#202020") -> Com
     png, aspect = _text_png(text, color)
     image = {"uuid": _uuid(), "url": "data:image/png;base64," + _b64(png)}
     texture = {"uuid": _uuid(), "image": image["uuid"], "wrap": [1001, 1001], "repeat": [1, 1]}
-    geometry = {"uuid": _uuid(), "type": "PlaneGeometry", "width": height * aspect, "height": height}
+    geometry = {
+        "uuid": _uuid(),
+        "type": "PlaneGeometry",
+        "width": height * aspect,
+        "height": height,
+    }
     material = {
         "uuid": _uuid(),
         "type": "MeshBasicMaterial",
@@ -178,8 +185,9 @@ def label(path: str, text: str, height: float, *, color: str = "#202020") -> Com
 
 
 def camera(centre: np.ndarray, offset: np.ndarray) -> list[Command]:
-    """Commands framing the scene: ``centre`` [m] moved to the origin, where meshcat's
-    orbit camera looks, and the camera placed at ``offset`` [m] from it.
+    """Commands framing the scene around ``centre`` [m], seen from ``offset`` [m].
+
+    ``centre`` is moved to the origin, where meshcat's orbit camera looks.
 
     The grid follows the scene down (it stays at the robots' base, z = 0),
     and the axes at the origin are hidden.
@@ -195,7 +203,9 @@ def camera(centre: np.ndarray, offset: np.ndarray) -> list[Command]:
         set_transform(ROOT, shift),
         set_transform("/Grid", grid),
         set_property("/Axes", "visible", False),
-        set_property("/Cameras/default/rotated/<object>", "position", [offset[0], offset[2], -offset[1]]),
+        set_property(
+            "/Cameras/default/rotated/<object>", "position", [offset[0], offset[2], -offset[1]]
+        ),
     ]
 
 
@@ -341,7 +351,7 @@ def _text_png(text: str, color: str) -> tuple[bytes, float]:
     size = 64
     font = ImageFont.truetype(font_manager.findfont("DejaVu Sans"), size)
     box = font.getbbox(text)
-    width, height = box[2] - box[0] + 24, int(size * 1.35)
+    width, height = int(box[2] - box[0]) + 24, int(size * 1.35)
     image = Image.new("RGBA", (width, height), (255, 255, 255, 0))
     draw = ImageDraw.Draw(image)
     draw.rounded_rectangle((0, 0, width - 1, height - 1), radius=14, fill=(255, 255, 255, 200))

@@ -94,7 +94,9 @@ def robot_shapes(robot: Robot) -> list[Shape]:
             elif tag == "cylinder":
                 radius = float(element.get("radius", 0.05))
                 length = float(element.get("length", 0.1))
-                shapes.append(Shape(name, origin, "cylinder", (radius, length), rgba or DEFAULT_RGBA))
+                shapes.append(
+                    Shape(name, origin, "cylinder", (radius, length), rgba or DEFAULT_RGBA)
+                )
             elif tag == "sphere":
                 radius = float(element.get("radius", 0.05))
                 shapes.append(Shape(name, origin, "sphere", (radius,), rgba or DEFAULT_RGBA))
@@ -226,7 +228,9 @@ def _sticks_for_model(robot: Robot) -> list[Shape]:
     model = robot.model
     offsets: dict[int, list[np.ndarray]] = {}
     for j in range(1, model.njoints):
-        offsets.setdefault(model.parents[j], []).append(np.array(model.jointPlacements[j].translation))
+        offsets.setdefault(model.parents[j], []).append(
+            np.array(model.jointPlacements[j].translation)
+        )
     lengths = [float(np.linalg.norm(p)) for ps in offsets.values() for p in ps]
     radius = _radius_of(lengths)
     shapes: list[Shape] = []

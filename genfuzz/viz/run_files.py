@@ -1,0 +1,114 @@
+"""A finished run read back from its folder: the robot and one result per controller."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import GenfuzzError, VizError
+from ..report.files import read_csv
+from ..result import SimResult
+from ..robot import Robot
+
+
+def load_run(run_dir: str | Path) -> tuple[Robot, list[SimResult]]:
+    """The robot and results of a run written by ``genfuzz run``.
+
+    Reads ``summary.json`` (the robot's URDF and the controllers) and each
+    controller's ``<name>.csv`` (q and q_d per joint).
+
+    Args:
+        run_dir: The run's output folder.
+
+    Returns:
+        The robot, and one result per controller in run order (positions and
+        desired positions; the other series as recorded where present).
+
+    Raises:
+        VizError: The folder, its summary or a CSV is missing or unreadable,
+            or the robot cannot be found.
+
+    """
+    run_dir = Path(run_dir)
+    summary_path = run_dir / "summary.json"
+    if not summary_path.is_file():
+        raise VizError(f"{run_dir}: not a run folder (no summary.json)")
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+        info = summary["robot"]
+        names = list(summary["controllers"])
+        dt = float(summary["dt_s"])
+        duration = float(summary["duration_s"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise VizError(f"{summary_path}: unreadable summary ({exc})") from None
+    robot = _robot(info, run_dir)
+    joints = list(info.get("joint_names") or robot.joint_names)
+    results = []
+    for name in names:
+        path = run_dir / f"{name}.csv"
+        try:
+            cols = read_csv(path)
+        except (OSError, ValueError, StopIteration) as exc:
+            raise VizError(f"{path}: unreadable time series ({exc})") from None
+        results.append(_result(name, joints, cols, dt, duration, path))
+    return robot, results
+
+
+def _robot(info: dict[str, Any], run_dir: Path) -> Robot:
+    urdf = info.get("urdf")
+    candidates = []
+    if urdf:
+        candidates += [Path(urdf), run_dir / urdf, run_dir / Path(urdf).name]
+    for candidate in candidates:
+        if candidate.is_file():
+            return Robot.from_urdf(candidate, name=info.get("name"))
+    name = info.get("name")
+    try:
+        import genfuzz
+
+        load = getattr(genfuzz, "load_robot", None)
+        if load is not None and name:
+            robot: Robot = load(name)
+            return robot
+    except GenfuzzError:
+        pass
+    raise VizError(f"{run_dir}: robot {name!r} not found (URDF {urdf!r})")
+
+
+def _result(
+    name: str,
+    joints: list[str],
+    cols: dict[str, np.ndarray],
+    dt: float,
+    duration: float,
+    path: Path,
+) -> SimResult:
+    if "t" not in cols:
+        raise VizError(f"{path}: no column 't'")
+    t = cols["t"]
+
+    def series(prefix: str) -> np.ndarray:
+        keys = [f"{prefix}[{j}]" for j in joints]
+        if not all(k in cols for k in keys):
+            return np.zeros((t.size, len(joints)))
+        return np.column_stack([cols[k] for k in keys]) if keys else np.zeros((t.size, 0))
+
+    for key in (f"q[{j}]" for j in joints):
+        if key not in cols:
+            raise VizError(f"{path}: no column {key!r}")
+    return SimResult(
+        controller=name,
+        joint_names=joints,
+        dt=dt,
+        t=t,
+        q=series("q"),
+        dq=series("dq"),
+        q_des=series("q_des"),
+        dq_des=series("dq_des"),
+        tau=series("tau"),
+        tau_cmd=series("tau_cmd"),
+        duration=duration,
+    )
