@@ -32,7 +32,7 @@ from .visuals import Shape, resolve_mesh, robot_shapes
 
 
 def show(robot: Robot, q: np.ndarray | None = None, *, speed: float = 1.0) -> LiveViewer:
-    """Start a live viewer of ``robot`` at ``q`` [rad] (neutral if None); open its ``url``.
+    """Start a live viewer of ``robot`` at ``q`` [rad] (home if None); open its ``url``.
 
     Raises:
         MeshcatNotFound: meshcat is not installed.

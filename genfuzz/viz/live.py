@@ -110,7 +110,7 @@ class LiveViewer:
 
     def show(self, q: np.ndarray | None = None, q_des: np.ndarray | None = None) -> None:
         """Place the robot at ``q`` [rad] (and the ghost at ``q_des``) now."""
-        q = self.robot.neutral() if q is None else _checks.vector("q", q, self.robot.n)
+        q = self.robot.home if q is None else _checks.vector("q", q, self.robot.n)
         q_des = q if q_des is None else _checks.vector("q_des", q_des, self.robot.n)
         self._queue.put(("pose", np.array(q), np.array(q_des)))
         self.wait()
@@ -144,7 +144,7 @@ class LiveViewer:
         commands: list[Command] = [scene.delete(ROOT)]
         commands += d.objects(f"{_SLOT}/robot")
         commands += d.objects(f"{_SLOT}/ghost", ghost=True)
-        q0 = self.robot.neutral()
+        q0 = self.robot.home
         commands += d.poses(f"{_SLOT}/robot", q0)
         commands += d.poses(f"{_SLOT}/ghost", q0)
         commands += self._label(self.robot.name)

@@ -161,7 +161,7 @@ def joint_matrix(robot: Robot, result: SimResult, values: np.ndarray) -> np.ndar
     """``values`` (T, n_result) as the robot's joints (T, n), matched by name.
 
     A joint of the robot that the result does not have is held at the
-    robot's neutral position.
+    robot's home position.
 
     Raises:
         VizError: The result shares no joint with the robot.
@@ -174,7 +174,7 @@ def joint_matrix(robot: Robot, result: SimResult, values: np.ndarray) -> np.ndar
             f"{result.controller}: joints {', '.join(names)} are not joints of "
             f"{robot.name} ({', '.join(robot.joint_names)})"
         )
-    out = np.tile(robot.neutral(), (values.shape[0], 1))
+    out = np.tile(robot.home, (values.shape[0], 1))
     for i, joint in enumerate(robot.joint_names):
         if joint in names:
             out[:, i] = values[:, names.index(joint)]

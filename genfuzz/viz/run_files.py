@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import GenfuzzError, VizError
+from ..exceptions import VizError
 from ..report.files import read_csv
 from ..result import SimResult
 from ..robot import Robot
@@ -58,24 +58,26 @@ def load_run(run_dir: str | Path) -> tuple[Robot, list[SimResult]]:
 
 
 def _robot(info: dict[str, Any], run_dir: Path) -> Robot:
-    urdf = info.get("urdf")
-    candidates = []
-    if urdf:
-        candidates += [Path(urdf), run_dir / urdf, run_dir / Path(urdf).name]
-    for candidate in candidates:
-        if candidate.is_file():
-            return Robot.from_urdf(candidate, name=info.get("name"))
-    name = info.get("name")
-    try:
-        import genfuzz
+    """The run's robot: by name when the catalogue's is the same file, else its URDF."""
+    from ..robots import CATALOGUE, load_robot
 
-        load = getattr(genfuzz, "load_robot", None)
-        if load is not None and name:
-            robot: Robot = load(name)
+    name, urdf = info.get("name"), info.get("urdf")
+    if name in CATALOGUE:
+        robot = load_robot(name)
+        if not urdf or robot.urdf is None or _same_file(urdf, robot.urdf):
             return robot
-    except GenfuzzError:
-        pass
+    if urdf:
+        for candidate in (Path(urdf), run_dir / urdf, run_dir / Path(urdf).name):
+            if candidate.is_file():
+                return load_robot(candidate)
     raise VizError(f"{run_dir}: robot {name!r} not found (URDF {urdf!r})")
+
+
+def _same_file(a: str | Path, b: str | Path) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return False
 
 
 def _result(
