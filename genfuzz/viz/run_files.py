@@ -62,7 +62,7 @@ def _robot(info: dict[str, Any], run_dir: Path) -> Robot:
     from ..robots import CATALOGUE, load_robot
 
     name, urdf = info.get("name"), info.get("urdf")
-    if name in CATALOGUE:
+    if name in CATALOGUE and not Path(name).exists():  # load_robot takes an existing path as one
         robot = load_robot(name)
         if not urdf or robot.urdf is None or _same_file(urdf, robot.urdf):
             return robot

@@ -99,8 +99,10 @@ class RobotDrawing:
         commands: list[Command] = []
         for i, shape in enumerate(self.shapes):
             path = f"{root}/{shape.link}/{i}"
-            rgba = GHOST_RGBA if ghost else shape.rgba
-            commands.append(set_object(path, _geometry(shape), _material(rgba)))
+            material = _material(GHOST_RGBA if ghost else shape.rgba)
+            if ghost:  # behind the robot where they coincide: no z-fighting
+                material.update(polygonOffset=True, polygonOffsetFactor=2, polygonOffsetUnits=2)
+            commands.append(set_object(path, _geometry(shape), material))
             commands.append(set_transform(path, shape.origin @ _intrinsic(shape)))
         return commands
 
