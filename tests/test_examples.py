@@ -12,6 +12,7 @@ from tests.conftest import ROOT
 EXAMPLES = {
     "paper_section5.py": ["--duration", "2"],
     "custom_controller.py": ["--duration", "2"],
+    "see_it.py": ["--duration", "1", "--html", "replay.html"],  # headless: the replay only
 }
 
 
@@ -39,3 +40,5 @@ def test_example_runs(tmp_path, name: str) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert "RMS error" in proc.stdout or "tail RMS" in proc.stdout
+    if name == "see_it.py":
+        assert (tmp_path / "replay.html").stat().st_size > 850_000

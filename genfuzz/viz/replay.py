@@ -209,9 +209,9 @@ def _camera(lo: np.ndarray, hi: np.ndarray, extra_x: float, reach: float) -> lis
     width = float(hi[0] - lo[0])
     height = float(hi[2] - lo[2]) + 0.3 * reach
     # meshcat's camera: 75° vertical field of view; about 1.3 = tan(horizontal / 2) at 16:9.
-    distance = 1.15 * max(0.5 * width / 1.3, 0.5 * height / 0.77, 0.8 * reach)
+    distance = 1.3 * max(0.5 * width / 1.3, 0.5 * height / 0.77, 0.8 * reach)
     distance += 0.5 * float(hi[1] - lo[1])
-    direction = np.array([0.25, -1.0, 0.45])
+    direction = np.array([0.1, -1.0, 0.4])
     direction /= np.linalg.norm(direction)
     return scene.camera(centre, distance * direction)
 
