@@ -388,3 +388,28 @@ def _listening(pid: int) -> list[tuple[str, int]]:
                 host = "::" if int(address, 16) == 0 else address
             found.append((host, int(port, 16)))
     return found
+
+
+# ------------------------------------------------------------------ live API
+def test_live_viewer_plays_and_closes(twolink) -> None:
+    results = short_run(twolink, 0.5)
+    viewer = genfuzz.viz.show(twolink, np.array([0.3, -0.2]), speed=10.0)
+    try:
+        assert re.fullmatch(r"http://127\.0\.0\.1:\d+/static/", viewer.url)
+        assert viewer.server.running
+        sockets = _listening(viewer.server.pid)
+        assert len(sockets) == 2 and {h for h, _ in sockets} == {"127.0.0.1"}
+        start = time.monotonic()
+        genfuzz.viz.play(twolink, results, viewer=viewer)  # 2 × 0.5 s at 10× real time
+        assert 0.08 < time.monotonic() - start < 5.0
+        viewer.play(results * 20, wait=False)  # 20 s of frames buffered
+    finally:
+        start = time.monotonic()
+        viewer.close()
+    assert time.monotonic() - start < 3.0  # buffered frames are dropped, not waited for
+    assert not viewer.server.running
+
+
+def test_live_viewer_speed_must_be_positive(twolink) -> None:
+    with pytest.raises(genfuzz.ConfigError, match="^speed must be > 0, got 0$"):
+        genfuzz.viz.LiveViewer(twolink, speed=0)

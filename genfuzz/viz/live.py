@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
+from ..exceptions import VizError
 from ..result import SimResult
 from ..robot import Robot
 from . import scene
@@ -73,6 +74,7 @@ class LiveViewer:
             self._connection = _Connection(self.server.zmq_url)
             self._queue: queue.Queue[tuple[Any, ...]] = queue.Queue()
             self._error: BaseException | None = None
+            self._stopping = threading.Event()
             self._draw_scene()
         except BaseException:
             self.server.close()
@@ -126,6 +128,7 @@ class LiveViewer:
 
     def close(self) -> None:
         """Stop playing (dropping queued frames) and stop the server."""
+        self._stopping.set()
         self._queue.put(("stop",))
         self._thread.join(5)
         self._connection.close()
@@ -166,22 +169,35 @@ class LiveViewer:
         d, send = self.drawing, self._connection.send
         clock: float | None = None  # wall time of simulated t = 0 of the current run
         path: list[np.ndarray] = []
-        colour = 0
-        frames_since_path = 0
+        runs = 0
+        unsent = 0  # path points not yet drawn
+
+        def draw_path() -> None:
+            nonlocal unsent
+            if unsent and len(path) > 1:
+                color = scene.PATH_COLORS[(runs - 1) % len(scene.PATH_COLORS)]
+                send(scene.line(f"{_SLOT}/path", np.array(path), color))
+            unsent = 0
+
         try:
             while True:
                 item = self._queue.get()
                 kind = item[0]
-                if kind == "stop":
-                    return
+                if kind == "stop" or self._stopping.is_set():
+                    if kind == "mark":
+                        item[1].set()
+                    if kind == "stop":
+                        return
+                    continue
                 if kind == "mark":
+                    draw_path()
                     item[1].set()
                 elif kind == "start":
-                    clock, path, frames_since_path = None, [], 0
+                    draw_path()
+                    clock, path, runs = None, [], runs + 1
                     for command in self._label(f"{self.robot.name}: {item[1]}"):
                         send(command)
                     send(scene.delete(f"{_SLOT}/path"))
-                    colour = (colour + 1) % len(scene.PATH_COLORS)
                 elif kind == "pose":
                     for command in d.poses(f"{_SLOT}/robot", item[1], d.moving):
                         send(command)
@@ -193,8 +209,8 @@ class LiveViewer:
                     if clock is None or now > clock + t / self.speed + 0.25:
                         clock = now - t / self.speed  # late (slow simulation): catch up, don't rush
                     delay = clock + t / self.speed - now
-                    if delay > 0:
-                        time.sleep(delay)
+                    if delay > 0 and self._stopping.wait(delay):
+                        continue
                     placed, ee = d.placements(q)
                     for link in d.moving:
                         send(scene.set_transform(f"{_SLOT}/robot/{link}", placed[link]))
@@ -203,13 +219,11 @@ class LiveViewer:
                     path.append(ee)
                     if len(path) > MAX_PATH_POINTS:
                         path = path[::2]
-                    frames_since_path += 1
-                    if frames_since_path >= 5 and len(path) > 1:
-                        frames_since_path = 0
-                        color = scene.PATH_COLORS[(colour - 1) % len(scene.PATH_COLORS)]
-                        send(scene.line(f"{_SLOT}/path", np.array(path), color))
-        except BaseException as exc:  # reported by wait(); the run itself goes on
-            self._error = exc
+                    unsent += 1
+                    if unsent >= 5:  # the whole line is sent again: about 6 times a second
+                        draw_path()
+        except Exception as exc:  # reported by wait(); the run itself goes on
+            self._error = VizError(f"the live viewer stopped: {type(exc).__name__}: {exc}")
             while True:  # release waiters
                 item = self._queue.get()
                 if item[0] == "mark":

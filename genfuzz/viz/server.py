@@ -4,8 +4,8 @@ meshcat 0.3.2's ``ZMQWebSocketBridge`` binds its ZMQ socket to the host it
 is given (127.0.0.1 by default) but starts its web server with tornado's
 ``Application.listen(port)``, which binds every interface. Here the bridge's
 application is made to listen on the bridge's host, so both sockets are on
-127.0.0.1. The server runs in a child process (``python -m
-genfuzz.viz.server``) so that serving the page does not slow the simulation.
+127.0.0.1. The server runs in a child process (``_bridge.py``, which imports
+nothing of genfuzz) so that serving the page does not slow the simulation.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from ..exceptions import VizError
 from ._meshcat import require
@@ -49,15 +48,11 @@ class MeshcatServer:
         if not host.startswith("127."):
             raise VizError(f"the viewer listens on loopback only, not on {host!r}")
         require()
-        package_root = str(Path(__file__).resolve().parents[2])
-        env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join([package_root, *filter(None, [env.get("PYTHONPATH")])])
         self._proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "genfuzz.viz.server", host],
+            [sys.executable, "-u", str(Path(__file__).resolve().parent / "_bridge.py"), host],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
-            env=env,
             start_new_session=True,
         )
         self.pid = self._proc.pid
@@ -119,45 +114,3 @@ class MeshcatServer:
         proc = getattr(self, "_proc", None)
         if proc is not None and proc.poll() is None:
             proc.kill()
-
-
-def _loopback_bridge(host: str) -> Any:
-    """The meshcat bridge with its web server bound to ``host`` only."""
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
-
-    class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
-        def make_app(self) -> Any:
-            app = super().make_app()
-            listen_all = app.listen
-
-            def listen(port: int, address: str = "", **kwargs: Any) -> Any:
-                return listen_all(port, address=self.host, **kwargs)
-
-            app.listen = listen
-            return app
-
-    return LoopbackBridge(host=host)
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Run the server: print ``zmq_url=…`` and ``web_url=…``, then serve until stopped."""
-    import signal
-
-    args = sys.argv[1:] if argv is None else argv
-    host = args[0] if args else HOST
-    bridge = _loopback_bridge(host)
-    print(f"zmq_url={bridge.zmq_url}", flush=True)
-    print(f"web_url={bridge.web_url}", flush=True)
-    devnull = open(os.devnull, "w")  # noqa: SIM115 - for the life of the process
-    sys.stdout = sys.stderr = devnull
-    signal.signal(
-        signal.SIGTERM, lambda *_: bridge.ioloop.add_callback_from_signal(bridge.ioloop.stop)
-    )
-    try:
-        bridge.run()
-    except KeyboardInterrupt:
-        pass
-
-
-if __name__ == "__main__":
-    main()
