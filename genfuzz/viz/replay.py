@@ -132,7 +132,7 @@ def replay_html(
     info = (
         f"<b>{html.escape(robot.name)}</b>: {names} (lines: end-effector paths); "
         f'<span style="color:#2ca02c">green ghost and line: desired</span>; '
-        f"{duration:.1f} s. Animations &rarr; play / pause / time."
+        f"{duration:.1f} s. Open Controls &rarr; Animations: play, pause, time."
     )
     return _TEMPLATE.format(
         title=html.escape(title or f"genfuzz replay: {robot.name}"),
@@ -205,9 +205,10 @@ def _camera(lo: np.ndarray, hi: np.ndarray, extra_x: float, reach: float) -> lis
     lo = lo.copy()
     hi = hi.copy()
     hi[0] += extra_x
+    hi[2] += 0.3 * reach  # the labels
     centre = 0.5 * (lo + hi)
     width = float(hi[0] - lo[0])
-    height = float(hi[2] - lo[2]) + 0.3 * reach
+    height = float(hi[2] - lo[2]) + 0.2 * reach
     # meshcat's camera: 75° vertical field of view; about 1.3 = tan(horizontal / 2) at 16:9.
     distance = 1.3 * max(0.5 * width / 1.3, 0.5 * height / 0.77, 0.8 * reach)
     distance += 0.5 * float(hi[1] - lo[1])
@@ -294,6 +295,10 @@ body {{ margin: 0; }}
     a.play(); a.seek(t); a.pause(); a.display_progress(t); viewer.set_dirty();
   }};
   if (match) window.genfuzzSeek(parseFloat(match[1]));
+  window.addEventListener("hashchange", function () {{
+    var m = /[#&]t=([0-9.]+)/.exec(window.location.hash);
+    if (m) window.genfuzzSeek(parseFloat(m[1]));
+  }});
   window.genfuzzReady = true;
 }})();
 </script>
