@@ -125,6 +125,18 @@ def test_robot_without_visuals_is_drawn_as_sticks(write_urdf) -> None:
     assert {s.link for s in shapes} == {"base", "l0", "l1"}
 
 
+def test_link_named_like_a_joint_is_drawn(write_urdf) -> None:
+    text = MISSING_MESH_URDF.replace('name="tip"', 'name="t"').replace(
+        '<link name="t"/>',
+        '<link name="t"><visual><geometry><sphere radius="0.1"/></geometry></visual></link>',
+    )
+    robot = Robot.from_urdf(write_urdf(text))
+    with pytest.warns(VizWarning):
+        drawing = RobotDrawing(robot)
+    assert drawing.links == ["l0", "t"]
+    np.testing.assert_allclose(drawing.placements(np.zeros(1))[0]["t"][:3, 3], [0.5, 0, 0])
+
+
 def test_resolve_mesh(tmp_path) -> None:
     mesh = tmp_path / "pkg" / "meshes" / "a.stl"
     mesh.parent.mkdir(parents=True)

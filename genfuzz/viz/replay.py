@@ -197,7 +197,7 @@ def _label(slot: str, name: str, lo: np.ndarray, hi: np.ndarray, reach: float) -
     height = 0.12 * reach
     command = scene.label(f"{slot}/label", name, height)
     where = np.eye(4)
-    where[:3, 3] = [0.5 * (lo[0] + hi[0]), lo[1] - 0.05 * reach, hi[2] + 0.8 * height]
+    where[:3, 3] = [0.5 * (lo[0] + hi[0]), lo[1] - 0.05 * reach, hi[2] + 0.2 * reach]
     return [command, scene.set_transform(f"{slot}/label", where)]
 
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import VizError
 from ..robot import Robot
 from .visuals import Shape, robot_shapes
 
@@ -40,6 +41,9 @@ class RobotDrawing:
         ee_frame: Frame whose path is drawn; by default the last frame
             attached to the last joint (a tool frame where the URDF has one).
 
+    Raises:
+        VizError: ``ee_frame`` is not a frame of the robot.
+
     Attributes:
         shapes: What is drawn, per link.
         links: Links that carry shapes, in URDF order.
@@ -55,8 +59,8 @@ class RobotDrawing:
         self._data = model.createData()
         self._frame: dict[str, int] = {}
         for shape in self.shapes:
-            if shape.link not in self._frame and model.existFrame(shape.link):
-                self._frame[shape.link] = model.getFrameId(shape.link)
+            if shape.link not in self._frame and model.existFrame(shape.link, pin.BODY):
+                self._frame[shape.link] = model.getFrameId(shape.link, pin.BODY)
         self.shapes = [s for s in self.shapes if s.link in self._frame]
         self.links = list(self._frame)
         self.moving = [
@@ -64,9 +68,15 @@ class RobotDrawing:
         ]
         if ee_frame is None:
             last = max(j.index for j in robot.joints)
-            ee_frame = [f.name for f in model.frames if f.parentJoint == last][-1]
-        self.ee_frame = ee_frame
-        self._ee = model.getFrameId(ee_frame)
+            self._ee = [i for i, f in enumerate(model.frames) if f.parentJoint == last][-1]
+        elif model.existFrame(ee_frame, pin.BODY):
+            self._ee = model.getFrameId(ee_frame, pin.BODY)
+        else:
+            names = [f.name for f in model.frames]
+            if ee_frame not in names:
+                raise VizError(f"{robot.name} has no frame {ee_frame!r}")
+            self._ee = names.index(ee_frame)
+        self.ee_frame = model.frames[self._ee].name
 
     def placements(self, q: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """World placement (4, 4) of each link and the end-effector position (3,) [m]."""

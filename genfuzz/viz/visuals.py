@@ -172,6 +172,7 @@ def _load_mesh(path: str, scale: tuple[float, ...]) -> Parts | None:
     for mesh in meshes:
         if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
             continue
+        mesh.merge_vertices()  # DAE files repeat each vertex per face: 2-3× smaller
         groups.setdefault(_mesh_color(mesh), []).append((mesh.vertices, mesh.faces))
     parts = []
     for color, items in groups.items():
