@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn, TextIO
 
 from . import __version__
-from .exceptions import ConfigError, DimensionError, GenfuzzError
+from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .robot import Robot
@@ -223,12 +223,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.reference is not None:
         reference = CsvReference(args.reference)
         if reference.n != robot.n:
-            raise ConfigError(
-                "--reference",
-                str(args.reference),
-                "",
-                message=f"{args.reference}: has {reference.n} joint columns, "
-                f"{robot.name} has {robot.n} joints ({', '.join(robot.joint_names)})",
+            raise ReferenceFileError(
+                args.reference,
+                f"has {reference.n} joint columns, {robot.name} has {robot.n} joints "
+                f"({', '.join(robot.joint_names)})",
             )
         scenario = arm_scenario(
             robot, args.duration or max(reference.t_end, 1.0), reference=reference
@@ -256,6 +254,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"wrote {len(report.files)} files to {out}")
     for message in report.errors:
         print(f"genfuzz: error: {message}", file=sys.stderr)
+    if report.interrupted:
+        stopped = report.results[-1].stopped_at if report.results else 0.0
+        print(
+            f"genfuzz: interrupted at t = {stopped:.3f} s of {report.results[-1].controller}; "
+            f"wrote what was simulated to {out}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
     return EXIT_FAILURE if report.errors else EXIT_OK
 
 

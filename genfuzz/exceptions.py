@@ -102,6 +102,21 @@ class ReferenceFileError(GenfuzzError):
         super().__init__(f"{self.path}: {reason}")
 
 
+class OutputError(GenfuzzError):
+    """An output location cannot be used.
+
+    Attributes:
+        path: The file or folder.
+        reason: What is wrong with it.
+
+    """
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
 class SimulationError(GenfuzzError):
     """A simulation could not be completed.
 

@@ -8,15 +8,19 @@ figures in the output folder. A controller that diverges is recorded as such
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import __version__
 from .controllers import AdaptiveFuzzyISMC, Controller
-from .exceptions import ConfigError, DivergenceError
+from .exceptions import ConfigError, DivergenceError, InterruptedRun, OutputError
 from .metrics import compute_metrics
 from .paper import paper_computed_torque, paper_controller
 from .report import (
@@ -96,6 +100,7 @@ class RunReport:
         summary: The content of ``summary.json``.
         files: Paths written.
         errors: Messages of controllers that diverged.
+        interrupted: Whether Ctrl-C stopped the run (what was simulated is written).
 
     """
 
@@ -104,6 +109,7 @@ class RunReport:
     summary: dict[str, Any]
     files: list[Path] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
+    interrupted: bool = False
 
 
 def run(
@@ -139,9 +145,10 @@ def run(
             name: CONTROLLERS[name](robot, scenario) for name in parse_controllers(controllers)
         }
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_folder(out)
     results: list[SimResult] = []
     errors: list[str] = []
+    interrupted = False
     for name, controller in built.items():
         start = time.perf_counter()
         try:
@@ -162,21 +169,73 @@ def run(
             assert exc.result is not None
             result = exc.result
             errors.append(f"{name}: {exc}")
+        except InterruptedRun as exc:  # Ctrl-C: keep what was simulated, run no more
+            assert exc.result is not None
+            result = exc.result
+            interrupted = True
         result.wall_s = time.perf_counter() - start
         results.append(result)
+        if interrupted:
+            break
     summary = make_summary(robot, scenario, results)
-    report = RunReport(out=out, results=results, summary=summary, errors=errors)
-    for result in results:
-        report.files.append(write_csv(out / f"{result.controller}.csv", result))
-    report.files.append(write_json(out / "summary.json", summary))
-    if figures:
+    summary["interrupted"] = interrupted
+    report = RunReport(
+        out=out, results=results, summary=summary, errors=errors, interrupted=interrupted
+    )
+    with staged_folder(out) as staging:
         for result in results:
-            report.files.append(tracking_figure(result, out / f"tracking_{result.controller}.png"))
-            report.files.append(
-                adaptation_figure(result, out / f"adaptation_{result.controller}.png")
-            )
-        report.files.append(error_comparison_figure(results, out / "errors.png"))
+            write_csv(staging / f"{result.controller}.csv", result)
+        write_json(staging / "summary.json", summary)
+        if figures and results and results[0].t.size:
+            for result in results:
+                tracking_figure(result, staging / f"tracking_{result.controller}.png")
+                adaptation_figure(result, staging / f"adaptation_{result.controller}.png")
+            error_comparison_figure(results, staging / "errors.png")
+        names = sorted(p.name for p in staging.iterdir())
+    report.files = [out / name for name in names]
     return report
+
+
+def check_output_folder(out: Path) -> None:
+    """Refuse an existing, non-empty folder that is not a genfuzz run folder.
+
+    Raises:
+        OutputError: ``out`` is a file, or a folder with other content.
+
+    """
+    if out.exists() and not out.is_dir():
+        raise OutputError(out, "exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / "summary.json").exists():
+        raise OutputError(
+            out, "exists and is not a genfuzz run folder (no summary.json); choose another --out"
+        )
+
+
+@contextmanager
+def staged_folder(out: Path) -> Iterator[Path]:
+    """Write a run into a fresh folder beside ``out``, then swap it in whole.
+
+    A second run into the same ``out`` never leaves a mix of old and new
+    files: the old folder is replaced only once the new one is complete, and
+    a failure while writing leaves the old one untouched.
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, old / out.name)
+        os.replace(staging, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(staging, out)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(out, 0o777 & ~umask)  # mkdtemp made it private
 
 
 def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:

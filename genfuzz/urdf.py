@@ -78,6 +78,13 @@ def read_urdf(path: str | Path) -> str:
 
 def check_urdf_text(text: str, source: str | Path = "<string>") -> etree._Element:
     """Check URDF text as :func:`read_urdf` does; return the parsed root element."""
+    if "<!DOCTYPE" in text or "<!ENTITY" in text:
+        # Refused before parsing: no entity is ever expanded or fetched.
+        raise RobotError(
+            source,
+            "XML DTD or entity declarations are not allowed in a URDF "
+            "(Pinocchio's parser would not expand them)",
+        )
     parser = etree.XMLParser(
         resolve_entities=False,
         no_network=True,
@@ -90,9 +97,6 @@ def check_urdf_text(text: str, source: str | Path = "<string>") -> etree._Elemen
         root = etree.fromstring(text.encode("utf-8"), parser)
     except etree.XMLSyntaxError as exc:
         raise RobotError(source, f"malformed XML: {exc.msg}") from None
-    tree = root.getroottree()
-    if tree.docinfo.internalDTD is not None or tree.docinfo.doctype:
-        raise RobotError(source, "XML DTD or entity declarations are not allowed in a URDF")
     for node in root.iter():
         if isinstance(node, etree._Entity):
             raise RobotError(source, "XML entity references are not allowed in a URDF")

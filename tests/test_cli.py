@@ -212,7 +212,7 @@ def test_csv_reference_with_wrong_joint_count(tmp_path, capsys) -> None:
     ref = tmp_path / "ref.csv"
     ref.write_text("t,a\n0,0\n1,1\n")
     assert (
-        run_cli(["run", str(TWOLINK), "--reference", str(ref), "--out", str(tmp_path / "o")]) == 2
+        run_cli(["run", str(TWOLINK), "--reference", str(ref), "--out", str(tmp_path / "o")]) == 1
     )
     assert capsys.readouterr().err == (
         f"genfuzz: error: {ref}: has 1 joint columns, twolink has 2 joints (joint1, joint2)\n"

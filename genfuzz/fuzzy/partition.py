@@ -80,9 +80,16 @@ class TriangularPartition:
         return tuple(f"A{k}" for k in range(self.sets))
 
     def memberships(self, x: float) -> np.ndarray:
-        """All memberships μ_k(x), shape (m,); they sum to 1."""
-        mu = 1.0 - np.abs(np.clip(x, self.lower, self.upper) - self.centres) / self._width
-        return np.maximum(mu, 0.0)
+        """All memberships μ_k(x), shape (m,); they sum to 1.
+
+        Built from :meth:`active` (the two firing sets get 1 − t and t), so
+        the sum is 1 to rounding even on a narrow universe far from 0.
+        """
+        k, t = self.active(x)
+        mu = np.zeros(self.sets)
+        mu[k] = 1.0 - t
+        mu[k + 1] = t
+        return mu
 
     def active(self, x: float) -> tuple[int, float]:
         """The firing pair at ``x``: index k and weight t in [0, 1].
