@@ -44,14 +44,7 @@ def main(duration: float) -> None:
     scenario = genfuzz.paper_scenario().with_(duration=duration)
     robot = genfuzz.Robot.from_urdf(ROBOT, gravity=scenario.gravity)
     for controller in (PID(robot.n), genfuzz.paper_controller()):
-        result = genfuzz.simulate(
-            robot,
-            controller,
-            scenario.reference,
-            scenario.duration,
-            q0=scenario.q0,
-            uncertainty=scenario.uncertainty,
-        )
+        result = genfuzz.simulate_scenario(robot, controller, scenario)
         m = genfuzz.compute_metrics(result, scenario.tail_s)
         print(
             f"{controller.name:>8}: tail RMS error "

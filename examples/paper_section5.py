@@ -22,16 +22,7 @@ def main(duration: float, out: Path) -> None:
     robot = genfuzz.Robot.from_urdf(ROBOT, gravity=scenario.gravity)
     results = []
     for controller in (genfuzz.paper_controller(), genfuzz.paper_computed_torque(robot)):
-        result = genfuzz.simulate(
-            robot,
-            controller,
-            scenario.reference,
-            scenario.duration,
-            dt=scenario.dt,
-            q0=scenario.q0,
-            dq0=scenario.dq0,
-            uncertainty=scenario.uncertainty,
-        )
+        result = genfuzz.simulate_scenario(robot, controller, scenario)
         metrics = genfuzz.compute_metrics(result, scenario.tail_s)
         tail = ", ".join(f"{x:.4f}" for x in metrics.rms_error_tail)
         print(f"{controller.name:>8}: RMS error over the last {scenario.tail_s:g} s = [{tail}] rad")

@@ -20,6 +20,7 @@ from .exceptions import (  # noqa: E402
     ConfigError,
     DimensionError,
     DivergenceError,
+    FileProblem,
     GenfuzzError,
     InterruptedRun,
     OutputError,
@@ -40,7 +41,7 @@ from .reference import Reference, ReferenceSample, Sinusoid  # noqa: E402
 from .result import SimResult  # noqa: E402
 from .robot import JointInfo, Robot  # noqa: E402
 from .scenario import Scenario  # noqa: E402
-from .sim import Plant, simulate  # noqa: E402
+from .sim import Plant, simulate, simulate_scenario  # noqa: E402
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402
 
 __all__ = [
@@ -54,6 +55,7 @@ __all__ = [
     "DimensionError",
     "Disturbance",
     "DivergenceError",
+    "FileProblem",
     "Friction",
     "GenfuzzError",
     "InterruptedRun",
@@ -73,8 +75,8 @@ __all__ = [
     "StepController",
     "TrackingError",
     "Uncertainty",
-    "UnknownRobotError",
     "Universes",
+    "UnknownRobotError",
     "__version__",
     "compute_metrics",
     "paper_computed_torque",
@@ -83,4 +85,5 @@ __all__ = [
     "paper_scenario",
     "pick_and_place",
     "simulate",
+    "simulate_scenario",
 ]

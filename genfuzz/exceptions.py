@@ -51,11 +51,11 @@ class DimensionError(GenfuzzError, ValueError):
         super().__init__(f"{name} must have shape {expected}, got {actual}")
 
 
-class RobotError(GenfuzzError):
-    """A robot description cannot be used.
+class FileProblem(GenfuzzError):
+    """A file (or named resource) cannot be used; the message is ``"PATH: REASON"``.
 
     Attributes:
-        path: The URDF file (or robot name) concerned.
+        path: The file, folder or name concerned.
         reason: What is wrong with it.
 
     """
@@ -64,6 +64,10 @@ class RobotError(GenfuzzError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"{self.path}: {reason}")
+
+
+class RobotError(FileProblem):
+    """A robot description (URDF file or robot name) cannot be used."""
 
 
 class UnknownRobotError(RobotError):
@@ -87,34 +91,12 @@ class UnknownRobotError(RobotError):
         )
 
 
-class ReferenceFileError(GenfuzzError):
-    """A reference trajectory (e.g. a CSV file) cannot be used.
-
-    Attributes:
-        path: The file concerned.
-        reason: What is wrong with it.
-
-    """
-
-    def __init__(self, path: str | Path, reason: str) -> None:
-        self.path = str(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
+class ReferenceFileError(FileProblem):
+    """A reference trajectory file (CSV) cannot be used."""
 
 
-class OutputError(GenfuzzError):
-    """An output location cannot be used.
-
-    Attributes:
-        path: The file or folder.
-        reason: What is wrong with it.
-
-    """
-
-    def __init__(self, path: str | Path, reason: str) -> None:
-        self.path = str(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
+class OutputError(FileProblem):
+    """An output location cannot be used."""
 
 
 class SimulationError(GenfuzzError):

@@ -34,7 +34,7 @@ from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
 from .scenarios import is_paper_arm
-from .sim import Progress, simulate
+from .sim import Progress, simulate_scenario
 
 #: Builds a controller for a robot and scenario.
 ControllerFactory = Callable[[Robot, Scenario], Controller]
@@ -152,16 +152,10 @@ def run(
     for name, controller in built.items():
         start = time.perf_counter()
         try:
-            result = simulate(
+            result = simulate_scenario(
                 robot,
                 controller,
-                scenario.reference,
-                scenario.duration,
-                dt=scenario.dt,
-                q0=scenario.q0,
-                dq0=scenario.dq0,
-                uncertainty=scenario.uncertainty,
-                torque_limit=scenario.torque_limit,
+                scenario,
                 progress=progress(name) if progress else None,
                 name=name,
             )

@@ -20,6 +20,7 @@ from .exceptions import ConfigError, DivergenceError, InterruptedRun
 from .reference import Reference
 from .result import SimResult
 from .robot import Robot
+from .scenario import Scenario
 from .uncertainty import Uncertainty
 
 #: Plant integrators.
@@ -198,6 +199,37 @@ def simulate(
         result.message = f"interrupted at t = {t:.3f} s"
         raise InterruptedRun(t, result) from None
     return rec.result(steps)
+
+
+def simulate_scenario(
+    robot: Robot,
+    controller: StepController,
+    scenario: Scenario,
+    *,
+    progress: Progress | None = None,
+    name: str | None = None,
+) -> SimResult:
+    """:func:`simulate` with everything but the robot and controller from ``scenario``.
+
+    The scenario's gravity, when it sets one, applies to the plant (a copy of
+    ``robot``); set it on ``robot`` too if a model-based controller uses it.
+    """
+    if scenario.gravity is not None and robot.gravity_magnitude != scenario.gravity:
+        robot = robot.copy()
+        robot.set_gravity(scenario.gravity)
+    return simulate(
+        robot,
+        controller,
+        scenario.reference,
+        scenario.duration,
+        dt=scenario.dt,
+        q0=scenario.q0,
+        dq0=scenario.dq0,
+        uncertainty=scenario.uncertainty,
+        torque_limit=scenario.torque_limit,
+        progress=progress,
+        name=name,
+    )
 
 
 def _rk4(

@@ -2,12 +2,37 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from genfuzz import Robot
 
 ROOT = Path(__file__).resolve().parents[1]
 TWOLINK = ROOT / "robots" / "twolink.urdf"
+
+
+def paper_arm(q, dq, m1=1.0, m2=1.0, l1=1.0, l2=0.8, g=9.8):
+    """M(q), C(q, q̇)q̇ and G(q) of the paper's Section 5 arm in closed form (PAPER.md)."""
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    m = np.array(
+        [
+            [
+                (m1 + m2) * l1**2 + m2 * l2**2 + 2 * m2 * l1 * l2 * c2,
+                m2 * l2**2 + m2 * l1 * l2 * c2,
+            ],
+            [m2 * l2**2 + m2 * l1 * l2 * c2, m2 * l2**2],
+        ]
+    )
+    cdq = np.array(
+        [-m2 * l1 * l2 * s2 * (dq[1] ** 2 + 2 * dq[0] * dq[1]), m2 * l1 * l2 * s2 * dq[0] ** 2]
+    )
+    grav = np.array(
+        [
+            m2 * l2 * g * np.cos(q[0] + q[1]) + (m1 + m2) * l1 * g * np.cos(q[0]),
+            m2 * l2 * g * np.cos(q[0] + q[1]),
+        ]
+    )
+    return m, cdq, grav
 
 
 @pytest.fixture(scope="session")

@@ -10,28 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 from genfuzz import paper_controller, paper_reference
+from tests.conftest import paper_arm
 
 
-def plant_acceleration(q, dq, tau, t, m1=1.6, m2=0.7, l1=1.0, l2=0.8, g=9.8):
-    c2, s2 = np.cos(q[1]), np.sin(q[1])
-    m = np.array(
-        [
-            [
-                (m1 + m2) * l1**2 + m2 * l2**2 + 2 * m2 * l1 * l2 * c2,
-                m2 * l2**2 + m2 * l1 * l2 * c2,
-            ],
-            [m2 * l2**2 + m2 * l1 * l2 * c2, m2 * l2**2],
-        ]
-    )
-    cdq = np.array(
-        [-m2 * l1 * l2 * s2 * (dq[1] ** 2 + 2 * dq[0] * dq[1]), m2 * l1 * l2 * s2 * dq[0] ** 2]
-    )
-    grav = np.array(
-        [
-            m2 * l2 * g * np.cos(q[0] + q[1]) + (m1 + m2) * l1 * g * np.cos(q[0]),
-            m2 * l2 * g * np.cos(q[0] + q[1]),
-        ]
-    )
+def plant_acceleration(q, dq, tau, t):
+    """Other masses than the controller's tuning, friction and a bounded disturbance."""
+    m, cdq, grav = paper_arm(q, dq, m1=1.6, m2=0.7)
     friction = np.array([0.8, 0.4]) * dq + np.array([0.3, 0.2]) * np.sign(dq)
     disturbance = np.array([0.5, 0.3]) * np.sin(2.0 * t + np.array([0.0, 1.0]))
     return np.linalg.solve(m, tau - cdq - grav - friction - disturbance)

@@ -13,6 +13,7 @@ from genfuzz import (
     paper_reference,
     paper_scenario,
     simulate,
+    simulate_scenario,
 )
 
 
@@ -21,16 +22,7 @@ def paper_runs(twolink):
     sc = paper_scenario()
     runs = {}
     for ctrl in (paper_controller(), paper_computed_torque(twolink)):
-        runs[ctrl.name] = simulate(
-            twolink,
-            ctrl,
-            sc.reference,
-            sc.duration,
-            dt=sc.dt,
-            q0=sc.q0,
-            dq0=sc.dq0,
-            uncertainty=sc.uncertainty,
-        )
+        runs[ctrl.name] = simulate_scenario(twolink, ctrl, sc)
     return sc, runs
 
 

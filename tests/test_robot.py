@@ -4,33 +4,9 @@ import numpy as np
 import pytest
 
 from genfuzz import Robot, RobotError
-from tests.conftest import TWOLINK, chain_urdf
+from tests.conftest import TWOLINK, chain_urdf, paper_arm
 
-L1, L2, M1, M2, G = 1.0, 0.8, 1.0, 1.0, 9.8
-
-
-def closed_form(q: np.ndarray, dq: np.ndarray):
-    """M, C q̇ and G of the paper's Section 5 arm (PAPER.md table)."""
-    c2, s2 = np.cos(q[1]), np.sin(q[1])
-    m = np.array(
-        [
-            [
-                (M1 + M2) * L1**2 + M2 * L2**2 + 2 * M2 * L1 * L2 * c2,
-                M2 * L2**2 + M2 * L1 * L2 * c2,
-            ],
-            [M2 * L2**2 + M2 * L1 * L2 * c2, M2 * L2**2],
-        ]
-    )
-    cdq = np.array(
-        [-M2 * L1 * L2 * s2 * (dq[1] ** 2 + 2 * dq[0] * dq[1]), M2 * L1 * L2 * s2 * dq[0] ** 2]
-    )
-    g = np.array(
-        [
-            M2 * L2 * G * np.cos(q[0] + q[1]) + (M1 + M2) * L1 * G * np.cos(q[0]),
-            M2 * L2 * G * np.cos(q[0] + q[1]),
-        ]
-    )
-    return m, cdq, g
+L1, L2 = 1.0, 0.8
 
 
 def test_twolink_matches_closed_form(twolink: Robot) -> None:
@@ -38,7 +14,7 @@ def test_twolink_matches_closed_form(twolink: Robot) -> None:
     for _ in range(200):
         q = rng.uniform(-np.pi, np.pi, 2)
         dq = rng.uniform(-5, 5, 2)
-        m, cdq, g = closed_form(q, dq)
+        m, cdq, g = paper_arm(q, dq)
         np.testing.assert_allclose(twolink.mass_matrix(q), m, atol=1e-9, rtol=0)
         np.testing.assert_allclose(twolink.bias(q, dq), cdq + g, atol=1e-9, rtol=0)
         np.testing.assert_allclose(twolink.gravity(q), g, atol=1e-9, rtol=0)

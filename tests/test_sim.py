@@ -59,24 +59,17 @@ def test_result_shapes(twolink) -> None:
 
 
 def test_divergence_names_time_and_joint_and_keeps_samples(twolink) -> None:
-    sc = paper_scenario()
+    # A constant 1000 N·m on joint 2 spins it past the runaway velocity.
     with pytest.raises(DivergenceError) as info:
-        simulate(
-            twolink,
-            paper_controller(m_law="printed"),
-            sc.reference,
-            5.0,
-            q0=sc.q0,
-            uncertainty=sc.uncertainty,
-        )
+        simulate(twolink, Constant([0.0, 1000.0]), Sinusoid(amplitude=[0, 0]), 5.0)
     exc = info.value
     assert 0.0 < exc.time < 1.0
-    assert exc.joint in ("joint1", "joint2")
-    assert str(exc).startswith(f"diverged at t = {exc.time:.3f} s on joint {exc.joint!r}")
+    assert exc.joint == "joint2"
+    assert str(exc) == f"diverged at t = {exc.time:.3f} s on joint 'joint2': |dq| exceeds 100 rad/s"
     res = exc.result
     assert res is not None and res.diverged and res.stopped_at == exc.time
     assert res.t.size == round(exc.time / 1e-3)
-    assert np.all(np.isfinite(res.q))
+    assert np.all(np.isfinite(res.q)) and np.all(np.abs(res.dq) <= 100.0)
 
 
 def test_non_finite_torque_is_divergence(twolink) -> None:
