@@ -18,7 +18,7 @@ class SimResult:
     Attributes:
         controller: Controller name.
         joint_names: Names of the joints, length n.
-        dt: Controller period [s].
+        dt: Sample period [s]: the controller period, times ``record_every``.
         t: Sample times [s], shape (T,).
         q: Joint positions [rad], shape (T, n).
         dq: Joint velocities [rad/s], shape (T, n).

@@ -101,6 +101,7 @@ def simulate(
     runaway_velocity: float | None = None,
     progress: Progress | None = None,
     name: str | None = None,
+    record_every: int = 1,
 ) -> SimResult:
     """Run ``controller`` on the plant of ``robot`` along ``reference``.
 
@@ -123,6 +124,8 @@ def simulate(
             gives one, else 1000.
         progress: Called with the fraction done, about 100 times.
         name: Name of the run in the result; the controller's ``name``.
+        record_every: Keep every k-th sample only (long runs); the result's
+            ``dt`` is then the sample period k·dt.
 
     Returns:
         The samples at the controller rate.
@@ -137,8 +140,9 @@ def simulate(
     n = robot.n
     duration = _checks.positive("duration", duration)
     dt = _checks.positive("dt", dt)
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ConfigError("substeps", substeps, "must be an integer >= 1")
+    for label_, value in (("substeps", substeps), ("record_every", record_every)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ConfigError(label_, value, "must be an integer >= 1")
     _checks.choice("integrator", integrator, INTEGRATORS)
     if reference.n != n:
         raise ConfigError("reference", reference.n, f"must have {n} joints like the robot")
@@ -157,7 +161,7 @@ def simulate(
 
     controller.reset()
     label = str(name or getattr(controller, "name", type(controller).__name__))
-    rec = _Recorder(steps, robot, label, dt, duration)
+    rec = _Recorder(steps, robot, label, dt, duration, int(record_every))
     telemetry = getattr(controller, "telemetry", None)
     h = dt / substeps
     step_fn = _rk4 if integrator == "rk4" else _euler
@@ -178,7 +182,17 @@ def simulate(
                 tau = np.clip(tau_cmd, -limit, limit)
                 if np.any(tau != tau_cmd):
                     rec.saturated += 1
-            rec.store(k, t, q, dq, ref.q, ref.dq, tau, tau_cmd, telemetry() if telemetry else None)
+            rec.store(
+                k,
+                t,
+                q,
+                dq,
+                ref.q,
+                ref.dq,
+                tau,
+                tau_cmd,
+                telemetry() if telemetry and k % rec.every == 0 else None,
+            )
             for i in range(substeps):
                 ts = t + i * h
                 plant.set_time(ts)
@@ -302,7 +316,11 @@ def _diverged(
 class _Recorder:
     """Preallocated sample storage; ``result`` trims to what was stored."""
 
-    def __init__(self, steps: int, robot: Robot, label: str, dt: float, duration: float) -> None:
+    def __init__(
+        self, steps: int, robot: Robot, label: str, dt: float, duration: float, every: int = 1
+    ) -> None:
+        self.every = every
+        steps = -(-steps // every)  # samples kept
         shape = (steps, robot.n)
         self.t = np.empty(steps)
         self.q, self.dq = np.empty(shape), np.empty(shape)
@@ -329,6 +347,9 @@ class _Recorder:
         tau_cmd: np.ndarray,
         telemetry: dict[str, np.ndarray] | None,
     ) -> None:
+        if k % self.every:
+            return
+        k //= self.every
         self.t[k] = t
         self.q[k], self.dq[k] = q, dq
         self.q_des[k], self.dq_des[k] = q_des, dq_des
@@ -340,11 +361,12 @@ class _Recorder:
                     arr = self.telemetry[key] = np.full((self.steps, np.size(value)), np.nan)
                 arr[k] = np.ravel(value)
 
-    def result(self, count: int) -> SimResult:
+    def result(self, steps_done: int) -> SimResult:
+        count = -(-steps_done // self.every)
         return SimResult(
             controller=self.label,
             joint_names=list(self.joint_names),
-            dt=self.dt,
+            dt=self.dt * self.every,
             t=self.t[:count].copy(),
             q=self.q[:count].copy(),
             dq=self.dq[:count].copy(),

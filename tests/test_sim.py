@@ -134,3 +134,12 @@ def test_bad_arguments(twolink, kwargs, message) -> None:
     with pytest.raises(ConfigError) as info:
         simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), **kwargs)
     assert str(info.value) == message
+
+
+def test_record_every_keeps_every_kth_sample(twolink) -> None:
+    sc = paper_scenario()
+    full = simulate(twolink, paper_controller(), sc.reference, 1.0, q0=sc.q0)
+    thin = simulate(twolink, paper_controller(), sc.reference, 1.0, q0=sc.q0, record_every=10)
+    assert thin.t.size == 100 and thin.dt == pytest.approx(1e-2)
+    np.testing.assert_array_equal(thin.q, full.q[::10])
+    np.testing.assert_array_equal(thin.telemetry["rho"], full.telemetry["rho"][::10])
