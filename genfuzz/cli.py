@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn, TextIO
 
 from . import __version__
-from .exceptions import ConfigError, DimensionError, GenfuzzError
+from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .robot import Robot
@@ -240,12 +240,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.reference is not None:
         reference = CsvReference(args.reference)
         if reference.n != robot.n:
-            raise ConfigError(
-                "--reference",
-                str(args.reference),
-                "",
-                message=f"{args.reference}: has {reference.n} joint columns, "
-                f"{robot.name} has {robot.n} joints ({', '.join(robot.joint_names)})",
+            raise ReferenceFileError(
+                args.reference,
+                f"has {reference.n} joint columns, {robot.name} has {robot.n} joints "
+                f"({', '.join(robot.joint_names)})",
             )
         scenario = arm_scenario(
             robot, args.duration or max(reference.t_end, 1.0), reference=reference
@@ -307,6 +305,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             viewer.close()
     for message in report.errors:
         print(f"genfuzz: error: {message}", file=sys.stderr)
+    if report.interrupted:
+        stopped = report.results[-1].stopped_at if report.results else 0.0
+        print(
+            f"genfuzz: interrupted at t = {stopped:.3f} s of {report.results[-1].controller}; "
+            f"wrote what was simulated to {out}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
     return EXIT_FAILURE if report.errors else EXIT_OK
 
 
@@ -370,27 +376,32 @@ def cmd_make_arm(args: argparse.Namespace) -> int:
 def format_table(summary: dict) -> str:
     """The per-controller, per-joint table printed by ``genfuzz run``."""
     tail = summary["tail_s"]
+    joints = summary["robot"]["joint_names"]
+    cw = max([len("controller"), *(len(c) for c in summary["controllers"])]) + 2
+    jw = max([len("joint"), *(len(j) for j in joints)]) + 2
     head = (
-        f"{'controller':<14}{'joint':<14}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
+        f"{'controller':<{cw}}{'joint':<{jw}}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
         f"{'max|τ|':>10}{'wall':>8}"
     )
-    units = f"{'':<28}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}{'[s]':>8}"
+    units = f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}{'[s]':>8}"
     lines = [
         f"{summary['robot']['name']}: {summary['duration_s']:g} s at dt = "
-        f"{summary['dt_s']:g} s, tail = last {tail:g} s",
+        f"{summary['dt_s']:g} s, tail = last {tail:.3g} s",
         head,
         units,
     ]
     for name, m in summary["controllers"].items():
-        for j, joint in enumerate(summary["robot"]["joint_names"]):
-            wall = f"{m['wall_s']:8.2f}" if j == 0 else " " * 8
+        for j, joint in enumerate(joints):
+            wall = f"{m['wall_s']:8.2f}" if j == 0 else ""
             lines.append(
-                f"{name if j == 0 else '':<14}{joint:<14}{_num(m['rms_error'][j]):>10}"
+                f"{name if j == 0 else '':<{cw}}{joint:<{jw}}{_num(m['rms_error'][j]):>10}"
                 f"{_num(m['rms_error_tail'][j]):>12}{_num(m['max_abs_error_tail'][j]):>13}"
                 f"{_num(m['max_abs_tau'][j], 1):>10}{wall}"
             )
+        if m.get("saturated_steps"):
+            lines.append(f"{'':<{cw}}torque saturated on {m['saturated_steps']} steps")
         if m["diverged"]:
-            lines.append(f"{'':<14}DIVERGED: {m['message']}")
+            lines.append(f"{'':<{cw}}DIVERGED: {m['message']}")
     return "\n".join(lines)
 
 
