@@ -134,6 +134,12 @@ class LiveViewer:
         self._connection.close()
         self.server.close()
 
+    def _repr_html_(self) -> str:  # a notebook cell shows the live page
+        return (
+            f'<iframe src="{self.url}" style="width: 100%; height: 420px; border: none">'
+            "</iframe>"
+        )
+
     def __enter__(self) -> LiveViewer:
         return self
 
@@ -206,8 +212,11 @@ class LiveViewer:
                 elif kind == "frame":
                     _, t, q, q_des = item
                     now = time.monotonic()
-                    if clock is None or now > clock + t / self.speed + 0.25:
-                        clock = now - t / self.speed  # late (slow simulation): catch up, don't rush
+                    late = -1.0 if clock is None else now - (clock + t / self.speed)
+                    if clock is None or (late > 0.25 and self._queue.empty()):
+                        clock = now - t / self.speed  # a slow simulation: show it as it comes
+                    elif late > 1.0 / self.fps and not self._queue.empty():
+                        continue  # drawing is the bottleneck (high speed): drop, keep the pace
                     delay = clock + t / self.speed - now
                     if delay > 0 and self._stopping.wait(delay):
                         continue
