@@ -116,6 +116,18 @@ def test_missing_mesh_is_a_primitive_with_a_warning(write_urdf) -> None:
     assert shapes[1].size[1] == pytest.approx(0.5)  # a stick to the child joint
 
 
+def test_cli_prints_the_mesh_warning_as_one_line(write_urdf, tmp_path, capsys) -> None:
+    urdf = write_urdf(MISSING_MESH_URDF)
+    page = tmp_path / "m.html"
+    argv = ["run", str(urdf), "--duration", "0.2", "--controller", "ctc", "--no-figures"]
+    assert main([*argv, "--quiet", "--out", str(tmp_path / "o"), "--html", str(page)]) == 0
+    assert capsys.readouterr().err == (
+        "genfuzz: warning: mesh 'package://nowhere/meshes/l0.stl' of link 'l0' not found; "
+        "drawn as a primitive\n"
+    )
+    assert page.exists()
+
+
 def test_robot_without_visuals_is_drawn_as_sticks(write_urdf) -> None:
     path = write_urdf(chain_urdf(["revolute", "revolute"]))
     robot = Robot.from_urdf(path)
