@@ -136,8 +136,7 @@ class LiveViewer:
 
     def _repr_html_(self) -> str:  # a notebook cell shows the live page
         return (
-            f'<iframe src="{self.url}" style="width: 100%; height: 420px; border: none">'
-            "</iframe>"
+            f'<iframe src="{self.url}" style="width: 100%; height: 420px; border: none"></iframe>'
         )
 
     def __enter__(self) -> LiveViewer:
