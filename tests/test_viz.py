@@ -326,6 +326,7 @@ def test_replay_in_a_browser(browser, tmp_path, robot, args) -> None:
     )
     assert _changed(early, late) > 0.001, "the same pose at two animation times"
     assert browser.requests and remote_requests(browser.requests) == []
+    assert all(url.startswith(("file:", "data:")) for url in browser.requests)  # not even loopback
 
 
 @pytest.mark.browser

@@ -65,17 +65,26 @@ def replay_commands(
         q_des = joint_matrix(robot, result, result.q_des)[index]
         frames.append((result.controller, times, q, q_des))
 
-    # Side by side along x, spaced by what the arms sweep.
-    points = [drawing.points(np.vstack([q, q_des])) for _, _, q, q_des in frames]
-    lo = np.min([p.reshape(-1, 3).min(axis=0) for p in points], axis=0)
-    hi = np.max([p.reshape(-1, 3).max(axis=0) for p in points], axis=0)
+    # What the arms sweep: shapes at a few frames, link origins at all of them.
+    los, his = [], []
+    for _, _, q, q_des in frames:
+        qs = np.vstack([q, q_des])
+        points = drawing.points(qs).reshape(-1, 3)
+        some = qs[np.linspace(0, len(qs) - 1, min(len(qs), 12)).astype(int)]
+        lo_k, hi_k = drawing.bounds(some)
+        los += [points.min(axis=0), lo_k]
+        his += [points.max(axis=0), hi_k]
+    lo, hi = np.min(los, axis=0), np.max(his, axis=0)
     reach = drawing.reach()
-    spacing = float(hi[0] - lo[0]) + 0.5 * reach
+    # Side by side across the wider horizontal extent, seen across the narrower one
+    # (the two-link arm moves in x-z: laid out along x, seen from −y).
+    view = _View(0 if hi[0] - lo[0] >= hi[1] - lo[1] else 1)
+    spacing = float(hi[view.axis] - lo[view.axis]) + 0.5 * reach
     commands: list[Command] = [scene.delete(ROOT)]
     for k, (name, times, q, q_des) in enumerate(frames):
         slot = f"{ROOT}/{name}"
         offset = np.eye(4)
-        offset[0, 3] = k * spacing
+        offset[view.axis, 3] = k * spacing
         commands.append(scene.set_transform(slot, offset))
         commands += drawing.objects(f"{slot}/robot")
         commands += drawing.objects(f"{slot}/ghost", ghost=True)
@@ -86,8 +95,8 @@ def replay_commands(
         color = scene.PATH_COLORS[k % len(scene.PATH_COLORS)]
         commands.append(scene.line(f"{slot}/path", ee, color))
         commands.append(scene.line(f"{slot}/path_desired", ee_des, 0x2CA02C, 1.0))
-        commands += _label(slot, name, lo, hi, reach)
-    commands += _camera(lo, hi, spacing * (len(frames) - 1), reach)
+        commands += _label(slot, name, lo, hi, reach, view)
+    commands += _camera(lo, hi, spacing * (len(frames) - 1), reach, view)
     tracks: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, times, q, q_des in frames:
         for part, qs in (("robot", q), ("ghost", q_des)):
@@ -193,26 +202,45 @@ def _frame_times(result: SimResult, fps: float) -> tuple[np.ndarray, np.ndarray]
     return result.t[index] - result.t[0], index
 
 
-def _label(slot: str, name: str, lo: np.ndarray, hi: np.ndarray, reach: float) -> list[Command]:
+class _View:
+    """Robots laid out along ``axis`` (0: x, 1: y), the camera across the other."""
+
+    def __init__(self, axis: int) -> None:
+        self.axis = axis
+        self.side = np.eye(3)[axis]  # screen right
+        self.toward = np.array([0.0, -1.0, 0.0]) if axis == 0 else np.array([1.0, 0.0, 0.0])
+        self.rotation = np.eye(4)  # labels face −y by default
+        if axis == 1:
+            self.rotation[:2, :2] = [[0.0, -1.0], [1.0, 0.0]]  # −y → +x
+
+
+def _label(
+    slot: str, name: str, lo: np.ndarray, hi: np.ndarray, reach: float, view: _View
+) -> list[Command]:
     height = 0.12 * reach
     command = scene.label(f"{slot}/label", name, height)
-    where = np.eye(4)
-    where[:3, 3] = [0.5 * (lo[0] + hi[0]), lo[1] - 0.05 * reach, hi[2] + 0.2 * reach]
+    centre = 0.5 * (lo + hi)
+    depth = float(np.dot(hi - lo, np.abs(view.toward)))
+    where = view.rotation.copy()
+    where[:3, 3] = centre + (0.5 * depth + 0.05 * reach) * view.toward
+    where[2, 3] = hi[2] + 0.2 * reach
     return [command, scene.set_transform(f"{slot}/label", where)]
 
 
-def _camera(lo: np.ndarray, hi: np.ndarray, extra_x: float, reach: float) -> list[Command]:
+def _camera(
+    lo: np.ndarray, hi: np.ndarray, extra: float, reach: float, view: _View
+) -> list[Command]:
     lo = lo.copy()
     hi = hi.copy()
-    hi[0] += extra_x
+    hi[view.axis] += extra
     hi[2] += 0.3 * reach  # the labels
     centre = 0.5 * (lo + hi)
-    width = float(hi[0] - lo[0])
+    width = float(hi[view.axis] - lo[view.axis])
+    depth = float(np.dot(hi - lo, np.abs(view.toward)))
     height = float(hi[2] - lo[2]) + 0.2 * reach
     # meshcat's camera: 75° vertical field of view; about 1.3 = tan(horizontal / 2) at 16:9.
-    distance = 1.3 * max(0.5 * width / 1.3, 0.5 * height / 0.77, 0.8 * reach)
-    distance += 0.5 * float(hi[1] - lo[1])
-    direction = np.array([0.1, -1.0, 0.4])
+    distance = 1.3 * max(0.5 * width / 1.3, 0.5 * height / 0.77, 0.8 * reach) + 0.5 * depth
+    direction = 0.1 * view.side + view.toward + np.array([0.0, 0.0, 0.4])
     direction /= np.linalg.norm(direction)
     return scene.camera(centre, distance * direction)
 

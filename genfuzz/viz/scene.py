@@ -77,6 +77,7 @@ class RobotDrawing:
                 raise VizError(f"{robot.name} has no frame {ee_frame!r}")
             self._ee = names.index(ee_frame)
         self.ee_frame = model.frames[self._ee].name
+        self._corners: list[np.ndarray] | None = None
 
     def placements(self, q: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """World placement (4, 4) of each link and the end-effector position (3,) [m]."""
@@ -93,6 +94,19 @@ class RobotDrawing:
             out[k, :-1] = [m[:3, 3] for m in links.values()]
             out[k, -1] = ee
         return out
+
+    def bounds(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Corners (lo, hi) (3,) [m] of a box holding every shape at each row of ``qs``."""
+        if self._corners is None:
+            self._corners = [shape.origin @ _local_corners(shape) for shape in self.shapes]
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for q in qs:
+            links, ee = self.placements(q)
+            for shape, corners in zip(self.shapes, self._corners):
+                world = (links[shape.link] @ corners)[:3]
+                lo, hi = np.minimum(lo, world.min(axis=1)), np.maximum(hi, world.max(axis=1))
+            lo, hi = np.minimum(lo, ee), np.maximum(hi, ee)
+        return lo, hi
 
     def reach(self) -> float:
         """Largest distance of a link origin or the end effector from the base at q = 0 [m]."""
@@ -313,6 +327,25 @@ def _geometry(shape: Shape) -> dict[str, Any]:
         "widthSegments": 24,
         "heightSegments": 16,
     }
+
+
+def _local_corners(shape: Shape) -> np.ndarray:
+    """The 8 corners of a shape's bounding box in its own frame, homogeneous (4, 8)."""
+    if shape.kind == "mesh":
+        assert shape.vertices is not None
+        lo, hi = shape.vertices.min(axis=0).astype(float), shape.vertices.max(axis=0).astype(float)
+    else:
+        if shape.kind == "box":
+            half = 0.5 * np.asarray(shape.size, float)
+        elif shape.kind == "cylinder":
+            half = np.array([shape.size[0], shape.size[0], 0.5 * shape.size[1]])
+        else:
+            half = np.full(3, shape.size[0])
+        lo, hi = -half, half
+    corners = np.array(
+        [[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    return corners.T
 
 
 def _intrinsic(shape: Shape) -> np.ndarray:
