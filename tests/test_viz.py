@@ -335,7 +335,7 @@ def test_live_page_on_loopback(browser, tmp_path) -> None:
 
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "genfuzz", "run", str(TWOLINK), "--duration", "2", "--viz"]
+        [sys.executable, "-m", "genfuzz", "run", str(TWOLINK), "--duration", "3", "--viz"]
         + ["--quiet", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
