@@ -290,11 +290,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
         print(format_table(report.summary))
         print(f"wrote {len(report.files)} files to {out}")
-        if args.html is not None:
+        replayable = [r for r in report.results if r.t.size]
+        if args.html is not None and replayable:
             from .viz import write_replay
 
-            print(f"wrote replay {write_replay(robot, report.results, args.html)}")
-        if viewer is not None:
+            print(f"wrote replay {write_replay(robot, replayable, args.html)}")
+        elif args.html is not None:
+            print(f"note: no sample to replay, {args.html} not written", file=sys.stderr)
+        if viewer is not None and not report.interrupted:
             print("meshcat: playing (Ctrl-C to stop)", flush=True)
             try:
                 viewer.wait()
