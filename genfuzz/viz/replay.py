@@ -82,7 +82,7 @@ def replay_commands(
     spacing = float(hi[view.axis] - lo[view.axis]) + 0.5 * reach
     commands: list[Command] = [scene.delete(ROOT)]
     for k, (name, times, q, q_des) in enumerate(frames):
-        slot = f"{ROOT}/{name}"
+        slot = f"{ROOT}/{_node(name)}"
         offset = np.eye(4)
         offset[view.axis, 3] = k * spacing
         commands.append(scene.set_transform(slot, offset))
@@ -102,7 +102,7 @@ def replay_commands(
         for part, qs in (("robot", q), ("ghost", q_des)):
             poses = [drawing.placements(qk)[0] for qk in qs]
             for link in drawing.moving:
-                path = f"{ROOT}/{name}/{part}/{link}"
+                path = f"{ROOT}/{_node(name)}/{part}/{link}"
                 tracks[path] = (times, np.array([p[link] for p in poses]))
     if tracks:
         commands.append(scene.animation(tracks, fps, play=play))
@@ -192,6 +192,11 @@ def joint_matrix(robot: Robot, result: SimResult, values: np.ndarray) -> np.ndar
         if joint in names:
             out[:, i] = values[:, names.index(joint)]
     return out
+
+
+def _node(name: str) -> str:
+    """A controller name as one scene-tree node (meshcat paths split at '/')."""
+    return name.replace("/", "_") or "_"
 
 
 def _frame_times(result: SimResult, fps: float) -> tuple[np.ndarray, np.ndarray]:
