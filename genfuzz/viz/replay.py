@@ -64,6 +64,8 @@ def replay_commands(
         q = joint_matrix(robot, result, result.q)[index]
         q_des = joint_matrix(robot, result, result.q_des)[index]
         frames.append((result.controller, times, q, q_des))
+    nodes = [_node(name) for name, _, _, _ in frames]
+    nodes = [n if nodes.count(n) == 1 else f"{n}_{k}" for k, n in enumerate(nodes)]
 
     # What the arms sweep: shapes at a few frames, link origins at all of them.
     los, his = [], []
@@ -82,7 +84,7 @@ def replay_commands(
     spacing = float(hi[view.axis] - lo[view.axis]) + 0.5 * reach
     commands: list[Command] = [scene.delete(ROOT)]
     for k, (name, times, q, q_des) in enumerate(frames):
-        slot = f"{ROOT}/{_node(name)}"
+        slot = f"{ROOT}/{nodes[k]}"
         offset = np.eye(4)
         offset[view.axis, 3] = k * spacing
         commands.append(scene.set_transform(slot, offset))
@@ -98,11 +100,11 @@ def replay_commands(
         commands += _label(slot, name, lo, hi, reach, view)
     commands += _camera(lo, hi, spacing * (len(frames) - 1), reach, view)
     tracks: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for name, times, q, q_des in frames:
+    for node, (_, times, q, q_des) in zip(nodes, frames):
         for part, qs in (("robot", q), ("ghost", q_des)):
             poses = [drawing.placements(qk)[0] for qk in qs]
             for link in drawing.moving:
-                path = f"{ROOT}/{_node(name)}/{part}/{link}"
+                path = f"{ROOT}/{node}/{part}/{link}"
                 tracks[path] = (times, np.array([p[link] for p in poses]))
     if tracks:
         commands.append(scene.animation(tracks, fps, play=play))
