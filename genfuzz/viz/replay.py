@@ -31,6 +31,9 @@ from .scene import ROOT, Command, RobotDrawing
 #: Animation frames per simulated second of a replay.
 DEFAULT_FPS = 30.0
 
+#: Most animation frames per controller: longer runs get a lower frame rate.
+MAX_FRAMES = 20_000
+
 
 def replay_commands(
     robot: Robot,
@@ -45,7 +48,8 @@ def replay_commands(
     Args:
         robot: The robot the results were computed on.
         results: One result per controller, all of ``robot``.
-        fps: Animation frames per simulated second.
+        fps: Animation frames per simulated second (lowered to keep at most
+            :data:`MAX_FRAMES` frames per controller).
         drawing: A prepared drawing of ``robot`` (built if None).
         play: Whether the animation starts playing when loaded.
 
@@ -56,6 +60,8 @@ def replay_commands(
     if not results:
         raise VizError("nothing to replay: no result given")
     drawing = drawing or RobotDrawing(robot)
+    longest = max((float(r.t[-1] - r.t[0]) for r in results if r.t.size), default=0.0)
+    fps = min(fps, MAX_FRAMES / longest) if longest > 0 else fps  # a 1 h soak: 5.6 fps
     frames = []
     for result in results:
         if result.t.size == 0:
