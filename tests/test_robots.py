@@ -91,3 +91,9 @@ def test_planar_arguments_are_checked() -> None:
         planar_urdf(0)
     with pytest.raises(ConfigError, match="lengths must be > 0"):
         planar_urdf(2, [1.0, -1.0])
+
+
+def test_a_folder_named_like_a_robot_does_not_hide_it(tmp_path, monkeypatch) -> None:
+    (tmp_path / "ur5").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert load_robot("ur5").n == 6

@@ -129,3 +129,13 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path) -> None:
     assert 0 < afismc["stopped_at"] < 60.0
     data = np.loadtxt(out / "afismc.csv", delimiter=",", skiprows=1, ndmin=2)
     assert data.shape[0] == afismc["samples"] > 0
+
+
+def test_run_files_are_readable_by_others(tmp_path, twolink) -> None:
+    old = os.umask(0o022)
+    try:
+        run(twolink, paper_scenario().with_(duration=0.1), ["ctc"], tmp_path / "o", figures=False)
+    finally:
+        os.umask(old)
+    for path in [tmp_path / "o", *(tmp_path / "o").iterdir()]:
+        assert path.stat().st_mode & 0o044 == 0o044, path

@@ -157,9 +157,30 @@ def test_resolve_mesh(tmp_path) -> None:
     urdf_dir.mkdir()
     assert resolve_mesh("package://pkg/meshes/a.stl", urdf_dir, []) == mesh
     assert resolve_mesh("package://pkg/meshes/a.stl", Path("/"), [str(tmp_path)]) == mesh
-    assert resolve_mesh("../meshes/a.stl", urdf_dir, []) == urdf_dir / "../meshes/a.stl"
-    assert resolve_mesh(f"file://{mesh}", Path("/"), []) == mesh
+    assert resolve_mesh(f"file://{mesh}", tmp_path, []) == mesh
     assert resolve_mesh("package://pkg/meshes/b.stl", urdf_dir, []) is None
+    # Never outside the URDF's folder and its package folders.
+    assert resolve_mesh("../meshes/a.stl", urdf_dir, []) is None
+    assert (
+        resolve_mesh("../meshes/a.stl", urdf_dir, [str(tmp_path)]) == urdf_dir / "../meshes/a.stl"
+    )
+    assert resolve_mesh(f"file://{mesh}", urdf_dir, []) is None
+    assert resolve_mesh("/etc/passwd", urdf_dir, []) is None
+    assert resolve_mesh("package://pkg/../../../../etc/passwd", urdf_dir, [str(tmp_path)]) is None
+    (urdf_dir / "link.stl").symlink_to("/etc/hostname")
+    assert resolve_mesh("link.stl", urdf_dir, []) is None
+
+
+def test_mesh_outside_the_urdf_folder_is_refused_with_a_warning(write_urdf) -> None:
+    from tests.conftest import chain_urdf
+
+    text = chain_urdf(["revolute"]).replace(
+        "</inertial>",
+        '</inertial><visual><geometry><mesh filename="/etc/passwd"/></geometry></visual>',
+    )
+    robot = Robot.from_urdf(write_urdf(text))
+    with pytest.warns(VizWarning, match="is outside the URDF's folder and its package folders"):
+        RobotDrawing(robot)
 
 
 # ------------------------------------------------------------------ replay

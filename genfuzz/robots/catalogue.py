@@ -182,7 +182,8 @@ def load_robot(
     """Load a robot by name (``"ur5"``, ``"panda"``, …) or from a URDF path.
 
     A string that names an existing file, or ends in ``.urdf``, is a path;
-    anything else is looked up in :data:`CATALOGUE`.
+    anything else is looked up in :data:`CATALOGUE` (so a folder named like a
+    robot, e.g. an earlier run's output ``ur5/``, does not hide the robot).
 
     Args:
         name_or_path: Robot name or URDF file.
@@ -202,7 +203,7 @@ def load_robot(
     """
     text = str(name_or_path)
     path = Path(text)
-    if isinstance(name_or_path, Path) or path.suffix.lower() == ".urdf" or path.exists():
+    if isinstance(name_or_path, Path) or path.suffix.lower() == ".urdf" or path.is_file():
         robot = Robot.from_urdf(path, lock=lock, gravity=gravity, package_dirs=[str(path.parent)])
         robot.home = robot.neutral()
         return robot

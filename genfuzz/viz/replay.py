@@ -13,7 +13,6 @@ import base64
 import hashlib
 import html
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -172,9 +171,6 @@ def write_replay(
     path = Path(path)
     with atomic_open(path) as fh:
         fh.write(text)
-    umask = os.umask(0o022)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)  # a page to open and share, not a private temporary file
     return path
 
 

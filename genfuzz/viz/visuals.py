@@ -103,10 +103,10 @@ def robot_shapes(robot: Robot) -> list[Shape]:
             elif tag == "mesh":
                 uri = element.get("filename", "")
                 mesh_scale = tuple(_floats(element.get("scale"), 3, 1.0))
-                path = resolve_mesh(uri, base_dir, robot.package_dirs)
+                path, why = _resolve(uri, base_dir, robot.package_dirs)
                 parts = _load_mesh(str(path), mesh_scale) if path is not None else None
                 if not parts:
-                    why = "not found" if path is None else "cannot be read"
+                    why = why or "cannot be read"
                     warnings.warn(
                         f"mesh {uri!r} of link {name!r} {why}; drawn as a primitive",
                         VizWarning,
@@ -129,30 +129,44 @@ def robot_shapes(robot: Robot) -> list[Shape]:
 
 
 def resolve_mesh(uri: str, base_dir: Path, package_dirs: list[str]) -> Path | None:
-    """The file of a URDF mesh ``filename``, or None if it does not exist.
+    """The file of a URDF mesh ``filename``, or None if it cannot be used.
 
     ``package://pkg/rest`` is looked up as ``DIR/pkg/rest`` for each of
     ``package_dirs``, then beside any folder named ``pkg`` above the URDF;
-    ``file://`` URIs and relative paths resolve from the URDF's folder.
+    ``file://`` URIs and relative paths resolve from the URDF's folder. A path
+    that leads (through ``..`` or a link) outside the URDF's folder and its
+    package folders is refused: a URDF cannot make genfuzz read, or inline in
+    a replay, any other file.
     """
+    return _resolve(uri, base_dir, package_dirs)[0]
+
+
+def _resolve(uri: str, base_dir: Path, package_dirs: list[str]) -> tuple[Path | None, str]:
+    roots = [Path(d) for d in package_dirs]
     if uri.startswith("package://"):
         rest = uri[len("package://") :]
         package, _, relative = rest.partition("/")
-        candidates = [Path(d) / package / relative for d in package_dirs]
-        candidates += [Path(d) / rest for d in package_dirs]
+        candidates = [(Path(d) / package / relative, Path(d)) for d in package_dirs]
+        candidates += [(Path(d) / rest, Path(d)) for d in package_dirs]
         for parent in [base_dir, *base_dir.parents]:
             if parent.name == package:
-                candidates.append(parent / relative)
-        for candidate in candidates:
-            if candidate.is_file():
-                return candidate
-        return None
-    if uri.startswith("file://"):
-        uri = uri[len("file://") :]
-    path = Path(uri)
-    if not path.is_absolute():
-        path = base_dir / path
-    return path if path.is_file() else None
+                candidates.append((parent / relative, parent))
+    else:
+        path = Path(uri[len("file://") :] if uri.startswith("file://") else uri)
+        candidates = [(path if path.is_absolute() else base_dir / path, base_dir)]
+        roots.append(base_dir)
+    outside = False
+    for candidate, root in candidates:
+        if candidate.is_file():
+            if _inside(candidate, [root, *roots]):
+                return candidate, ""
+            outside = True
+    return None, "is outside the URDF's folder and its package folders" if outside else "not found"
+
+
+def _inside(path: Path, roots: list[Path]) -> bool:
+    real = path.resolve()
+    return any(real.is_relative_to(root.resolve()) for root in roots)
 
 
 Parts = tuple[tuple[np.ndarray, np.ndarray, "tuple[float, float, float, float] | None"], ...]
