@@ -11,13 +11,15 @@ import shlex
 import shutil
 import sys
 import time
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from . import __version__
-from .exceptions import ConfigError, DimensionError, GenfuzzError
+from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import Study
@@ -145,6 +147,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--viz", action="store_true", help="animate the run in the browser (meshcat, 127.0.0.1)"
+    )
+    run.add_argument(
+        "--speed", type=_positive_float, default=None, help="--viz playback speed (default 1)"
+    )
+    run.add_argument("--html", type=Path, default=None, help="write an HTML replay to this file")
+    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
@@ -159,7 +169,14 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
     cmp.add_argument("--quiet", action="store_true", help="no progress display")
+    cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     cmp.set_defaults(func=cmd_compare)
+
+    replay = sub.add_parser("replay", help="write the HTML replay of a finished run")
+    replay.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="output folder of a run")
+    replay.add_argument("--html", type=Path, required=True, help="HTML file to write")
+    replay.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    replay.set_defaults(func=cmd_replay)
 
     robots = sub.add_parser("robots", help="list the robots known by name")
     robots.set_defaults(func=cmd_robots)
@@ -188,7 +205,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        return int(args.func(args))
+        with _one_line_warnings():
+            return int(args.func(args))
     except KeyboardInterrupt:
         print("genfuzz: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -302,37 +320,85 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.reference is not None:
         reference = CsvReference(args.reference)
         if reference.n != robot.n:
-            raise ConfigError(
-                "--reference",
-                str(args.reference),
-                "",
-                message=f"{args.reference}: has {reference.n} joint columns, "
-                f"{robot.name} has {robot.n} joints ({', '.join(robot.joint_names)})",
+            raise ReferenceFileError(
+                args.reference,
+                f"has {reference.n} joint columns, {robot.name} has {robot.n} joints "
+                f"({', '.join(robot.joint_names)})",
             )
         base = arm_scenario(robot, args.duration or max(reference.t_end, 1.0), reference=reference)
     scenario_names = _scenario_names(args, study)
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
+    if args.speed is not None and not args.viz:
+        raise ConfigError("--speed", args.speed, "needs --viz", message="--speed needs --viz")
+    viewer = None
+    if args.html is not None:
+        from .viz import require_meshcat
+
+        require_meshcat()  # before the simulation, not after it
+    if args.viz:
+        from .viz import LiveViewer
+
+        viewer = LiveViewer(robot, speed=args.speed or 1.0)
+        print(f"meshcat: {viewer.url}", flush=True)
     failed = False
-    for k, scenario_name in enumerate(scenario_names):
-        scenario = study.scenario(robot, scenario_name, base)
-        if k == 0:
-            for joint in robot.joints:
-                if joint.effort == float("inf") and scenario.torque_limit == "urdf":
-                    print(
-                        f"note: joint {joint.name!r} has no effort limit in the URDF (0 or "
-                        "missing): its torque is not saturated",
-                        file=sys.stderr,
-                    )
-        built = study.build_controllers(robot, scenario, names)
-        where = out if len(scenario_names) == 1 else out / scenario.name
-        report = run(robot, scenario, built, where, figures=not args.no_figures, progress=progress)
-        print(format_table(report.summary))
-        print(f"wrote {len(report.files)} files to {where}")
-        for message in report.errors:
-            print(f"genfuzz: error: {message}", file=sys.stderr)
-        failed = failed or bool(report.errors)
-    _copy_config(args, out)
+    try:
+        for k, scenario_name in enumerate(scenario_names):
+            scenario = study.scenario(robot, scenario_name, base)
+            if k == 0:
+                for joint in robot.joints:
+                    if joint.effort == float("inf") and scenario.torque_limit == "urdf":
+                        print(
+                            f"note: joint {joint.name!r} has no effort limit in the URDF (0 or "
+                            "missing): its torque is not saturated",
+                            file=sys.stderr,
+                        )
+            built = study.build_controllers(robot, scenario, names)
+            several = len(scenario_names) > 1
+            where = out / scenario.name if several else out
+            report = run(
+                robot,
+                scenario,
+                built,
+                where,
+                figures=not args.no_figures,
+                progress=progress,
+                observer=viewer.observer if viewer else None,
+            )
+            print(format_table(report.summary))
+            print(f"wrote {len(report.files)} files to {where}")
+            replayable = [r for r in report.results if r.t.size]
+            html = args.html
+            if html is not None and several:
+                html = html.with_name(f"{html.stem}_{scenario.name}{html.suffix}")
+            if html is not None and replayable:
+                from .viz import write_replay
+
+                print(f"wrote replay {write_replay(robot, replayable, html)}")
+            elif html is not None:
+                print(f"note: no sample to replay, {html} not written", file=sys.stderr)
+            for message in report.errors:
+                print(f"genfuzz: error: {message}", file=sys.stderr)
+            failed = failed or bool(report.errors)
+            if report.interrupted:
+                stopped = report.results[-1].stopped_at if report.results else 0.0
+                print(
+                    f"genfuzz: interrupted at t = {stopped:.3f} s of "
+                    f"{report.results[-1].controller}; wrote what was simulated to {where}",
+                    file=sys.stderr,
+                )
+                _copy_config(args, out)
+                return EXIT_INTERRUPTED
+        _copy_config(args, out)
+        if viewer is not None:
+            print("meshcat: playing (Ctrl-C to stop)", flush=True)
+            try:
+                viewer.wait()
+            except KeyboardInterrupt:
+                pass
+    finally:
+        if viewer is not None:
+            viewer.close()
     return EXIT_FAILURE if failed else EXIT_OK
 
 
@@ -400,6 +466,33 @@ class JobProgress:
         else:
             self.stream.write(f"[{self.count}/{self.total}] {what} ({row['wall_s']:.1f} s)\n")
         self.stream.flush()
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """``genfuzz replay``."""
+    from .viz import load_run, write_replay
+
+    robot, results = load_run(args.run_dir)
+    print(f"wrote replay {write_replay(robot, results, args.html)}")
+    return EXIT_OK
+
+
+@contextmanager
+def _one_line_warnings() -> Iterator[None]:
+    """Show genfuzz's viewer warnings as ``genfuzz: warning: …`` lines."""
+    from .exceptions import VizWarning
+
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+        if issubclass(category, VizWarning):
+            print(f"genfuzz: warning: {message}", file=sys.stderr)
+        else:
+            original(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
 
 
 def cmd_robots(args: argparse.Namespace) -> int:

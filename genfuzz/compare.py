@@ -23,7 +23,7 @@ from .executor import Executor, SerialExecutor
 from .metrics import DEFAULT_TOLERANCE, compute_metrics
 from .report import atomic_open, write_json
 from .robot import Robot
-from .runner import simulate_scenario, with_gravity
+from .runner import run_one, with_gravity
 
 #: A row of ``compare.json``: robot, scenario, controller, then the metrics.
 Row = dict[str, Any]
@@ -99,7 +99,7 @@ def run_job(job: Job) -> Row:
     robot = _robot(job.robot)
     scenario = job.study.scenario(robot, job.scenario)
     controller = job.study.build_controllers(robot, scenario, [job.controller])[job.controller]
-    result = simulate_scenario(with_gravity(robot, scenario), scenario, controller, job.controller)
+    result = run_one(with_gravity(robot, scenario), scenario, controller, job.controller)
     tolerance = job.study.tolerance or DEFAULT_TOLERANCE
     metrics = compute_metrics(result, scenario.tail_s, tolerance).to_dict()
     row: Row = {

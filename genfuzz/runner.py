@@ -8,8 +8,12 @@ figures in the output folder. A controller that diverges is recorded as such
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,7 +27,7 @@ from .controllers import (
     SlidingMode,
     SlotineLi,
 )
-from .exceptions import ConfigError, DivergenceError
+from .exceptions import ConfigError, DivergenceError, InterruptedRun, OutputError
 from .metrics import compute_metrics
 from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
 from .report import (
@@ -37,7 +41,7 @@ from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
 from .scenarios import is_paper_arm, is_paper_scenario
-from .sim import Progress, simulate
+from .sim import Observer, Progress, simulate_scenario
 
 #: Builds a controller for a robot and scenario; keyword arguments override
 #: its gains (unknown ones raise :class:`ConfigError`).
@@ -127,6 +131,7 @@ class RunReport:
         summary: The content of ``summary.json``.
         files: Paths written.
         errors: Messages of controllers that diverged.
+        interrupted: Whether Ctrl-C stopped the run (what was simulated is written).
 
     """
 
@@ -135,6 +140,7 @@ class RunReport:
     summary: dict[str, Any]
     files: list[Path] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
+    interrupted: bool = False
 
 
 def run(
@@ -145,6 +151,7 @@ def run(
     *,
     figures: bool = True,
     progress: Callable[[str], Progress | None] | None = None,
+    observer: Callable[[str], Observer | None] | None = None,
 ) -> RunReport:
     """Run ``scenario`` on ``robot`` with each controller and write the files.
 
@@ -155,6 +162,8 @@ def run(
         out: Folder for ``summary.json``, ``<name>.csv`` and PNG figures.
         figures: Whether to draw the figures.
         progress: Given a controller name, returns a progress callback.
+        observer: Given a controller name, returns an observer of its samples
+            (``simulate``'s ``observer``), e.g. a live viewer's.
 
     Returns:
         The results, the summary and the files written.
@@ -168,28 +177,45 @@ def run(
             name: CONTROLLERS[name](robot, scenario) for name in parse_controllers(controllers)
         }
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_folder(out)
     results: list[SimResult] = []
     errors: list[str] = []
+    interrupted = False
     for name, controller in built.items():
-        result = simulate_scenario(
-            robot, scenario, controller, name, progress(name) if progress else None
-        )
+        try:
+            result = run_one(
+                robot,
+                scenario,
+                controller,
+                name,
+                progress=progress(name) if progress else None,
+                observer=observer(name) if observer else None,
+            )
+        except InterruptedRun as exc:  # Ctrl-C: keep what was simulated, run no more
+            assert exc.result is not None
+            result = exc.result
+            interrupted = True
         if result.diverged:
             errors.append(f"{name}: {result.message}")
         results.append(result)
+        if interrupted:
+            break
     summary = make_summary(robot, scenario, results)
-    report = RunReport(out=out, results=results, summary=summary, errors=errors)
-    for result in results:
-        report.files.append(write_csv(out / f"{result.controller}.csv", result))
-    report.files.append(write_json(out / "summary.json", summary))
-    if figures:
+    summary["interrupted"] = interrupted
+    report = RunReport(
+        out=out, results=results, summary=summary, errors=errors, interrupted=interrupted
+    )
+    with staged_folder(out) as staging:
         for result in results:
-            report.files.append(tracking_figure(result, out / f"tracking_{result.controller}.png"))
-            report.files.append(
-                adaptation_figure(result, out / f"adaptation_{result.controller}.png")
-            )
-        report.files.append(error_comparison_figure(results, out / "errors.png"))
+            write_csv(staging / f"{result.controller}.csv", result)
+        write_json(staging / "summary.json", summary)
+        if figures and results and results[0].t.size:
+            for result in results:
+                tracking_figure(result, staging / f"tracking_{result.controller}.png")
+                adaptation_figure(result, staging / f"adaptation_{result.controller}.png")
+            error_comparison_figure(results, staging / "errors.png")
+        names = sorted(p.name for p in staging.iterdir())
+    report.files = [out / name for name in names]
     return report
 
 
@@ -202,39 +228,77 @@ def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
     return robot
 
 
-def simulate_scenario(
+def run_one(
     robot: Robot,
     scenario: Scenario,
     controller: Controller,
     name: str,
+    *,
     progress: Progress | None = None,
+    observer: Observer | None = None,
 ) -> SimResult:
     """One closed-loop run of ``scenario``; a divergence is kept in the result.
 
-    ``robot`` must already carry the scenario's gravity (as in :func:`run`).
-    The result's ``wall_s`` is the run's wall-clock time [s]; if it diverged,
-    ``diverged`` is set and ``message`` says where.
+    ``robot`` should carry the scenario's gravity (:func:`with_gravity`) when
+    ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
+    [s]; if it diverged, ``diverged`` is set and ``message`` says where.
+
+    Raises:
+        InterruptedRun: Ctrl-C; its ``result`` holds what was simulated.
+
     """
     start = time.perf_counter()
     try:
-        result = simulate(
-            robot,
-            controller,
-            scenario.reference,
-            scenario.duration,
-            dt=scenario.dt,
-            q0=scenario.q0,
-            dq0=scenario.dq0,
-            uncertainty=scenario.uncertainty,
-            torque_limit=scenario.torque_limit,
-            progress=progress,
-            name=name,
+        result = simulate_scenario(
+            robot, controller, scenario, progress=progress, observer=observer, name=name
         )
     except DivergenceError as exc:
         assert exc.result is not None
         result = exc.result
     result.wall_s = time.perf_counter() - start
     return result
+
+
+def check_output_folder(out: Path) -> None:
+    """Refuse an existing, non-empty folder that is not a genfuzz run folder.
+
+    Raises:
+        OutputError: ``out`` is a file, or a folder with other content.
+
+    """
+    if out.exists() and not out.is_dir():
+        raise OutputError(out, "exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / "summary.json").exists():
+        raise OutputError(
+            out, "exists and is not a genfuzz run folder (no summary.json); choose another --out"
+        )
+
+
+@contextmanager
+def staged_folder(out: Path) -> Iterator[Path]:
+    """Write a run into a fresh folder beside ``out``, then swap it in whole.
+
+    A second run into the same ``out`` never leaves a mix of old and new
+    files: the old folder is replaced only once the new one is complete, and
+    a failure while writing leaves the old one untouched.
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, old / out.name)
+        os.replace(staging, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(staging, out)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(out, 0o777 & ~umask)  # mkdtemp made it private
 
 
 def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:
