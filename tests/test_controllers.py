@@ -171,3 +171,16 @@ def test_computed_torque_with_the_printed_sign_is_unstable(twolink) -> None:
     sc = paper_scenario(payload=False)
     with pytest.raises(DivergenceError):
         simulate(twolink, PrintedSign(twolink), sc.reference, 5.0, q0=sc.q0)
+
+
+def test_rho_dead_zone_and_cap() -> None:
+    z = np.zeros(2)
+    e_small, e_big = np.array([0.01, 0.0]), np.array([1.0, 0.0])  # s = c e at rest
+    ctrl = paper_controller(rho_deadzone=0.1, rho_max=0.25)
+    ctrl.step(e_small, z, z, z, z, 1e-3)  # |s| = 0.012 < δ: no growth
+    np.testing.assert_allclose(ctrl.rho, 0.2)
+    for _ in range(5):
+        ctrl.step(e_big, z, z, z, z, 1.0)  # |s| > δ: grows, up to ρ_max
+    np.testing.assert_allclose(ctrl.rho, [0.25, 0.2])
+    with pytest.raises(ConfigError, match="rho_deadzone must be >= 0, got -1.0"):
+        AFISMCGains(rho_deadzone=-1.0)

@@ -94,3 +94,16 @@ def test_prior_is_lazy_and_reset_restores_it() -> None:
     assert stored == 2**14
     ctrl.reset()
     assert ctrl.f_hat.table.n_stored == 0
+
+
+def test_prior_does_not_chatter_on_the_paper_arm(twolink) -> None:
+    """The ρ dead zone of for_robot: no runaway ρ, no chattering torque (docs/design.md)."""
+    from genfuzz import compute_metrics, paper_scenario, simulate_scenario
+
+    sc = paper_scenario().with_(duration=20.0)
+    ctrl = AdaptiveFuzzyISMC.for_robot(twolink, sc.reference, sc.duration, prior=True)
+    assert ctrl.gains.rho_deadzone == pytest.approx(np.asarray(ctrl.gains.phi)[0])
+    res = simulate_scenario(twolink, ctrl, sc)
+    m = compute_metrics(res, sc.tail_s)
+    assert max(m.chattering) < 200.0  # N·m/s; 8·10⁴ without the dead zone
+    assert max(m.rms_error_tail) < 0.01

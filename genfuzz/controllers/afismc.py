@@ -38,6 +38,8 @@ class AFISMCGains:
         gamma_m: Learning rate γ_m > 0 of M̂ (27).
         gamma_rho: Learning rate γ_ρ > 0 of the bound ρ (28).
         rho0: Initial bound ρ_i(0) >= 0 [rad/s²].
+        rho_deadzone: Dead zone δ >= 0 of the ρ law [rad/s]: ρ̇_i = γ_ρ
+            max(|s_i| − δ, 0) (0: the paper's (28); docs/deviations.md D8).
         rho_max: Upper bound on ρ_i [rad/s²] (projection; inf for the
             paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f > 0 of F̂ [rad/s²] (46).
@@ -58,6 +60,7 @@ class AFISMCGains:
     gamma_m: float = 0.5
     gamma_rho: float = 0.1
     rho0: Any = 0.2
+    rho_deadzone: float = 0.0
     rho_max: float = float("inf")
     bound_f: float = 40.0
     bound_m: float = 80.0
@@ -71,6 +74,9 @@ class AFISMCGains:
             object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
         for name in ("gamma_f", "gamma_m", "gamma_rho", "bound_f", "bound_m"):
             object.__setattr__(self, name, _checks.positive(name, getattr(self, name)))
+        object.__setattr__(
+            self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
+        )
         rho_max = float(self.rho_max)
         if not rho_max > 0 or np.isnan(rho_max):
             raise ConfigError("rho_max", self.rho_max, "must be > 0 (inf for no bound)")
@@ -326,7 +332,8 @@ class AdaptiveFuzzyISMC(Controller):
         else:  # "printed-tau": u_j = τ_j as in (27) read literally
             m_gain = g.gamma_m * np.outer(s, tau)
         self.m_hat.adapt(m_act, m_gain.ravel(), dt)
-        self.rho = np.minimum(self.rho + dt * g.gamma_rho * np.abs(s), g.rho_max)
+        growth = np.abs(s) if g.rho_deadzone == 0.0 else np.maximum(np.abs(s) - g.rho_deadzone, 0.0)
+        self.rho = np.minimum(self.rho + dt * g.gamma_rho * growth, g.rho_max)  # (28)
         self.s = s
         self.last_a = a
         return tau

@@ -15,7 +15,15 @@ uncertainty), each default as documented here and in docs/design.md:
   γ_f = 50 · M_f / 40, γ_m = 0.5 · M_m / 80.
 - **Surface and robust term**: c = k = 8 (the error obeys ë + 8ė + 8e = ṡ
   on the surface: poles at −1.2 and −6.8 rad/s), Φ = 0.05, η = 0.1,
-  γ_ρ = 20, ρ(0) = 0.2, and ρ capped at M_f. PAPER.md item 6 measured
+  γ_ρ = 20, ρ(0) = 0.2, ρ capped at M_f. ρ grows only while |s| > Φ (a
+  dead zone, ``rho_deadzone = Φ``): inside the boundary layer the linear
+  robust term does the work, and ρ does not drift up to where the sampled
+  robust gain (ρ + η)/Φ makes τ chatter. Measured on the paper's arm with
+  the prior (60 s): without the dead zone ρ → 55 rad/s² and the total
+  variation of τ is 8·10⁴ N·m/s; with it, 12 N·m/s and 6·10⁻⁴ rad tail RMS.
+  A cap of ρ at 0.4 Φ/dt = 20 rad/s² instead also stops the chatter but
+  leaves the UR5 and Panda without prior at 0.46 / 0.98 rad: they need a
+  large ρ while F̂ and M̂ learn. PAPER.md item 6 measured
   c = k = 5, γ_ρ = 20 on a UR5; on the Panda without prior, c = k = 5 and 6.5
   left joint 4 at 0.035 / 0.031 rad tail RMS over 20 s, c = k = 8 at 0.007
   (docs/design.md).
@@ -79,17 +87,19 @@ def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> tuple[flo
 def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
     """Default gains for ``robot`` (see the module docstring)."""
     f_max, m_max = model_bounds(robot, universes)
+    phi = 0.05
     bound_f = max(2.0 * f_max, 1.0)
     bound_m = max(2.0 * m_max, 1e-3)
     return AFISMCGains(
         c=8.0,
         k=8.0,
-        phi=0.05,
+        phi=phi,
         eta=0.1,
         gamma_f=50.0 * bound_f / 40.0,
         gamma_m=0.5 * bound_m / 80.0,
         gamma_rho=20.0,
         rho0=0.2,
+        rho_deadzone=phi,
         rho_max=bound_f,
         bound_f=bound_f,
         bound_m=bound_m,
