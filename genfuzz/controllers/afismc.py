@@ -197,6 +197,8 @@ class AdaptiveFuzzyISMC(Controller):
         m_prior: Initial M̂ consequents at rule centres (k, n) → (k, n·n),
             row-major; zero if None.
         name: Name in tables and files.
+        fast: Step with the compiled kernel (numba); False for the plain
+            numpy reference :meth:`compute_reference` (same numbers to 1e-12).
 
     """
 
@@ -211,6 +213,7 @@ class AdaptiveFuzzyISMC(Controller):
         f_prior: Prior | None = None,
         m_prior: Prior | None = None,
         name: str | None = None,
+        fast: bool = True,
     ) -> None:
         super().__init__(n)
         self.gains = (gains or AFISMCGains()).for_joints(self.n)
@@ -234,6 +237,11 @@ class AdaptiveFuzzyISMC(Controller):
         self._phi = np.asarray(g.phi)
         self._eta = np.asarray(g.eta)
         self._x = np.empty(2 * self.n)
+        self.fast = bool(fast)
+        self._gains = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
+        self._scalars = np.array([g.gamma_f, g.gamma_m, g.gamma_rho, g.rho_max])
+        self._m_law = M_LAWS.index(g.m_law)
+        self._s, self._a, self._tau = np.empty(self.n), np.empty(self.n), np.empty(self.n)
         self.reset()
 
     def reset(self) -> None:
@@ -248,6 +256,36 @@ class AdaptiveFuzzyISMC(Controller):
     def compute(
         self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
     ) -> np.ndarray:
+        """The law (13), (39), (23) and the adaptive laws (26)–(28).
+
+        With ``fast`` the compiled kernel (``controllers/_kernels.py``), else
+        :meth:`compute_reference`; both compute the same numbers.
+        """
+        if not self.fast:
+            return self.compute_reference(q, dq, ddq_des, err, dt)
+        from . import _kernels
+
+        status = _kernels.F_NEW
+        while status > 0:
+            status = _kernels.afismc_step(
+                q, dq, ddq_des, err.e, err.de, err.ie, self._gains, self.rho, self._scalars,
+                self._m_law, dt, self._x, self.f_hat.kernel_state(), self.m_hat.kernel_state(),
+                self._s, self._a, self._tau,
+            )  # fmt: skip
+            if status == _kernels.F_NEW:
+                self.f_hat.prepare(self._x)  # creates (and initialises) the new rules
+            elif status == _kernels.M_NEW:
+                self.m_hat.prepare(self._x[: self.n])
+        if status < 0:  # not finite: the reference path raises what it raises
+            return self.compute_reference(q, dq, ddq_des, err, dt)
+        self.s = self._s.copy()
+        self.last_a = self._a.copy()
+        return self._tau.copy()
+
+    def compute_reference(
+        self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
+    ) -> np.ndarray:
+        """The law in plain numpy, through the :class:`FuzzySystem` API (the reference)."""
         g, n = self.gains, self.n
         s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
         sat = np.clip(s / self._phi, -1.0, 1.0)

@@ -15,6 +15,9 @@ PROJECTIONS = ("rule", "ball")
 #: Dense storage is used up to this many consequents (rules × outputs).
 DENSE_LIMIT = 1 << 20
 
+#: Initial row capacity of sparse storage (doubled as rules are visited).
+_SPARSE_START = 1024
+
 #: Initialiser of new consequents: rule ids (k,) → values (k, n_out).
 Initialiser = Callable[[np.ndarray], np.ndarray]
 
@@ -26,8 +29,15 @@ class ConsequentTable:
     their rule first fires (:meth:`rows`), filled by ``init`` (zero when not
     given: the paper's "no prior knowledge"). Small rule bases are stored
     densely; large ones (more than :data:`DENSE_LIMIT` consequents, e.g. the
-    3^14 rules of a 7-joint F̂) keep only the rules visited, so memory grows
-    with the region the arm explores, not with m^d.
+    3^14 rules of a 7-joint F̂) keep only the rules visited, rows in the
+    order rules first fire, indexed by an open-addressing hash table of rule
+    id → row, so memory grows with the region the arm explores, not with m^d.
+
+    Layout in memory: dense tables are rule-major (``values[rule, j]``: the
+    corners of a cell are scattered over the grid, each rule's outputs are
+    contiguous); sparse tables are output-major (``values[j, row]``): the
+    rows of a cell are created together, in corner order, so the compiled
+    kernels run over them as contiguous vectors, one output at a time.
 
     The bound of the projection (46)–(49) is applied in discrete time as the
     Euclidean projection of θ + Δθ onto the admissible set:
@@ -61,21 +71,38 @@ class ConsequentTable:
         self.projection = _checks.choice("projection", projection, PROJECTIONS)
         self.init = init
         self.dense = self.n_rules * self.n_out <= DENSE_LIMIT
+        self.epoch = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget every consequent (back to the initial state)."""
         if self.dense:
-            self._values = np.zeros((self.n_rules, self.n_out))
+            self._values = np.zeros((self.n_rules, self.n_out))  # rule-major
             self._visited = np.zeros(self.n_rules, dtype=bool)
+            self._row_ids = np.empty(0, dtype=np.int64)
+            self._hkeys = self._hrows = np.empty(0, dtype=np.int64)
         else:
-            self._values = np.zeros((1024, self.n_out))
-            self._keys = np.empty(0, dtype=np.int64)  # sorted rule ids
-            self._key_rows = np.empty(0, dtype=np.int64)  # row of each sorted id
+            self._values = np.zeros((self.n_out, _SPARSE_START))  # output-major
+            self._visited = np.zeros(0, dtype=bool)
+            self._row_ids = np.empty(_SPARSE_START, dtype=np.int64)  # rule id of each row
+            # Open-addressing hash of rule id → row, kept at most half full.
+            self._hkeys = np.full(2 * _SPARSE_START, -1, dtype=np.int64)
+            self._hrows = np.empty(2 * _SPARSE_START, dtype=np.int64)
         self._n_stored = 0
         self._sumsq = np.zeros(self.n_out)
+        self.epoch += 1  # rows cached by a FuzzySystem are void
 
     # ---------------------------------------------------------------- access
+    @property
+    def _rows_view(self) -> np.ndarray:
+        """The store as (capacity, n_out), whatever its layout (a view)."""
+        return self._values if self.dense else self._values.T
+
+    @property
+    def _stored(self) -> np.ndarray:
+        """The stored consequents as (rows, n_out) (a view)."""
+        return self._values if self.dense else self._values[:, : self._n_stored].T
+
     @property
     def n_stored(self) -> int:
         """Number of rules that have fired at least once."""
@@ -84,8 +111,8 @@ class ConsequentTable:
     @property
     def nbytes(self) -> int:
         """Memory held by the consequents and their index [bytes]."""
-        extra = self._visited.nbytes if self.dense else self._keys.nbytes + self._key_rows.nbytes
-        return int(self._values.nbytes + extra)
+        extra = self._visited.nbytes + self._row_ids.nbytes + self._hkeys.nbytes
+        return int(self._values.nbytes + extra + self._hrows.nbytes)
 
     def norms(self) -> np.ndarray:
         """‖θ_j‖ over the visited rules, per output, shape (n_out,)."""
@@ -93,9 +120,7 @@ class ConsequentTable:
 
     def max_abs(self) -> float:
         """Max |θ| over all stored consequents."""
-        if self.dense:
-            return float(np.max(np.abs(self._values), initial=0.0))
-        return float(np.max(np.abs(self._values[: self._n_stored]), initial=0.0))
+        return float(np.max(np.abs(self._stored), initial=0.0))
 
     def rows(self, ids: np.ndarray) -> np.ndarray:
         """Row of each rule id, creating (and initialising) rows for new rules.
@@ -113,28 +138,24 @@ class ConsequentTable:
                 self._visited[new] = True
                 self._fill(new, new)
             return ids
-        pos = np.searchsorted(self._keys, ids)
-        found = np.zeros(ids.shape, dtype=bool)
-        inside = pos < self._keys.shape[0]
-        found[inside] = self._keys[pos[inside]] == ids[inside]
+        from . import _kernels
+
         rows = np.empty(ids.shape, dtype=np.int64)
-        rows[found] = self._key_rows[pos[found]]
-        if not found.all():
-            new = ids[~found]
+        if _kernels.hash_lookup_many(self._hkeys, self._hrows, ids, rows):
+            missing = rows < 0
+            new = ids[missing]
             start = self._n_stored
             new_rows = np.arange(start, start + new.shape[0], dtype=np.int64)
             self._grow(start + new.shape[0])
+            self._row_ids[new_rows] = new
+            _kernels.hash_insert_many(self._hkeys, self._hrows, new, new_rows)
             self._fill(new, new_rows)
-            rows[~found] = new_rows
-            keys = np.concatenate((self._keys, new))
-            key_rows = np.concatenate((self._key_rows, new_rows))
-            order = np.argsort(keys, kind="stable")
-            self._keys, self._key_rows = keys[order], key_rows[order]
+            rows[missing] = new_rows
         return rows
 
     def values(self, rows: np.ndarray) -> np.ndarray:
         """Consequents of ``rows``, shape (k, n_out) (a copy)."""
-        return self._values[rows]
+        return self._rows_view[rows]
 
     def dense_values(self) -> np.ndarray:
         """All consequents as a (n_rules, n_out) array; unvisited rules are 0.
@@ -146,7 +167,8 @@ class ConsequentTable:
             out[~self._visited] = 0.0
             return out
         out = np.zeros((self.n_rules, self.n_out))
-        out[self._keys] = self._values[self._key_rows]
+        n = self._n_stored
+        out[self._row_ids[:n]] = self._stored
         return out
 
     # ---------------------------------------------------------------- update
@@ -158,20 +180,21 @@ class ConsequentTable:
             delta: Increments, shape (k, n_out).
 
         """
-        old = self._values[rows]
+        view = self._rows_view
+        old = view[rows]
         new = old + delta
         if self.projection == "rule":
             np.clip(new, -self.bound, self.bound, out=new)
-            self._values[rows] = new
+            view[rows] = new
             self._sumsq += np.einsum("ij,ij->j", new, new) - np.einsum("ij,ij->j", old, old)
             return
-        self._values[rows] = new
+        view[rows] = new
         self._sumsq += np.einsum("ij,ij->j", new, new) - np.einsum("ij,ij->j", old, old)
         if np.any(self._sumsq > self.bound**2):
             self._project_ball()
 
     def _project_ball(self) -> None:
-        stored = self._values if self.dense else self._values[: self._n_stored]
+        stored = self._stored
         sumsq = np.einsum("ij,ij->j", stored, stored)
         norms = np.sqrt(sumsq)
         over = norms > self.bound
@@ -185,7 +208,7 @@ class ConsequentTable:
     def _fill(self, ids: np.ndarray, rows: np.ndarray) -> None:
         self._n_stored += ids.shape[0]
         if self.init is None:
-            self._values[rows] = 0.0
+            self._rows_view[rows] = 0.0
             return
         values = np.asarray(self.init(ids), dtype=float)
         if values.shape != (ids.shape[0], self.n_out) or not np.all(np.isfinite(values)):
@@ -196,17 +219,28 @@ class ConsequentTable:
             )
         if self.projection == "rule":
             values = np.clip(values, -self.bound, self.bound)
-        self._values[rows] = values
+        self._rows_view[rows] = values
         self._sumsq += np.einsum("ij,ij->j", values, values)
         if self.projection == "ball" and np.any(self._sumsq > self.bound**2):
             self._project_ball()
 
     def _grow(self, size: int) -> None:
-        if size <= self._values.shape[0]:
+        if size <= self._values.shape[1]:
             return
-        capacity = self._values.shape[0]
+        from . import _kernels
+
+        capacity = self._values.shape[1]
         while capacity < size:
             capacity *= 2
-        grown = np.zeros((capacity, self.n_out))
-        grown[: self._n_stored] = self._values[: self._n_stored]
+        n = self._n_stored
+        grown = np.zeros((self.n_out, capacity))
+        grown[:, :n] = self._values[:, :n]
         self._values = grown
+        row_ids = np.empty(capacity, dtype=np.int64)
+        row_ids[:n] = self._row_ids[:n]
+        self._row_ids = row_ids
+        self._hkeys = np.full(2 * capacity, -1, dtype=np.int64)
+        self._hrows = np.empty(2 * capacity, dtype=np.int64)
+        _kernels.hash_insert_many(
+            self._hkeys, self._hrows, row_ids[:n], np.arange(n, dtype=np.int64)
+        )

@@ -99,6 +99,18 @@ class RuleBase:
             xi = np.concatenate((xi * (1.0 - t), xi * t))
         return ids, xi
 
+    def corner_offsets(self) -> np.ndarray:
+        """Rule-id offsets of the 2^d corners of a cell from its lowest corner.
+
+        Corner c takes the upper set of input i where bit i of c is set, so
+        ``base + corner_offsets()`` are the ids :meth:`active` returns, in its
+        order. int64, shape (2^d,).
+        """
+        offsets = np.zeros(1, dtype=np.int64)
+        for stride in self.strides:
+            offsets = np.concatenate((offsets, offsets + stride))
+        return offsets
+
     def basis(self, x: np.ndarray) -> np.ndarray:
         """The full vector ξ(x) of (4), shape (n_rules,): the dense reference.
 
