@@ -100,6 +100,7 @@ def simulate(
     runaway_velocity: float | None = None,
     progress: Progress | None = None,
     name: str | None = None,
+    compiled: bool = True,
 ) -> SimResult:
     """Run ``controller`` on the plant of ``robot`` along ``reference``.
 
@@ -122,6 +123,11 @@ def simulate(
             gives one, else 1000.
         progress: Called with the fraction done, about 100 times.
         name: Name of the run in the result; the controller's ``name``.
+        compiled: Run the loop as compiled code when the controller and the
+            reference have a compiled counterpart (``genfuzz._fastsim``:
+            :class:`AdaptiveFuzzyISMC`, :class:`ComputedTorque`,
+            :class:`Sinusoid`, unmodified); False for the Python loop, the
+            reference. Both give the same samples to rounding.
 
     Returns:
         The samples at the controller rate.
@@ -161,6 +167,12 @@ def simulate(
     h = dt / substeps
     step_fn = _rk4 if integrator == "rk4" else _euler
     report_every = max(1, steps // 100)
+    kind = _compiled_kind(controller, reference, n) if compiled else None
+    if kind is not None:
+        return _run_compiled(
+            kind, robot, plant, controller, reference, steps, dt, substeps, integrator,
+            q, dq, limit, runaway, rec, progress, report_every,
+        )  # fmt: skip
     k = 0
     t = 0.0
     try:
@@ -197,6 +209,151 @@ def simulate(
         result.stopped_at = t
         result.message = f"interrupted at t = {t:.3f} s"
         raise InterruptedRun(t, result) from None
+    return rec.result(steps)
+
+
+def _compiled_kind(controller: StepController, reference: Reference, n: int) -> str | None:
+    """``"afismc"`` or ``"ctc"`` if the run can be the compiled loop, else None."""
+    from .controllers import AdaptiveFuzzyISMC, ComputedTorque
+    from .reference import Sinusoid
+
+    if type(reference) is not Sinusoid:
+        return None
+    cls = type(controller)
+    if isinstance(controller, AdaptiveFuzzyISMC):
+        methods = ("step", "compute", "compute_reference", "telemetry", "reset")
+        if controller.fast and all(
+            getattr(cls, m) is getattr(AdaptiveFuzzyISMC, m) for m in methods
+        ):
+            return "afismc"
+    if isinstance(controller, ComputedTorque) and controller.robot.n == n:
+        if all(getattr(cls, m) is getattr(ComputedTorque, m) for m in ("step", "compute", "reset")):
+            return "ctc"
+    return None
+
+
+def _run_compiled(
+    kind: str,
+    robot: Robot,
+    plant: Plant,
+    controller: Any,
+    reference: Any,
+    steps: int,
+    dt: float,
+    substeps: int,
+    integrator: str,
+    q: np.ndarray,
+    dq: np.ndarray,
+    limit: np.ndarray | None,
+    runaway: np.ndarray,
+    rec: _Recorder,
+    progress: Progress | None,
+    report_every: int,
+) -> SimResult:
+    """The loop of :func:`simulate` in ``genfuzz._fastsim`` (same samples)."""
+    from . import _fastsim, _rbd
+
+    n = robot.n
+    km = plant.robot.kernel_model()
+    pm = _fastsim.model_tuple(km)
+    nominal = km["inertia"]
+    inertia = nominal.copy()
+    ws = _rbd.workspace(n)
+    unc = plant.uncertainty
+    fr, dist = unc.friction, unc.disturbance
+    zeros = np.zeros(n)
+    unc_arrays = (
+        np.broadcast_to(fr.viscous, (n,)).astype(float) if fr else zeros,
+        np.broadcast_to(fr.coulomb, (n,)).astype(float) if fr else zeros,
+        np.broadcast_to(dist.amplitude, (n,)).astype(float) if dist else zeros,
+        np.broadcast_to(dist.omega, (n,)).astype(float) if dist else zeros,
+        np.broadcast_to(dist.phase, (n,)).astype(float) if dist else zeros,
+        np.array([fr is not None, dist is not None]),
+    )
+    payloads = plant._payloads
+    lengths = [p.times.shape[0] for _, _, p in payloads]
+    pay = (
+        np.array([j for j, _, _ in payloads], dtype=np.int64),
+        np.concatenate(([0], np.cumsum(lengths))).astype(np.int64),
+        np.concatenate([p.times for _, _, p in payloads] or [np.zeros(0)]).astype(float),
+        np.concatenate([p.masses for _, _, p in payloads] or [np.zeros(0)]).astype(float),
+        np.array([p.point for _, _, p in payloads], dtype=float).reshape(-1, 3),
+        np.full(2 * len(payloads), np.nan),  # applied masses, then the new ones
+        nominal,
+    )
+    sc = np.zeros((18, n))
+    ref = np.array(
+        [reference.amplitude, reference.omega, reference.phase, reference.offset], dtype=float
+    )
+    info = np.array([0, limit is not None], dtype=np.int64)
+    lim = np.zeros(n) if limit is None else np.asarray(limit, dtype=float)
+    rec_arrays = (rec.t, rec.q, rec.dq, rec.q_des, rec.dq_des, rec.tau, rec.tau_cmd)
+    ie = controller._ie
+    ctrl: tuple[Any, ...]
+    common = (dt, dt / substeps, substeps, integrator == "euler", q, dq, ie, ref, lim, runaway)
+    if kind == "afismc":
+        tel_names = ("s", "rho", "theta_f_norm", "theta_m_norm")
+        for key, width in zip(tel_names, (n, n, n, n * n)):
+            rec.telemetry[key] = np.full((steps, width), np.nan)
+        tel = tuple(rec.telemetry[key] for key in tel_names)
+        ctrl = (
+            controller._gains, controller.rho, controller._scalars, controller._m_law,
+            controller._x, controller._s, controller._a, np.zeros(n),
+        )  # fmt: skip
+        tau_cmd = ctrl[-1]
+    else:
+        ckm = controller.robot.kernel_model()
+        cm = (*_fastsim.model_tuple(ckm)[:5], ckm["inertia"], *_fastsim.model_tuple(ckm)[5:])
+        tau_cmd = np.zeros(n)
+        ctrl = (
+            np.asarray(controller.kp, dtype=float), np.asarray(controller.kv, dtype=float),
+            cm, _rbd.workspace(n), tau_cmd,
+        )  # fmt: skip
+    k = 0
+    status = _fastsim.DONE
+    try:
+        while k < steps:
+            end = min(steps, (k // report_every + 1) * report_every)
+            if kind == "afismc":
+                status, k = _fastsim.run_afismc(
+                    k, end, *common, pm, inertia, ws, unc_arrays, pay, sc, ctrl,
+                    controller.f_hat.kernel_state(), controller.m_hat.kernel_state(),
+                    rec_arrays, tel, info,
+                )  # fmt: skip
+            else:
+                status, k = _fastsim.run_ctc(
+                    k, end, *common, pm, inertia, ws, unc_arrays, pay, sc, ctrl, rec_arrays, info
+                )
+            if status == _fastsim.NEED_F:
+                controller.f_hat.prepare(np.concatenate((q, dq)))
+                continue
+            if status == _fastsim.NEED_M:
+                controller.m_hat.prepare(q.copy())
+                continue
+            if status != _fastsim.DONE:
+                break
+            if progress is not None and k % report_every == 0:
+                progress(k / steps)
+    except KeyboardInterrupt:
+        rec.saturated = int(info[0])
+        result = rec.result(k)
+        result.stopped_at = k * dt
+        result.message = f"interrupted at t = {k * dt:.3f} s"
+        raise InterruptedRun(k * dt, result) from None
+    finally:
+        if kind == "afismc":
+            controller.s = controller._s.copy()
+            controller.last_a = controller._a.copy()
+    rec.saturated = int(info[0])
+    t = k * dt
+    if status == _fastsim.BAD_TAU:
+        raise _diverged(robot, t, tau_cmd, "controller returned a non-finite torque", rec, k)
+    if status == _fastsim.BAD_STATE:
+        bad = np.flatnonzero(~(np.isfinite(q) & np.isfinite(dq)))
+        raise _diverged(robot, t + dt, bad, "state is not finite", rec, k + 1)
+    if status == _fastsim.RUNAWAY:
+        bad = np.flatnonzero(np.abs(dq) > runaway)
+        raise _diverged(robot, t + dt, bad, f"|dq| exceeds {runaway[bad[0]]:g} rad/s", rec, k + 1)
     return rec.result(steps)
 
 
