@@ -59,6 +59,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
+
+    bench = sub.add_parser("bench", help="measure the performance figures on this machine")
+    bench.add_argument("--quick", action="store_true", help="a subset that runs in seconds")
+    bench.add_argument("--repeats", type=int, default=None, help="repeats per figure")
+    bench.add_argument("--out", type=Path, default=None, help="write the figures as JSON")
+    bench.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    bench.set_defaults(func=cmd_bench)
     return parser
 
 
@@ -136,6 +143,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     for message in report.errors:
         print(f"genfuzz: error: {message}", file=sys.stderr)
     return EXIT_FAILURE if report.errors else EXIT_OK
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``genfuzz bench``."""
+    from .bench import format_bench, run_bench, write_bench
+
+    if args.repeats is not None and args.repeats < 1:
+        raise ConfigError("--repeats", args.repeats, "must be >= 1")
+    report = run_bench(quick=args.quick, repeats=args.repeats)
+    print(format_bench(report))
+    if args.out is not None:
+        print(f"wrote {write_bench(args.out, report)}")
+    return EXIT_OK
 
 
 def format_table(summary: dict) -> str:

@@ -171,3 +171,53 @@ def test_computed_torque_with_the_printed_sign_is_unstable(twolink) -> None:
     sc = paper_scenario(payload=False)
     with pytest.raises(DivergenceError):
         simulate(twolink, PrintedSign(twolink), sc.reference, 5.0, q0=sc.q0)
+
+
+@pytest.mark.parametrize(
+    ("n", "changes", "sparse"),
+    [
+        (1, {}, False),
+        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, False),
+        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, True),
+        (3, {"bound_f": 0.5, "rho_max": 0.3}, True),
+        (2, {"m_law": "printed"}, False),
+        (2, {"m_law": "printed-tau"}, False),
+    ],
+)
+def test_fast_step_equals_reference(monkeypatch, n, changes, sparse) -> None:
+    """The compiled step against ``compute_reference``, on random states, to 1e-12."""
+    from genfuzz.fuzzy import consequents
+
+    if sparse:
+        monkeypatch.setattr(consequents, "DENSE_LIMIT", 0)
+    gains = AFISMCGains(**changes)
+    universes = Universes.symmetric(n, 1.0, 1.5)
+    priors = {
+        "f_prior": lambda c: np.tile(np.sin(c.sum(axis=1))[:, None], (1, n)),
+        "m_prior": lambda c: np.tile(np.eye(n).ravel(), (len(c), 1)) * (1 + 0.1 * c[:, :1]),
+    }
+    fast = AdaptiveFuzzyISMC(n, gains, universes, **priors)
+    ref = AdaptiveFuzzyISMC(n, gains, universes, **priors, fast=False)
+    rng = np.random.default_rng(n)
+    q = rng.uniform(-1, 1, n)
+    for k in range(300):
+        q = q + rng.normal(scale=0.1, size=n)
+        args = (q, rng.normal(size=n), rng.normal(size=n), rng.normal(size=n), rng.normal(size=n))
+        tau_fast = fast.step(*args, 1e-2)
+        tau_ref = ref.step(*args, 1e-2)
+        np.testing.assert_allclose(tau_fast, tau_ref, atol=1e-12, rtol=1e-12)
+    np.testing.assert_allclose(fast.s, ref.s, atol=1e-12)
+    np.testing.assert_allclose(fast.rho, ref.rho, atol=1e-12)
+    for a, b in ((fast.f_hat, ref.f_hat), (fast.m_hat, ref.m_hat)):
+        assert a.table.n_stored == b.table.n_stored
+        np.testing.assert_allclose(a.table.dense_values(), b.table.dense_values(), atol=1e-12)
+    for key, value in fast.telemetry().items():
+        np.testing.assert_allclose(value, ref.telemetry()[key], atol=1e-10)
+
+
+def test_fast_step_falls_back_on_non_finite_state() -> None:
+    z = np.zeros(2)
+    for fast in (True, False):
+        ctrl = AdaptiveFuzzyISMC(2, fast=fast)
+        with pytest.raises(ValueError):
+            ctrl.step(np.array([np.nan, 0.0]), z, z, z, z, 1e-3)

@@ -150,3 +150,70 @@ def test_bad_initialiser() -> None:
     table = ConsequentTable(rules.n_rules, 2, 1.0, init=lambda ids: np.zeros((len(ids), 3)))
     with pytest.raises(ConfigError, match=r"must return finite values of shape \(2, 2\)"):
         table.rows(np.array([0, 1]))
+
+
+@pytest.mark.parametrize("projection", ["rule", "ball"])
+@pytest.mark.parametrize("storage", ["dense", "sparse"])
+@pytest.mark.parametrize("with_init", [False, True])
+def test_fused_evaluate_and_adapt_equals_reference(
+    monkeypatch, projection: str, storage: str, with_init: bool
+) -> None:
+    """The compiled path (cell cache, hash index, fused pass) against the numpy API."""
+    rules = RuleBase.uniform([-1, -2, -1], [1, 2, 1], sets=[3, 4, 3])
+    if storage == "sparse":
+        monkeypatch.setattr(consequents_module, "DENSE_LIMIT", 0)
+    calls: list[list[int]] = [[], []]
+
+    def make_init(k: int):
+        def init(ids: np.ndarray) -> np.ndarray:
+            calls[k].extend(ids.tolist())
+            c = rules.centres(ids)
+            return np.column_stack((c[:, 0] - c[:, 1], 2 * c[:, 2]))
+
+        return init if with_init else None
+
+    fast = FuzzySystem(rules, 2, bound=1.5, projection=projection, init=make_init(0))
+    ref = FuzzySystem(rules, 2, bound=1.5, projection=projection, init=make_init(1))
+    assert fast.table.dense == (storage == "dense")
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-2.5, 2.5, 3)
+    for k in range(400):
+        x = x + rng.normal(scale=0.15, size=3) if k % 50 else rng.uniform(-2.5, 2.5, 3)
+        gain = rng.normal(scale=20, size=2)
+        y_fast = fast.evaluate_and_adapt(x, gain, 0.01)
+        act = ref.activate(x)
+        y_ref = ref.output(act)
+        ref.adapt(act, gain, 0.01)
+        np.testing.assert_allclose(y_fast, y_ref, atol=1e-12, rtol=0)
+    assert calls[0] == calls[1]  # the initialiser saw the same rules, in order
+    assert fast.table.n_stored == ref.table.n_stored
+    np.testing.assert_allclose(fast.table.dense_values(), ref.table.dense_values(), atol=1e-12)
+    np.testing.assert_allclose(fast.table.norms(), ref.table.norms(), atol=1e-12)
+    np.testing.assert_allclose(fast.reference_output(x), ref(x), atol=1e-12)
+    # After a reset the cached cell is void: rules are created again.
+    fast.reset()
+    fast.evaluate_and_adapt(x, np.ones(2), 0.01)
+    assert fast.table.n_stored == 2**3
+
+
+def test_sparse_index_grows_past_its_first_capacity(monkeypatch) -> None:
+    monkeypatch.setattr(consequents_module, "DENSE_LIMIT", 0)
+    rules = RuleBase.uniform([-1] * 8, [1] * 8)
+    system = FuzzySystem(rules, 3, bound=10.0)
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(40):
+        x = rng.uniform(-1, 1, 8)
+        system.evaluate_and_adapt(x, np.ones(3), 1e-2)
+        seen.update(rules.active(x)[0].tolist())
+    assert system.table.n_stored == len(seen) > 1024
+    ids = np.array(sorted(seen))
+    rows = system.table.rows(ids)
+    assert system.table.n_stored == len(seen)  # nothing new
+    np.testing.assert_array_equal(system.table._row_ids[rows], ids)
+
+
+def test_corner_offsets_are_the_active_order() -> None:
+    rules = RuleBase.uniform([-1, -1, -1], [1, 1, 1], sets=[3, 5, 4])
+    ids, _ = rules.active(np.array([0.3, -0.2, 0.9]))
+    np.testing.assert_array_equal(ids - ids[0], rules.corner_offsets())

@@ -7,6 +7,7 @@ from genfuzz import (
     ComputedTorque,
     ConfigError,
     Controller,
+    Disturbance,
     DivergenceError,
     Friction,
     Payload,
@@ -141,3 +142,76 @@ def test_bad_arguments(twolink, kwargs, message) -> None:
     with pytest.raises(ConfigError) as info:
         simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), **kwargs)
     assert str(info.value) == message
+
+
+def _both(robot, make, reference, duration, **kwargs):
+    out = []
+    for compiled in (True, False):
+        try:
+            out.append(simulate(robot, make(), reference, duration, compiled=compiled, **kwargs))
+        except DivergenceError as exc:
+            out.append(exc)
+    return out
+
+
+def _assert_same(a, b, atol=1e-9):
+    assert type(a) is type(b)
+    if isinstance(a, DivergenceError):
+        assert (a.time, a.joint, str(a)) == (b.time, b.joint, str(b))
+        a, b = a.result, b.result
+    assert a.t.shape == b.t.shape and a.saturated_steps == b.saturated_steps
+    for name in ("t", "q", "dq", "q_des", "dq_des", "tau", "tau_cmd"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=atol, rtol=0)
+    assert list(a.telemetry) == list(b.telemetry)
+    for key in a.telemetry:
+        np.testing.assert_allclose(a.telemetry[key], b.telemetry[key], atol=atol, rtol=0)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"uncertainty": "paper"},
+        {
+            "uncertainty": Uncertainty(
+                friction=Friction(viscous=[0.5, 0.2], coulomb=0.3),
+                disturbance=Disturbance(amplitude=[1.0, 0.5], omega=3.0),
+            ),
+            "torque_limit": [30.0, 5.0],
+        },
+        {"integrator": "euler", "substeps": 3},
+    ],
+)
+def test_compiled_loop_equals_python_loop(twolink, kwargs) -> None:
+    sc = paper_scenario()
+    kwargs = dict(kwargs)
+    if kwargs.get("uncertainty") == "paper":
+        kwargs["uncertainty"] = sc.uncertainty
+    for make in (paper_controller, lambda: ComputedTorque(twolink)):
+        a, b = _both(twolink, make, sc.reference, 1.5, q0=sc.q0, **kwargs)
+        _assert_same(a, b)
+
+
+def test_compiled_loop_diverges_like_python_loop(twolink) -> None:
+    sc = paper_scenario()
+    a, b = _both(
+        twolink, lambda: paper_controller(m_law="printed"), sc.reference, 2.0,
+        q0=sc.q0, uncertainty=sc.uncertainty,
+    )  # fmt: skip
+    assert isinstance(a, DivergenceError)
+    _assert_same(a, b, atol=1e-6)
+
+
+def test_compiled_loop_reports_progress_and_leaves_controller_state(twolink) -> None:
+    sc = paper_scenario()
+    seen: list[float] = []
+    ctrl = paper_controller()
+    simulate(twolink, ctrl, sc.reference, 0.5, q0=sc.q0, progress=seen.append)
+    assert seen == pytest.approx([k / 100 for k in range(1, 101)])
+    ref = paper_controller()
+    simulate(twolink, ref, sc.reference, 0.5, q0=sc.q0, compiled=False)
+    np.testing.assert_allclose(ctrl.rho, ref.rho, atol=1e-12)
+    np.testing.assert_allclose(ctrl.s, ref.s, atol=1e-12)
+    np.testing.assert_allclose(ctrl._ie, ref._ie, atol=1e-12)
+    np.testing.assert_allclose(
+        ctrl.f_hat.table.dense_values(), ref.f_hat.table.dense_values(), atol=1e-12
+    )

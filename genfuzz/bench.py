@@ -1,0 +1,357 @@
+"""``genfuzz bench``: the performance figures of issue 5, measured on this machine.
+
+Each figure is timed over repeats after a warm-up (numba's on-disk cache is
+loaded, or compiled once, in the warm-up, not in the repeats; the end-to-end
+figure is a fresh process, so it does include loading the cache). Reported:
+min, median and max, the target, and the machine. The step cost against n
+is measured for the compiled step, the plain numpy reference (active rules)
+and, for small n, the dense full-grid evaluation of the paper's formulas
+(all m^d rules), with their ratios.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers import AdaptiveFuzzyISMC, Universes
+
+#: Targets of issue 5: name → (target, unit, description).
+TARGETS: dict[str, tuple[float, str, str]] = {
+    "paper_sim": (1.0, "s", "paper scenario, afismc + ctc, 60 s at 1 kHz, simulation only"),
+    "twolink_run": (3.0, "s", "genfuzz run robots/twolink.urdf, end to end (fresh process)"),
+    "step_ur5": (50.0, "µs", "AdaptiveFuzzyISMC step, UR5 (n = 6)"),
+    "step_panda": (150.0, "µs", "AdaptiveFuzzyISMC step, Panda (n = 7)"),
+    "panda_rss": (200.0, "MB", "peak RSS, Panda, 10 s closed loop"),
+}
+
+_ROOT = Path(__file__).resolve().parents[1]
+
+
+def machine() -> dict[str, Any]:
+    """CPU model, cores, Python and library versions."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions: dict[str, str | None] = {}
+    for dist in ("numpy", "pin", "numba"):
+        try:
+            versions[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[dist] = None
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": versions["numpy"],
+        "pinocchio": versions["pin"],
+        "numba": versions["numba"],
+        "platform": platform.platform(),
+        "load_average_1min": load,
+    }
+
+
+def _stats(values: list[float]) -> dict[str, float]:
+    arr = np.asarray(values, dtype=float)
+    return {
+        "min": float(arr.min()),
+        "median": float(np.median(arr)),
+        "max": float(arr.max()),
+        "repeats": int(arr.size),
+    }
+
+
+def _figure(name: str, values: list[float], note: str = "") -> dict[str, Any]:
+    target, unit, what = TARGETS[name]
+    out: dict[str, Any] = {"name": name, "what": what, "target": target, "unit": unit}
+    out.update(_stats(values))
+    out["met"] = bool(out["median"] <= target)
+    out["note"] = note
+    return out
+
+
+# ---------------------------------------------------------------- robots
+def example_robot(name: str) -> Any:
+    """UR5 (n = 6) or Panda (n = 7, fingers locked) from example-robot-data."""
+    import genfuzz
+
+    loader = getattr(genfuzz, "load_robot", None)
+    if loader is not None:
+        return loader(name)
+    share = Path(str(metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share")))
+    robots = share / "example-robot-data" / "robots"
+    if name == "ur5":
+        path = robots / "ur_description" / "urdf" / "ur5_robot.urdf"
+        return genfuzz.Robot.from_urdf(path, package_dirs=[str(share)])
+    path = robots / "panda_description" / "urdf" / "panda.urdf"
+    lock = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    return genfuzz.Robot.from_urdf(path, package_dirs=[str(share)], lock=lock)
+
+
+def controller_for(robot: Any, fast: bool = True) -> AdaptiveFuzzyISMC:
+    """The fuzzy controller for ``robot`` (``for_robot`` when it exists)."""
+    for_robot = getattr(AdaptiveFuzzyISMC, "for_robot", None)
+    if for_robot is not None and fast:
+        return for_robot(robot)  # type: ignore[no-any-return]
+    n = robot.n
+    return AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), fast=fast)
+
+
+# ---------------------------------------------------------------- step cost
+def _trajectory(n: int, k: int, dt: float) -> tuple[np.ndarray, ...]:
+    """A smooth reference and a state near it at step k (each joint its own ω)."""
+    t = k * dt
+    w = 0.5 + 0.25 * np.arange(n)
+    qd = 0.6 * np.sin(w * t)
+    dqd = 0.6 * w * np.cos(w * t)
+    ddqd = -0.6 * w * w * np.sin(w * t)
+    return qd + 0.02 * np.cos(3 * t), dqd - 0.02, qd, dqd, ddqd
+
+
+def step_times(
+    step: Callable[..., Any], n: int, steps: int, warmup: int, dt: float = 1e-3
+) -> list[float]:
+    """Wall time [µs] of each call of ``step`` along a 1 kHz trajectory (warm-up dropped)."""
+    times = []
+    for k in range(warmup + steps):
+        args = _trajectory(n, k, dt)
+        t0 = time.perf_counter()
+        step(*args, dt)
+        if k >= warmup:
+            times.append((time.perf_counter() - t0) * 1e6)
+    return times
+
+
+class DenseStep:
+    """The paper's formulas on the full grid: ξ over all m^d rules (the comparison).
+
+    F̂ = Θ_fᵀ ξ(q, q̇) with ξ of length 3^(2n), M̂ likewise over 3^n rules,
+    the same law and updates as :class:`AdaptiveFuzzyISMC` (no projection:
+    the cost, not the numbers, is what is compared).
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        u = Universes.symmetric(n, 1.0, 1.0)
+        self.f_rules, self.m_rules = u.f_rule_base(), u.m_rule_base()
+        self.theta_f = np.zeros((self.f_rules.n_rules, n))
+        self.theta_m = np.zeros((self.m_rules.n_rules, n * n))
+        self.ie = np.zeros(n)
+        self.rho = np.full(n, 0.2)
+
+    def __call__(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        qd: np.ndarray,
+        dqd: np.ndarray,
+        ddqd: np.ndarray,
+        dt: float,
+    ) -> np.ndarray:  # noqa: E501
+        n = self.n
+        e, de = q - qd, dq - dqd
+        s = e + de + 0.5 * self.ie
+        v = ddqd - de - 0.5 * e - (self.rho + 0.01) * np.clip(s / 0.1, -1, 1)
+        xi_f = self.f_rules.basis(np.concatenate((q, dq)))
+        xi_m = self.m_rules.basis(q)
+        f_hat = xi_f @ self.theta_f
+        m_hat = (xi_m @ self.theta_m).reshape(n, n)
+        a = v - f_hat
+        tau = m_hat @ a
+        self.theta_f += np.outer(xi_f * dt, 50.0 * s)
+        self.theta_m += np.outer(xi_m * dt, (-0.5 * np.outer(s, a)).ravel())
+        self.rho += dt * 0.1 * np.abs(s)
+        self.ie += e * dt
+        return tau
+
+
+def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list[dict[str, Any]]:
+    """Median step cost [µs] for each n: compiled, numpy reference, dense full grid."""
+    rows = []
+    for n in ns:
+        fast = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0))
+        row: dict[str, Any] = {"n": n, "firing_f": 4**n, "rules_f": 9**n}
+        row["fast_us"] = _stats(step_times(fast.step, n, steps, warmup=20))
+        if n <= reference_max:
+            ref = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), fast=False)
+            k = max(5, steps // (4 ** max(0, n - 3)))
+            row["reference_us"] = _stats(step_times(ref.step, n, k, warmup=2))
+            row["ratio_reference"] = row["reference_us"]["median"] / row["fast_us"]["median"]
+        if n <= dense_max:
+            dense = DenseStep(n)
+            k = max(3, steps // (9 ** max(0, n - 2)))
+            row["dense_us"] = _stats(step_times(dense, n, k, warmup=1))
+            row["ratio_dense"] = row["dense_us"]["median"] / row["fast_us"]["median"]
+        rows.append(row)
+    for prev, row in zip(rows, rows[1:]):
+        row["growth"] = row["fast_us"]["median"] / prev["fast_us"]["median"]
+    return rows
+
+
+# ---------------------------------------------------------------- whole runs
+def paper_sim(duration: float, repeats: int) -> list[float]:
+    """Wall time [s] of the paper scenario with both controllers (after a warm-up)."""
+    from .paper import paper_computed_torque, paper_controller, paper_scenario
+    from .robot import Robot
+    from .sim import simulate
+
+    sc = paper_scenario()
+    robot = Robot.from_urdf(_ROOT / "robots" / "twolink.urdf", gravity=sc.gravity)
+
+    def once(d: float) -> float:
+        t0 = time.perf_counter()
+        for ctrl in (paper_controller(), paper_computed_torque(robot)):
+            simulate(robot, ctrl, sc.reference, d, q0=sc.q0, uncertainty=sc.uncertainty)
+        return time.perf_counter() - t0
+
+    once(0.05)  # warm-up: numba cache
+    return [once(duration) for _ in range(repeats)]
+
+
+def _child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    root = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    env.setdefault("MPLBACKEND", "Agg")
+    return env
+
+
+def twolink_run(duration: float | None, repeats: int) -> list[float]:
+    """Wall time [s] of ``python -m genfuzz run robots/twolink.urdf`` in a fresh process."""
+    urdf = _ROOT / "robots" / "twolink.urdf"
+    times = []
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "genfuzz", "run", str(urdf), "--out", out, "--quiet"]
+        if duration is not None:
+            cmd += ["--duration", str(duration)]
+        for _ in range(repeats + 1):  # the first fills numba's cache if needed
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, env=_child_env())
+            times.append(time.perf_counter() - t0)
+    return times[1:]
+
+
+_RSS_SCRIPT = """
+import resource, sys
+import numpy as np
+import genfuzz
+from genfuzz import bench
+robot = bench.example_robot("panda")
+ctrl = bench.controller_for(robot)
+n = robot.n
+ref = genfuzz.Sinusoid(amplitude=np.full(n, 0.3), omega=0.5 + 0.1 * np.arange(n),
+                       offset=robot.neutral())
+genfuzz.simulate(robot, ctrl, ref, float(sys.argv[1]), runaway_velocity=1e6)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def panda_rss(duration: float) -> tuple[float, str]:
+    """Peak RSS [MB] of a fresh process running Panda in closed loop for ``duration``."""
+    import genfuzz
+
+    if getattr(genfuzz, "load_robot", None) is not None:
+        with tempfile.TemporaryDirectory() as out:
+            cmd = [sys.executable, "-m", "genfuzz", "run", "panda", "--duration", str(duration)]
+            cmd += ["--out", out, "--quiet"]
+            before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+            done = subprocess.run(cmd, capture_output=True, env=_child_env())
+            if done.returncode == 0:
+                rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+                return max(rss, before) / 1024.0, "genfuzz run panda"
+    child = subprocess.run(
+        [sys.executable, "-c", _RSS_SCRIPT, str(duration)],
+        check=True,
+        capture_output=True,
+        text=True,
+        env=_child_env(),
+    )
+    return int(child.stdout.split()[-1]) / 1024.0, "simulate(panda, afismc, sinusoid) in a process"
+
+
+# ---------------------------------------------------------------- the bench
+def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]:
+    """Measure every figure; ``quick`` for a subset that runs in seconds (for tests)."""
+    reps = repeats or (1 if quick else 5)
+    figures = []
+    sim_s = 1.0 if quick else 60.0
+    note = "" if sim_s == 60.0 else f"{sim_s:g} s simulated, not 60 s"
+    figures.append(_figure("paper_sim", paper_sim(sim_s, reps), note))
+    if not quick:
+        figures.append(_figure("twolink_run", twolink_run(None, min(reps, 3))))
+    for name, robot_name in (("step_ur5", "ur5"), ("step_panda", "panda")):
+        robot = example_robot(robot_name)
+        ctrl = controller_for(robot)
+        times = step_times(ctrl.step, robot.n, 200 if quick else 5000, warmup=50)
+        figures.append(_figure(name, times, "per step along a 1 kHz trajectory"))
+    if not quick:
+        rss, how = panda_rss(10.0)
+        figures.append(_figure("panda_rss", [rss], how))
+    ns = range(1, 4) if quick else range(1, 8)
+    scaling = step_vs_n(
+        ns, 100 if quick else 2000, dense_max=2 if quick else 3, reference_max=3 if quick else 7
+    )
+    return {"machine": machine(), "quick": quick, "figures": figures, "step_vs_n": scaling}
+
+
+def format_bench(report: dict[str, Any]) -> str:
+    """The report as text tables."""
+    m = report["machine"]
+    lines = [
+        f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, "
+        f"pinocchio {m['pinocchio']}, numba {m['numba']} (load {m['load_average_1min']})",
+        "",
+        f"{'figure':<13}{'target':>10}{'min':>10}{'median':>10}{'max':>10}"
+        f"  {'unit':<4} {'met':<4} note",
+    ]
+    for f in report["figures"]:
+        lines.append(
+            f"{f['name']:<13}{f['target']:>10.4g}{f['min']:>10.4g}{f['median']:>10.4g}"
+            f"{f['max']:>10.4g}  {f['unit']:<4} {'yes' if f['met'] else 'NO':<4} {f['note']}"
+        )
+    lines += [
+        "",
+        "step cost against n [µs, median] (firing F̂ rules 4^n of 9^n)",
+        f"{'n':>2}{'compiled':>11}{'growth':>8}{'numpy ref':>11}{'ratio':>8}"
+        f"{'dense grid':>12}{'ratio':>9}",
+    ]
+    for row in report["step_vs_n"]:
+        ref = row.get("reference_us", {}).get("median")
+        dense = row.get("dense_us", {}).get("median")
+        lines.append(
+            f"{row['n']:>2}{row['fast_us']['median']:>11.1f}"
+            f"{row.get('growth', float('nan')):>8.2f}"
+            + (
+                f"{ref:>11.1f}{row['ratio_reference']:>8.1f}"
+                if ref is not None
+                else f"{'—':>11}{'':>8}"
+            )
+            + (f"{dense:>12.1f}{row['ratio_dense']:>9.1f}" if dense is not None else f"{'—':>12}")
+        )
+    return "\n".join(lines)
+
+
+def write_bench(path: str | Path, report: dict[str, Any]) -> Path:
+    """Write the report as JSON."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return path
