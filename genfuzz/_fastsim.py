@@ -23,27 +23,27 @@ from . import _rbd
 from .controllers import _kernels as ck
 
 _jit = nb.njit(cache=True, nogil=True)
+_jit_inline = nb.njit(cache=True, nogil=True, inline="always")
 
 #: Loop status codes.
 DONE, NEED_F, NEED_M, BAD_TAU, BAD_STATE, RUNAWAY = 0, 1, 2, 3, 4, 5
 
 
-@_jit
-def _interp(x, xp, fp):  # type: ignore[no-untyped-def]
-    """np.interp for one x (held beyond the ends)."""
-    n = xp.shape[0]
-    if x <= xp[0]:
-        return fp[0]
-    if x >= xp[n - 1]:
-        return fp[n - 1]
-    j = 0
+@_jit_inline
+def _interp(x, xp, fp, lo, hi):  # type: ignore[no-untyped-def]
+    """np.interp(x, xp[lo:hi], fp[lo:hi]) for one x (held beyond the ends)."""
+    if x <= xp[lo]:
+        return fp[lo]
+    if x >= xp[hi - 1]:
+        return fp[hi - 1]
+    j = lo
     while xp[j + 1] <= x:
         j += 1
     slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
     return slope * (x - xp[j]) + fp[j]
 
 
-@_jit
+@_jit_inline
 def _set_time(t, pl_body, pl_off, pl_t, pl_m, pl_point, applied, nominal, inertia):  # type: ignore[no-untyped-def]
     """Plant.set_time: the payload masses of time t on the plant's inertias."""
     npl = pl_body.shape[0]
@@ -51,7 +51,7 @@ def _set_time(t, pl_body, pl_off, pl_t, pl_m, pl_point, applied, nominal, inerti
         return
     same = True
     for p in range(npl):
-        m = _interp(t, pl_t[pl_off[p] : pl_off[p + 1]], pl_m[pl_off[p] : pl_off[p + 1]])
+        m = _interp(t, pl_t, pl_m, pl_off[p], pl_off[p + 1])
         if m != applied[p]:
             same = False
         applied[npl + p] = m
@@ -59,7 +59,9 @@ def _set_time(t, pl_body, pl_off, pl_t, pl_m, pl_point, applied, nominal, inerti
         return
     for p in range(npl):
         b = pl_body[p]
-        inertia[b, :, :] = nominal[b, :, :]
+        for r in range(6):
+            for c in range(6):
+                inertia[b, r, c] = nominal[b, r, c]
     for p in range(npl):
         m = applied[npl + p]
         applied[p] = m
@@ -67,7 +69,7 @@ def _set_time(t, pl_body, pl_off, pl_t, pl_m, pl_point, applied, nominal, inerti
             _rbd.point_mass_inertia(m, pl_point[p], inertia[pl_body[p]])
 
 
-@_jit
+@_jit_inline
 def _acc(pm, inertia, ws, unc, t, q, dq, tau, tmp, out):  # type: ignore[no-untyped-def]
     """Plant.acceleration: q̈ of the true plant (ABA) under τ − D(t, q̇)."""
     fv, fc, amp, om, ph, flags = unc
@@ -107,9 +109,7 @@ def _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, sc): 
     """The plant over one controller period: ``substeps`` RK4 (or Euler) steps."""
     pl_body, pl_off, pl_t, pl_m, pl_point, applied, nominal = pay
     n = q.shape[0]
-    tmp, a1, a2, a3, a4, q2, v2, q3, v3, q4, v4 = (
-        sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6], sc[7], sc[8], sc[9], sc[10],
-    )  # fmt: skip
+    tmp, a1, a2, a3, a4, q2, v2, q3, v3, q4, v4 = sc
     for sub in range(substeps):
         ts = t + sub * h
         _set_time(ts, pl_body, pl_off, pl_t, pl_m, pl_point, applied, nominal, inertia)
@@ -140,7 +140,7 @@ def _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, sc): 
             q[i] = qn
 
 
-@_jit
+@_jit_inline
 def _reference(ref, t, qd, dqd, ddqd):  # type: ignore[no-untyped-def]
     """Sinusoid.__call__: rows of ``ref`` are amplitude, ω, phase, offset."""
     for i in range(qd.shape[0]):
@@ -152,7 +152,7 @@ def _reference(ref, t, qd, dqd, ddqd):  # type: ignore[no-untyped-def]
         ddqd[i] = -a * w * w * s
 
 
-@_jit
+@_jit_inline
 def _after_control(k, t, q, dq, qd, dqd, tau_cmd, tau, limit, rec, info):  # type: ignore[no-untyped-def]
     """Saturation and recording of sample k; False if τ is not finite."""
     n = q.shape[0]
@@ -180,7 +180,7 @@ def _after_control(k, t, q, dq, qd, dqd, tau_cmd, tau, limit, rec, info):  # typ
     return True
 
 
-@_jit
+@_jit_inline
 def _check_state(q, dq, runaway):  # type: ignore[no-untyped-def]
     for i in range(q.shape[0]):
         if not (np.isfinite(q[i]) and np.isfinite(dq[i])):
@@ -200,6 +200,7 @@ def run_afismc(  # type: ignore[no-untyped-def]
     gains, rho, scalars, m_law, x, s, a, tau_cmd = ctrl
     n = q.shape[0]
     qd, dqd, ddqd, e, de, tau = sc[11], sc[12], sc[13], sc[14], sc[15], sc[16]
+    rk = (sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6], sc[7], sc[8], sc[9], sc[10])
     fsum, msum = fs[12], ms[12]
     for k in range(k0, k1):
         t = k * dt
@@ -224,7 +225,7 @@ def run_afismc(  # type: ignore[no-untyped-def]
             tel[2][k, i] = np.sqrt(max(fsum[i], 0.0))
         for i in range(msum.shape[0]):
             tel[3][k, i] = np.sqrt(max(msum[i], 0.0))
-        _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, sc)
+        _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, rk)
         status = _check_state(q, dq, runaway)
         if status != DONE:
             return status, k
@@ -240,6 +241,8 @@ def run_ctc(  # type: ignore[no-untyped-def]
     kp, kv, cm, cws, tau_cmd = ctrl
     n = q.shape[0]
     qd, dqd, ddqd, e, de, tau, acc = sc[11], sc[12], sc[13], sc[14], sc[15], sc[16], sc[17]
+    rk = (sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6], sc[7], sc[8], sc[9], sc[10])
+    cws1, cws2 = cws[1], cws[2]
     for k in range(k0, k1):
         t = k * dt
         _reference(ref, t, qd, dqd, ddqd)
@@ -267,7 +270,7 @@ def run_ctc(  # type: ignore[no-untyped-def]
             ie[i] += e[i] * dt
         if not _after_control(k, t, q, dq, qd, dqd, tau_cmd, tau, limit, rec, info):
             return BAD_TAU, k
-        _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, sc)
+        _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, rk)
         status = _check_state(q, dq, runaway)
         if status != DONE:
             return status, k

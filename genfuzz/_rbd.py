@@ -28,6 +28,7 @@ import numba as nb
 import numpy as np
 
 _jit = nb.njit(cache=True, nogil=True)
+_jit_inline = nb.njit(cache=True, nogil=True, inline="always")
 
 
 def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -143,6 +144,56 @@ def _subspace(kind, axis, s):  # type: ignore[no-untyped-def]
     s[off], s[off + 1], s[off + 2] = axis[0], axis[1], axis[2]
 
 
+@_jit_inline
+def _pose(kind, axis, rot0, pos0, i, qi, rots, vecs):  # type: ignore[no-untyped-def]
+    """rots[i], vecs[i, 7, :3]: pose of joint frame i in its parent at qi."""
+    ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
+    if kind[i] == 0:
+        s, c = np.sin(qi), np.cos(qi)
+        t = 1.0 - c
+        # Rodrigues: R_J = I + s [a]x + (1 − c) [a]x²
+        rj00 = c + t * ax * ax
+        rj01 = t * ax * ay - s * az
+        rj02 = t * ax * az + s * ay
+        rj10 = t * ax * ay + s * az
+        rj11 = c + t * ay * ay
+        rj12 = t * ay * az - s * ax
+        rj20 = t * ax * az - s * ay
+        rj21 = t * ay * az + s * ax
+        rj22 = c + t * az * az
+        for r in range(3):
+            a0, a1, a2 = rot0[i, r, 0], rot0[i, r, 1], rot0[i, r, 2]
+            rots[i, r, 0] = a0 * rj00 + a1 * rj10 + a2 * rj20
+            rots[i, r, 1] = a0 * rj01 + a1 * rj11 + a2 * rj21
+            rots[i, r, 2] = a0 * rj02 + a1 * rj12 + a2 * rj22
+            vecs[i, 7, r] = pos0[i, r]
+    else:
+        for r in range(3):
+            rots[i, r, 0], rots[i, r, 1], rots[i, r, 2] = (
+                rot0[i, r, 0],
+                rot0[i, r, 1],
+                rot0[i, r, 2],
+            )
+            vecs[i, 7, r] = pos0[i, r] + qi * (
+                rot0[i, r, 0] * ax + rot0[i, r, 1] * ay + rot0[i, r, 2] * az
+            )
+
+
+@_jit_inline
+def _xmatrix(i, rots, vecs, mats):  # type: ignore[no-untyped-def]
+    """mats[1, i] = X = [[Rᵀ, −Rᵀ[p]x], [0, Rᵀ]], the motion transform parent → joint i."""
+    px, py, pz = vecs[i, 7, 0], vecs[i, 7, 1], vecs[i, 7, 2]
+    for r in range(3):
+        r0, r1, r2 = rots[i, 0, r], rots[i, 1, r], rots[i, 2, r]
+        for k in range(3):
+            mats[1, i, r, k] = rots[i, k, r]
+            mats[1, i, 3 + r, 3 + k] = rots[i, k, r]
+            mats[1, i, 3 + r, k] = 0.0
+        mats[1, i, r, 3] = r2 * py - r1 * pz
+        mats[1, i, r, 4] = r0 * pz - r2 * px
+        mats[1, i, r, 5] = r1 * px - r0 * py
+
+
 @_jit
 def aba(
     parent: np.ndarray,
@@ -163,109 +214,120 @@ def aba(
 ) -> None:
     """q̈ = M⁻¹(τ − C q̇ − G) by ABA, into ``ddq`` (N,)."""
     n = parent.shape[0]
-    ia = mats[0]  # articulated inertias (N, 6, 6)
-    xm = mats[1]  # motion transforms parent → joint (N, 6, 6)
-    # vecs rows: 0 v, 1 c, 2 pA, 3 S, 4 U, 5 a, 6 scratch, 7 pos
+    # mats[0] articulated inertias, mats[1] X (parent → joint), mats[2] scratch
+    # vecs[i]: 0 v, 1 c, 2 pA, 3 U, 4 a, 5 pa', 6 (D, u), 7 p
     for i in range(n):
-        rot, pos = rots[i], vecs[i, 7]
-        _transform(kind[i], axis[i], rot0[i], pos0[i], q[i], rot, pos)
-        _motion_matrix(rot, pos, xm[i])
-        v, c, pa, s = vecs[i, 0], vecs[i, 1], vecs[i, 2], vecs[i, 3]
-        _subspace(kind[i], axis[i], s)
+        _pose(kind, axis, rot0, pos0, i, q[i], rots, vecs)
+        _xmatrix(i, rots, vecs, mats)
         p = parent[i]
-        if p >= 0:
-            _motion_to_child(rot, pos, vecs[p, 0], v)
+        for r in range(6):
+            acc = 0.0
+            if p >= 0:
+                for k in range(6):
+                    acc += mats[1, i, r, k] * vecs[p, 0, k]
+            vecs[i, 0, r] = acc
+        # v += S q̇; c = v ×ₘ S q̇ (S q̇ is (0, a q̇) or (a q̇, 0))
+        sx, sy, sz = axis[i, 0] * dq[i], axis[i, 1] * dq[i], axis[i, 2] * dq[i]
+        if kind[i] == 0:
+            vecs[i, 0, 3] += sx
+            vecs[i, 0, 4] += sy
+            vecs[i, 0, 5] += sz
+            v0, v1, v2 = vecs[i, 0, 0], vecs[i, 0, 1], vecs[i, 0, 2]
+            w0, w1, w2 = vecs[i, 0, 3], vecs[i, 0, 4], vecs[i, 0, 5]
+            vecs[i, 1, 0] = v1 * sz - v2 * sy
+            vecs[i, 1, 1] = v2 * sx - v0 * sz
+            vecs[i, 1, 2] = v0 * sy - v1 * sx
+            vecs[i, 1, 3] = w1 * sz - w2 * sy
+            vecs[i, 1, 4] = w2 * sx - w0 * sz
+            vecs[i, 1, 5] = w0 * sy - w1 * sx
         else:
-            for k in range(6):
-                v[k] = 0.0
-        vj = vecs[i, 6]
-        for k in range(6):
-            vj[k] = s[k] * dq[i]
-            v[k] += vj[k]
-        _cross_motion(v, vj, c)
-        inert = inertia[i]
-        for r in range(6):
+            vecs[i, 0, 0] += sx
+            vecs[i, 0, 1] += sy
+            vecs[i, 0, 2] += sz
+            w0, w1, w2 = vecs[i, 0, 3], vecs[i, 0, 4], vecs[i, 0, 5]
+            vecs[i, 1, 0] = w1 * sz - w2 * sy
+            vecs[i, 1, 1] = w2 * sx - w0 * sz
+            vecs[i, 1, 2] = w0 * sy - w1 * sx
+            vecs[i, 1, 3] = 0.0
+            vecs[i, 1, 4] = 0.0
+            vecs[i, 1, 5] = 0.0
+        # IA = I, pA = v ×* (I v)
+        for r in range(6):  # I v into vecs[i, 5] (scratch here)
             acc = 0.0
             for k in range(6):
-                ia[i, r, k] = inert[r, k]
-                acc += inert[r, k] * v[k]
-            vj[r] = acc  # I v
-        for k in range(6):
-            pa[k] = 0.0
-        _cross_force_add(v, vj, pa)
-    u_all = ddq  # u_i kept in ddq until the forward pass
-    d_all = vecs[:, 6, 0]  # D_i
+                mats[0, i, r, k] = inertia[i, r, k]
+                acc += inertia[i, r, k] * vecs[i, 0, k]
+            vecs[i, 5, r] = acc
+        h0, h1, h2 = vecs[i, 5, 0], vecs[i, 5, 1], vecs[i, 5, 2]
+        h3, h4, h5 = vecs[i, 5, 3], vecs[i, 5, 4], vecs[i, 5, 5]
+        v0, v1, v2 = vecs[i, 0, 0], vecs[i, 0, 1], vecs[i, 0, 2]
+        w0, w1, w2 = vecs[i, 0, 3], vecs[i, 0, 4], vecs[i, 0, 5]
+        vecs[i, 2, 0] = w1 * h2 - w2 * h1
+        vecs[i, 2, 1] = w2 * h0 - w0 * h2
+        vecs[i, 2, 2] = w0 * h1 - w1 * h0
+        vecs[i, 2, 3] = w1 * h5 - w2 * h4 + v1 * h2 - v2 * h1
+        vecs[i, 2, 4] = w2 * h3 - w0 * h5 + v2 * h0 - v0 * h2
+        vecs[i, 2, 5] = w0 * h4 - w1 * h3 + v0 * h1 - v1 * h0
     for i in range(n - 1, -1, -1):
-        s, u, pa, c = vecs[i, 3], vecs[i, 4], vecs[i, 2], vecs[i, 1]
-        iai = ia[i]
-        for r in range(6):
-            acc = 0.0
-            for k in range(6):
-                acc += iai[r, k] * s[k]
-            u[r] = acc  # U = IA S
-        d = armature[i]
-        sp = 0.0
-        for k in range(6):
-            d += s[k] * u[k]
-            sp += s[k] * pa[k]
-        ui = tau[i] - sp
-        u_all[i] = ui
-        d_all[i] = d
+        off = 3 if kind[i] == 0 else 0
+        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
+        for r in range(6):  # U = IA S
+            vecs[i, 3, r] = (
+                mats[0, i, r, off] * ax + mats[0, i, r, off + 1] * ay + mats[0, i, r, off + 2] * az
+            )
+        d = armature[i] + ax * vecs[i, 3, off] + ay * vecs[i, 3, off + 1] + az * vecs[i, 3, off + 2]
+        u = tau[i] - (ax * vecs[i, 2, off] + ay * vecs[i, 2, off + 1] + az * vecs[i, 2, off + 2])
+        vecs[i, 6, 0] = d
+        vecs[i, 6, 1] = u
         p = parent[i]
         if p < 0:
             continue
-        # Ia = IA − U Uᵀ / D, pa' = pA + Ia c + U u / D, then to the parent.
+        # Ia = IA − U Uᵀ / D; pa' = pA + Ia c + U u / D; to the parent.
         for r in range(6):
+            ur = vecs[i, 3, r] / d
             for k in range(6):
-                iai[r, k] -= u[r] * u[k] / d
-        pa2 = vecs[i, 5]
+                mats[0, i, r, k] -= ur * vecs[i, 3, k]
         for r in range(6):
-            acc = pa[r] + u[r] * ui / d
+            acc = vecs[i, 2, r] + vecs[i, 3, r] * u / d
             for k in range(6):
-                acc += iai[r, k] * c[k]
-            pa2[r] = acc
-        x = xm[i]
-        iap = ia[p]
-        y = mats[2, i]
+                acc += mats[0, i, r, k] * vecs[i, 1, k]
+            vecs[i, 5, r] = acc
         for r in range(6):  # Y = Ia X
             for k in range(6):
                 acc = 0.0
                 for b in range(6):
-                    acc += iai[r, b] * x[b, k]
-                y[r, k] = acc
-        for r in range(6):  # IA_p += Xᵀ Y
+                    acc += mats[0, i, r, b] * mats[1, i, b, k]
+                mats[2, i, r, k] = acc
+        for r in range(6):  # IA_p += Xᵀ Y, pA_p += Xᵀ pa'
+            acc_p = 0.0
+            for a in range(6):
+                acc_p += mats[1, i, a, r] * vecs[i, 5, a]
+            vecs[p, 2, r] += acc_p
             for k in range(6):
                 acc = 0.0
                 for a in range(6):
-                    acc += x[a, r] * y[a, k]
-                iap[r, k] += acc
-        pap = vecs[p, 2]
-        for r in range(6):
-            acc = 0.0
-            for a in range(6):
-                acc += x[a, r] * pa2[a]
-            pap[r] += acc
+                    acc += mats[1, i, a, r] * mats[2, i, a, k]
+                mats[0, p, r, k] += acc
     for i in range(n):
-        s, u, c, a = vecs[i, 3], vecs[i, 4], vecs[i, 1], vecs[i, 5]
         p = parent[i]
-        x = xm[i]
-        d = d_all[i]
         for r in range(6):
-            acc = c[r]
+            acc = vecs[i, 1, r]
             if p >= 0:
                 for k in range(6):
-                    acc += x[r, k] * vecs[p, 5, k]
+                    acc += mats[1, i, r, k] * vecs[p, 4, k]
             else:
                 for k in range(3):
-                    acc -= x[r, k] * gravity[k]  # a_base = −g (linear)
-            a[r] = acc
+                    acc -= mats[1, i, r, k] * gravity[k]  # a_base = −g (linear)
+            vecs[i, 4, r] = acc
         ua = 0.0
         for k in range(6):
-            ua += u[k] * a[k]
-        qdd = (u_all[i] - ua) / d
+            ua += vecs[i, 3, k] * vecs[i, 4, k]
+        qdd = (vecs[i, 6, 1] - ua) / vecs[i, 6, 0]
         ddq[i] = qdd
-        for k in range(6):
-            a[k] += s[k] * qdd
+        off = 3 if kind[i] == 0 else 0
+        vecs[i, 4, off] += axis[i, 0] * qdd
+        vecs[i, 4, off + 1] += axis[i, 1] * qdd
+        vecs[i, 4, off + 2] += axis[i, 2] * qdd
 
 
 @_jit

@@ -179,10 +179,10 @@ def output(
         for j in range(n_out):
             y[j] = 0.0
         for c in range(xi.shape[0]):
-            row = values[cell[1 + c]]
+            r = cell[1 + c]
             w = xi[c]
             for j in range(n_out):
-                y[j] += w * row[j]
+                y[j] += w * values[r, j]
         return
     n_out = values.shape[0]  # output-major values[j, row], runs of rows
     for j in range(n_out):
@@ -252,18 +252,18 @@ def adapt(
             if with_output:
                 y[j] = 0.0
         for c in range(xi.shape[0]):
-            row = values[cell[1 + c]]
+            r = cell[1 + c]
             w = xi[c]
             wd = w * dt
             if with_output:
                 for j in range(n_out):
-                    y[j] += w * row[j]
+                    y[j] += w * values[r, j]
             for j in range(n_out):
-                old = row[j]
+                old = values[r, j]
                 new = old + wd * gain[j]
                 if rule:
                     new = min(max(new, -bound), bound)
-                row[j] = new
+                values[r, j] = new
                 acc[j] += new * new - old * old
     else:  # output-major values[j, row]: contiguous runs of rows
         n_out = values.shape[0]
