@@ -86,22 +86,9 @@ def _acc(pm, inertia, ws, unc, t, q, dq, tau, tmp, out):  # type: ignore[no-unty
         else:
             tmp[i] = tau[i]
     _rbd.aba(
-        pm[0],
-        pm[1],
-        pm[2],
-        pm[3],
-        pm[4],
-        inertia,
-        pm[5],
-        pm[6],
-        q,
-        dq,
-        tmp,
-        ws[0],
-        ws[1],
-        ws[2],
+        pm[0], pm[1], pm[2], pm[3], pm[4], inertia, pm[5], pm[6], q, dq, tmp, ws[0], ws[1], ws[2],
         out,
-    )
+    )  # fmt: skip
 
 
 @_jit
@@ -251,21 +238,8 @@ def run_ctc(  # type: ignore[no-untyped-def]
             de[i] = dq[i] - dqd[i]
             acc[i] = ddqd[i] - kv[i] * de[i] - kp[i] * e[i]
         _rbd.rnea(
-            cm[0],
-            cm[1],
-            cm[2],
-            cm[3],
-            cm[4],
-            cm[5],
-            cm[6],
-            cm[7],
-            q,
-            dq,
-            acc,
-            cws[1],
-            cws[2],
-            tau_cmd,
-        )
+            cm[0], cm[1], cm[2], cm[3], cm[4], cm[5], cm[6], cm[7], q, dq, acc, cws1, cws2, tau_cmd
+        )  # fmt: skip
         for i in range(n):
             ie[i] += e[i] * dt
         if not _after_control(k, t, q, dq, qd, dqd, tau_cmd, tau, limit, rec, info):
