@@ -149,7 +149,8 @@ def run(
     results: list[SimResult] = []
     errors: list[str] = []
     interrupted = False
-    for name, controller in built.items():
+    for name in list(built):
+        controller = built.pop(name)  # freed after its run: one learned state at a time
         start = time.perf_counter()
         try:
             result = simulate(
@@ -175,6 +176,7 @@ def run(
             interrupted = True
         result.wall_s = time.perf_counter() - start
         results.append(result)
+        del controller
         if interrupted:
             break
     summary = make_summary(robot, scenario, results)

@@ -90,7 +90,9 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path) -> None:
+def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> None:
+    # Compile (or load) the numba kernels here first, so that the child only loads them.
+    run(twolink, paper_scenario().with_(duration=0.01), ["afismc", "ctc"], tmp_path / "warm")
     out = tmp_path / "o"
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     proc = subprocess.Popen(

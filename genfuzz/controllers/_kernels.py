@@ -42,7 +42,7 @@ _CELL, _RUNS, _XI, _DENSE, _VALUES, _SUMSQ, _BOUND, _PROJ, _NROWS, _Y, _ACC, _GA
 def _cell(x, fs):  # type: ignore[no-untyped-def]
     geom, igeom, offsets, cell, runs, t, xi, dense, visited, hkeys, hrows = fs[:11]
     return fk.locate_and_resolve(
-        x, geom, igeom, offsets, cell, runs, t, xi, dense, visited, hkeys, hrows
+        x, geom, igeom, offsets, cell, runs, t, xi, dense, visited, hkeys, hrows, fs[19], fs[20]
     )
 
 

@@ -25,6 +25,9 @@ _jit = nb.njit(cache=True, nogil=True)
 # assumption about NaN or inf (bounds and gains may be inf).
 _jit_sum = nb.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
 
+#: Runs of at least this many consecutive rows are processed as vectors (views).
+_LONG_RUN = 32
+
 #: Projection codes of the kernels, in the order of ``PROJECTIONS``.
 RULE, BALL = 0, 1
 
@@ -122,16 +125,30 @@ def resolve(
     visited: np.ndarray,
     hkeys: np.ndarray,
     hrows: np.ndarray,
+    cache: np.ndarray,
+    cache_runs: np.ndarray,
 ) -> bool:
     """Make ``cell`` hold the rows of the cell at ``base``; False if a rule is new.
 
-    A new rule must be created (and initialised) by ``ConsequentTable.rows``
-    in Python; then ``cell`` is filled there.
+    Sparse tables keep the rows of the last cells in ``cache`` (K, 1 + 2^d)
+    and ``cache_runs`` (K, 2^d + 2), so that coming back to a recent cell
+    costs a copy, not 2^d hash lookups. A new rule must be created (and
+    initialised) by ``ConsequentTable.rows`` in Python; then ``cell`` is
+    filled there (``FuzzySystem.fill_cell``).
     """
     if cell[0] == base:
         return True
+    nc = offsets.shape[0]
+    if not dense:
+        for k in range(cache.shape[0]):
+            if cache[k, 0] == base:
+                for c in range(nc + 1):
+                    cell[c] = cache[k, c]
+                for c in range(nc + 2):
+                    runs[c] = cache_runs[k, c]
+                return True
     cell[0] = -1
-    for c in range(offsets.shape[0]):
+    for c in range(nc):
         rid = base + offsets[c]
         if dense:
             if not visited[rid]:
@@ -144,7 +161,24 @@ def resolve(
         cell[1 + c] = row
     make_runs(cell, runs)
     cell[0] = base
+    if not dense:
+        remember(cell, runs, cache, cache_runs)
     return True
+
+
+@_jit
+def remember(cell: np.ndarray, runs: np.ndarray, cache: np.ndarray, cache_runs: np.ndarray) -> None:
+    """Put the cell into the cache, replacing the oldest entry."""
+    k_max = cache.shape[0]
+    for k in range(k_max - 1, 0, -1):  # shift: entry 0 is the newest
+        for c in range(cache.shape[1]):
+            cache[k, c] = cache[k - 1, c]
+        for c in range(cache_runs.shape[1]):
+            cache_runs[k, c] = cache_runs[k - 1, c]
+    for c in range(cache.shape[1]):
+        cache[0, c] = cell[c]
+    for c in range(cache_runs.shape[1]):
+        cache_runs[0, c] = runs[c]
 
 
 @_jit
@@ -191,6 +225,10 @@ def output(
         for k in range(runs[0]):
             c0, c1 = runs[1 + k], runs[2 + k]
             r0 = cell[1 + c0]
+            if c1 - c0 < _LONG_RUN:  # short: no views
+                for c in range(c0, c1):
+                    acc += xi[c] * values[j, r0 + c - c0]
+                continue
             seg = col[r0 : r0 + c1 - c0]
             w = xi[c0:c1]
             for i in range(c1 - c0):
@@ -275,6 +313,18 @@ def adapt(
             for k in range(runs[0]):
                 c0, c1 = runs[1 + k], runs[2 + k]
                 r0 = cell[1 + c0]
+                if c1 - c0 < _LONG_RUN:  # short: no views
+                    for c in range(c0, c1):
+                        r = r0 + c - c0
+                        w = xi[c]
+                        old = values[j, r]
+                        ya += w * old
+                        new = old + (w * dt) * g
+                        if rule:
+                            new = min(max(new, -bound), bound)
+                        values[j, r] = new
+                        aa += new * new - old * old
+                    continue
                 seg = col[r0 : r0 + c1 - c0]
                 ws = xi[c0:c1]
                 if rule:
@@ -320,6 +370,8 @@ def locate_and_resolve(
     visited: np.ndarray,
     hkeys: np.ndarray,
     hrows: np.ndarray,
+    cache: np.ndarray,
+    cache_runs: np.ndarray,
 ) -> int:
     """Cell of ``x`` and its ξ, with the rows of its corners in ``cell``.
 
@@ -329,7 +381,7 @@ def locate_and_resolve(
     base = locate(x, geom, igeom, t)
     if base < 0:
         return -1
-    if not resolve(base, offsets, cell, runs, dense, visited, hkeys, hrows):
+    if not resolve(base, offsets, cell, runs, dense, visited, hkeys, hrows, cache, cache_runs):
         return base + 1
     basis(t, xi)
     return 0

@@ -18,6 +18,9 @@ DENSE_LIMIT = 1 << 20
 #: Initial row capacity of sparse storage (doubled as rules are visited).
 _SPARSE_START = 1024
 
+#: Largest fill of the sparse index's hash table before it is doubled.
+_MAX_LOAD = 0.6
+
 #: Initialiser of new consequents: rule ids (k,) → values (k, n_out).
 Initialiser = Callable[[np.ndarray], np.ndarray]
 
@@ -85,7 +88,7 @@ class ConsequentTable:
             self._values = np.zeros((self.n_out, _SPARSE_START))  # output-major
             self._visited = np.zeros(0, dtype=bool)
             self._row_ids = np.empty(_SPARSE_START, dtype=np.int64)  # rule id of each row
-            # Open-addressing hash of rule id → row, kept at most half full.
+            # Open-addressing hash of rule id → row, kept at most 60 % full.
             self._hkeys = np.full(2 * _SPARSE_START, -1, dtype=np.int64)
             self._hrows = np.empty(2 * _SPARSE_START, dtype=np.int64)
         self._n_stored = 0
@@ -225,22 +228,26 @@ class ConsequentTable:
             self._project_ball()
 
     def _grow(self, size: int) -> None:
-        if size <= self._values.shape[1]:
-            return
+        """Room for ``size`` rows: values grow by 1.5×, the hash stays ≤ 60 % full."""
         from . import _kernels
 
-        capacity = self._values.shape[1]
-        while capacity < size:
-            capacity *= 2
         n = self._n_stored
-        grown = np.zeros((self.n_out, capacity))
-        grown[:, :n] = self._values[:, :n]
-        self._values = grown
-        row_ids = np.empty(capacity, dtype=np.int64)
-        row_ids[:n] = self._row_ids[:n]
-        self._row_ids = row_ids
-        self._hkeys = np.full(2 * capacity, -1, dtype=np.int64)
-        self._hrows = np.empty(2 * capacity, dtype=np.int64)
-        _kernels.hash_insert_many(
-            self._hkeys, self._hrows, row_ids[:n], np.arange(n, dtype=np.int64)
-        )
+        capacity = self._values.shape[1]
+        if size > capacity:
+            while capacity < size:
+                capacity += capacity // 2
+            grown = np.zeros((self.n_out, capacity))
+            grown[:, :n] = self._values[:, :n]
+            self._values = grown
+            row_ids = np.empty(capacity, dtype=np.int64)
+            row_ids[:n] = self._row_ids[:n]
+            self._row_ids = row_ids
+        slots = self._hkeys.shape[0]
+        if size > _MAX_LOAD * slots:
+            while size > _MAX_LOAD * slots:
+                slots *= 2
+            self._hkeys = np.full(slots, -1, dtype=np.int64)
+            self._hrows = np.empty(slots, dtype=np.int64)
+            _kernels.hash_insert_many(
+                self._hkeys, self._hrows, self._row_ids[:n], np.arange(n, dtype=np.int64)
+            )

@@ -9,6 +9,9 @@ import numpy as np
 from .consequents import ConsequentTable, Initialiser
 from .rule_base import RuleBase
 
+#: Cells whose corner rows a sparse system remembers (each 2^d rows).
+CELL_CACHE = 8
+
 
 class Activation(NamedTuple):
     """The rules that fire at one input, from :meth:`FuzzySystem.activate`."""
@@ -64,6 +67,9 @@ class FuzzySystem:
         self._offsets = rule_base.corner_offsets()
         self._cell = np.full(1 + self._offsets.shape[0], -1, dtype=np.int64)
         self._runs = np.zeros(2 + self._offsets.shape[0], dtype=np.int64)
+        k = 1 if self.table.dense else CELL_CACHE
+        self._cache = np.full((k, self._cell.shape[0]), -1, dtype=np.int64)
+        self._cache_runs = np.zeros((k, self._runs.shape[0]), dtype=np.int64)
         self._cell_epoch = -1
         self._t = np.empty(d)
         self._xi = np.empty(self._offsets.shape[0])
@@ -139,9 +145,7 @@ class FuzzySystem:
         """
         from . import _kernels
 
-        if self._cell_epoch != self.table.epoch:
-            self._cell[0] = -1
-            self._cell_epoch = self.table.epoch
+        self._check_epoch()
         while True:
             status = _kernels.locate_and_resolve(x, *self.kernel_cell_args())
             if status == 0:
@@ -154,13 +158,21 @@ class FuzzySystem:
         """Make the cell cache hold the rows of the cell at ``base`` (creating rules)."""
         from . import _kernels
 
-        if self._cell_epoch != self.table.epoch:
-            self._cell_epoch = self.table.epoch
+        self._check_epoch()
         self._cell[0] = -1
         rows = self.table.rows(base + self._offsets)
         self._cell[1:] = rows
         _kernels.make_runs(self._cell, self._runs)
         self._cell[0] = base
+        if not self.table.dense:
+            _kernels.remember(self._cell, self._runs, self._cache, self._cache_runs)
+
+    def _check_epoch(self) -> None:
+        """Forget the cached cells if the table was reset."""
+        if self._cell_epoch != self.table.epoch:
+            self._cell[0] = -1
+            self._cache[:, 0] = -1
+            self._cell_epoch = self.table.epoch
 
     @property
     def n_proj_rows(self) -> int:
@@ -173,7 +185,8 @@ class FuzzySystem:
         table = self.table
         return (
             self._geom, self._igeom, self._offsets, self._cell, self._runs, self._t, self._xi,
-            table.dense, table._visited, table._hkeys, table._hrows,
+            table.dense, table._visited, table._hkeys, table._hrows, self._cache,
+            self._cache_runs,
         )  # fmt: skip
 
     def kernel_state(self) -> tuple:
@@ -183,14 +196,12 @@ class FuzzySystem:
         replaced when the table grows or is reset).
         """
         table = self.table
-        if self._cell_epoch != table.epoch:
-            self._cell[0] = -1
-            self._cell_epoch = table.epoch
+        self._check_epoch()
         return (
             self._geom, self._igeom, self._offsets, self._cell, self._runs, self._t, self._xi,
             table.dense, table._visited, table._hkeys, table._hrows,
             table._values, table._sumsq, table.bound, self._projection, self.n_proj_rows,
-            self._y, self._acc, self._gain,
+            self._y, self._acc, self._gain, self._cache, self._cache_runs,
         )  # fmt: skip
 
     def reference_output(self, x: np.ndarray) -> np.ndarray:
