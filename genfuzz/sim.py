@@ -232,7 +232,7 @@ def _compiled_kind(controller: StepController, reference: Reference, n: int) -> 
     return None
 
 
-def _run_compiled(
+def _setup_compiled(
     kind: str,
     robot: Robot,
     plant: Plant,
@@ -247,10 +247,8 @@ def _run_compiled(
     limit: np.ndarray | None,
     runaway: np.ndarray,
     rec: _Recorder,
-    progress: Progress | None,
-    report_every: int,
-) -> SimResult:
-    """The loop of :func:`simulate` in ``genfuzz._fastsim`` (same samples)."""
+) -> tuple[Any, ...]:
+    """Arrays of the compiled loop: (common arguments, the rest, τ_cmd, info)."""
     from . import _fastsim, _rbd
 
     n = robot.n
@@ -309,21 +307,51 @@ def _run_compiled(
             np.asarray(controller.kp, dtype=float), np.asarray(controller.kv, dtype=float),
             cm, _rbd.workspace(n), tau_cmd,
         )  # fmt: skip
+    rest: tuple[Any, ...]
+    if kind == "afismc":
+        rest = (pm, inertia, ws, unc_arrays, pay, sc, ctrl, rec_arrays, tel, info)
+    else:
+        rest = (pm, inertia, ws, unc_arrays, pay, sc, ctrl, rec_arrays, info)
+    return common, rest, tau_cmd, info
+
+
+def _run_compiled(
+    kind: str,
+    robot: Robot,
+    plant: Plant,
+    controller: Any,
+    reference: Any,
+    steps: int,
+    dt: float,
+    substeps: int,
+    integrator: str,
+    q: np.ndarray,
+    dq: np.ndarray,
+    limit: np.ndarray | None,
+    runaway: np.ndarray,
+    rec: _Recorder,
+    progress: Progress | None,
+    report_every: int,
+) -> SimResult:
+    """The loop of :func:`simulate` in ``genfuzz._fastsim`` (same samples)."""
     k = 0
-    status = _fastsim.DONE
-    try:
+    info = np.zeros(2, dtype=np.int64)  # saturated steps, limit on (from the setup)
+    try:  # Ctrl-C while loading the kernels is an interruption at t = 0 too
+        from . import _fastsim
+
+        status = _fastsim.DONE
+        run = _setup_compiled(kind, robot, plant, controller, reference, steps, dt, substeps,
+                              integrator, q, dq, limit, runaway, rec)  # fmt: skip
+        common, rest, tau_cmd, info = run
         while k < steps:
             end = min(steps, (k // report_every + 1) * report_every)
             if kind == "afismc":
-                status, k = _fastsim.run_afismc(
-                    k, end, *common, pm, inertia, ws, unc_arrays, pay, sc, ctrl,
-                    controller.f_hat.kernel_state(), controller.m_hat.kernel_state(),
-                    rec_arrays, tel, info,
+                status, k = _fastsim.run_afismc(  # type: ignore[call-arg]
+                    k, end, *common, *rest[:-3],
+                    controller.f_hat.kernel_state(), controller.m_hat.kernel_state(), *rest[-3:],
                 )  # fmt: skip
             else:
-                status, k = _fastsim.run_ctc(
-                    k, end, *common, pm, inertia, ws, unc_arrays, pay, sc, ctrl, rec_arrays, info
-                )
+                status, k = _fastsim.run_ctc(k, end, *common, *rest)
             if status == _fastsim.NEED_F:
                 controller.f_hat.prepare(np.concatenate((q, dq)))
                 continue

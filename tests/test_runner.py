@@ -109,7 +109,7 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> No
             "--controller",
             "afismc,ctc",
             "--duration",
-            "600",  # long enough to be interrupted whatever the speed
+            "3600",  # long enough to be interrupted whatever the speed
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -118,7 +118,7 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> No
     )
     # Wait until it has spent enough CPU time to be simulating (past the imports).
     deadline = time.monotonic() + 120
-    while _cpu_seconds(proc.pid) < 4.0 and time.monotonic() < deadline:
+    while _cpu_seconds(proc.pid) < 8.0 and time.monotonic() < deadline:
         assert proc.poll() is None
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
@@ -130,6 +130,6 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> No
     assert summary["interrupted"] is True
     assert list(summary["controllers"]) == ["afismc"]  # ctc never started
     afismc = summary["controllers"]["afismc"]
-    assert 0 < afismc["stopped_at"] < 600.0
+    assert 0 < afismc["stopped_at"] < 3600.0
     data = np.loadtxt(out / "afismc.csv", delimiter=",", skiprows=1, ndmin=2)
     assert data.shape[0] == afismc["samples"] > 0
