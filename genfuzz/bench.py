@@ -34,6 +34,7 @@ TARGETS: dict[str, tuple[float, str, str]] = {
     "twolink_run": (3.0, "s", "genfuzz run robots/twolink.urdf, end to end (fresh process)"),
     "step_ur5": (50.0, "µs", "AdaptiveFuzzyISMC step, UR5 (n = 6)"),
     "step_panda": (150.0, "µs", "AdaptiveFuzzyISMC step, Panda (n = 7)"),
+    "step_panda_run": (150.0, "µs", "the same, on the states of a closed-loop Panda run"),
     "panda_rss": (200.0, "MB", "peak RSS, Panda, 10 s closed loop"),
 }
 
@@ -207,7 +208,7 @@ def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list
 
 
 # ---------------------------------------------------------------- whole runs
-def paper_sim(duration: float, repeats: int) -> list[float]:
+def paper_sim(duration: float, repeats: int) -> tuple[list[float], list[float]]:
     """Wall time [s] of the paper scenario with both controllers (after a warm-up)."""
     from .paper import paper_computed_torque, paper_controller, paper_scenario
     from .robot import Robot
@@ -216,14 +217,42 @@ def paper_sim(duration: float, repeats: int) -> list[float]:
     sc = paper_scenario()
     robot = Robot.from_urdf(_ROOT / "robots" / "twolink.urdf", gravity=sc.gravity)
 
-    def once(d: float) -> float:
-        t0 = time.perf_counter()
+    def once(d: float) -> tuple[float, float]:
+        t0, c0 = time.perf_counter(), time.process_time()
         for ctrl in (paper_controller(), paper_computed_torque(robot)):
             simulate(robot, ctrl, sc.reference, d, q0=sc.q0, uncertainty=sc.uncertainty)
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, time.process_time() - c0
 
     once(0.05)  # warm-up: numba cache
-    return [once(duration) for _ in range(repeats)]
+    runs = [once(duration) for _ in range(repeats)]
+    return [w for w, _ in runs], [c for _, c in runs]
+
+
+def scenario_step_times(robot_name: str, duration: float, steps: int) -> list[float]:
+    """Step cost [µs] on the states of a closed-loop run of the default arm scenario.
+
+    The run (``genfuzz run``'s scenario and ``for_robot`` controller) gives
+    the states, chattering included; a fresh controller is then stepped
+    through them and timed (its tables fill as in the run).
+    """
+    from .scenarios import default_scenario
+    from .sim import simulate
+
+    robot = example_robot(robot_name)
+    sc = default_scenario(robot).with_(duration=duration)
+    ctrl = controller_for(robot)
+    res = simulate(
+        robot, ctrl, sc.reference, sc.duration, q0=sc.q0, uncertainty=sc.uncertainty,
+        torque_limit=sc.torque_limit,
+    )  # fmt: skip
+    fresh = controller_for(robot)
+    times = []
+    ddq = np.zeros(robot.n)
+    for k in range(min(steps, res.t.size)):
+        t0 = time.perf_counter()
+        fresh.step(res.q[k], res.dq[k], res.q_des[k], res.dq_des[k], ddq, res.dt)
+        times.append((time.perf_counter() - t0) * 1e6)
+    return times
 
 
 def _child_env() -> dict[str, str]:
@@ -294,7 +323,9 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     figures = []
     sim_s = 1.0 if quick else 60.0
     note = "" if sim_s == 60.0 else f"{sim_s:g} s simulated, not 60 s"
-    figures.append(_figure("paper_sim", paper_sim(sim_s, reps), note))
+    wall, cpu = paper_sim(sim_s, reps)
+    cpu_note = f"CPU time median {np.median(cpu):.3g} s (wall is shared with other load)"
+    figures.append(_figure("paper_sim", wall, (note + "; " if note else "") + cpu_note))
     if not quick:
         figures.append(_figure("twolink_run", twolink_run(None, min(reps, 3))))
     for name, robot_name in (("step_ur5", "ur5"), ("step_panda", "panda")):
@@ -303,6 +334,10 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
         times = step_times(ctrl.step, robot.n, 200 if quick else 5000, warmup=50)
         figures.append(_figure(name, times, "per step along a 1 kHz trajectory"))
     if not quick:
+        times = scenario_step_times("panda", 3.0, 3000)
+        figures.append(
+            _figure("step_panda_run", times, "states of a closed-loop run (default scenario)")
+        )
         rss, how = panda_rss(10.0)
         figures.append(_figure("panda_rss", [rss], how))
     ns = range(1, 4) if quick else range(1, 8)

@@ -77,8 +77,18 @@ def write_csv(path: str | Path, result: SimResult) -> Path:
     data = np.column_stack(list(cols.values())) if result.t.size else np.empty((0, len(cols)))
     with atomic_open(path) as fh:
         fh.write(header + "\n")
-        np.savetxt(fh, data, delimiter=",", fmt="%.9g")
+        _write_rows(fh, data)
     return Path(path)
+
+
+def _write_rows(fh: IO[Any], data: np.ndarray, chunk: int = 2048) -> None:
+    """Rows as ``%.9g`` joined by commas: np.savetxt's text, formatted a chunk at a time."""
+    if data.shape[0] == 0:
+        return
+    row = ",".join(["%.9g"] * data.shape[1]) + "\n"
+    for start in range(0, data.shape[0], chunk):
+        block = data[start : start + chunk]
+        fh.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
