@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import resource
 import subprocess
 import sys
 import tempfile
@@ -91,20 +90,10 @@ def _figure(name: str, values: list[float], note: str = "") -> dict[str, Any]:
 
 # ---------------------------------------------------------------- robots
 def example_robot(name: str) -> Any:
-    """UR5 (n = 6) or Panda (n = 7, fingers locked) from example-robot-data."""
-    import genfuzz
+    """UR5 (n = 6) or Panda (n = 7, fingers locked) from the robot catalogue."""
+    from .robots import load_robot
 
-    loader = getattr(genfuzz, "load_robot", None)
-    if loader is not None:
-        return loader(name)
-    share = Path(str(metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share")))
-    robots = share / "example-robot-data" / "robots"
-    if name == "ur5":
-        path = robots / "ur_description" / "urdf" / "ur5_robot.urdf"
-        return genfuzz.Robot.from_urdf(path, package_dirs=[str(share)])
-    path = robots / "panda_description" / "urdf" / "panda.urdf"
-    lock = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
-    return genfuzz.Robot.from_urdf(path, package_dirs=[str(share)], lock=lock)
+    return load_robot(name)
 
 
 def controller_for(robot: Any, fast: bool = True) -> AdaptiveFuzzyISMC:
@@ -280,40 +269,23 @@ def twolink_run(duration: float | None, repeats: int) -> list[float]:
 
 _RSS_SCRIPT = """
 import resource, sys
-import numpy as np
-import genfuzz
-from genfuzz import bench
-robot = bench.example_robot("panda")
-ctrl = bench.controller_for(robot)
-n = robot.n
-ref = genfuzz.Sinusoid(amplitude=np.full(n, 0.3), omega=0.5 + 0.1 * np.arange(n),
-                       offset=robot.neutral())
-genfuzz.simulate(robot, ctrl, ref, float(sys.argv[1]), runaway_velocity=1e6)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+from genfuzz.cli import main
+code = main(["run", "panda", "--duration", sys.argv[1], "--out", sys.argv[2], "--quiet"])
+print(code, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
 """
 
 
 def panda_rss(duration: float) -> tuple[float, str]:
-    """Peak RSS [MB] of a fresh process running Panda in closed loop for ``duration``."""
-    import genfuzz
-
-    if getattr(genfuzz, "load_robot", None) is not None:
-        with tempfile.TemporaryDirectory() as out:
-            cmd = [sys.executable, "-m", "genfuzz", "run", "panda", "--duration", str(duration)]
-            cmd += ["--out", out, "--quiet"]
-            before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-            done = subprocess.run(cmd, capture_output=True, env=_child_env())
-            if done.returncode == 0:
-                rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-                return max(rss, before) / 1024.0, "genfuzz run panda"
-    child = subprocess.run(
-        [sys.executable, "-c", _RSS_SCRIPT, str(duration)],
-        check=True,
-        capture_output=True,
-        text=True,
-        env=_child_env(),
-    )
-    return int(child.stdout.split()[-1]) / 1024.0, "simulate(panda, afismc, sinusoid) in a process"
+    """Peak RSS [MB] of ``genfuzz run panda --duration <duration>`` in a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        child = subprocess.run(
+            [sys.executable, "-c", _RSS_SCRIPT, str(duration), str(Path(tmp) / "out")],
+            capture_output=True,
+            text=True,
+            env=_child_env(),
+        )
+    code, rss = child.stderr.split()[-2:]
+    return int(rss) / 1024.0, f"genfuzz run panda --duration {duration:g} (exit {code})"
 
 
 # ---------------------------------------------------------------- the bench
