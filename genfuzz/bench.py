@@ -173,6 +173,25 @@ class DenseStep:
         return tau
 
 
+def _f_pass_times(ctrl: AdaptiveFuzzyISMC, repeats: int) -> list[float]:
+    """Wall time [µs] of the compiled F̂ evaluate-and-adapt pass alone (2^(2n) rules)."""
+    from .fuzzy import _kernels
+
+    f = ctrl.f_hat
+    table = f.table
+    args = (
+        f._cell, f._runs, f._xi, table._values, table.dense, f._gain, 1e-9, table.bound,
+        f._projection, table._sumsq, f.n_proj_rows, f._y, f._acc, True,
+    )  # fmt: skip
+    _kernels.adapt(*args)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _kernels.adapt(*args)
+        times.append((time.perf_counter() - t0) * 1e6)
+    return times
+
+
 def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list[dict[str, Any]]:
     """Median step cost [µs] for each n: compiled, numpy reference, dense full grid."""
     rows = []
@@ -180,6 +199,7 @@ def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list
         fast = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0))
         row: dict[str, Any] = {"n": n, "firing_f": 4**n, "rules_f": 9**n}
         row["fast_us"] = _stats(step_times(fast.step, n, steps, warmup=20))
+        row["f_pass_us"] = _stats(_f_pass_times(fast, 200))
         if n <= reference_max:
             ref = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), fast=False)
             k = max(5, steps // (4 ** max(0, n - 3)))
@@ -193,6 +213,7 @@ def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list
         rows.append(row)
     for prev, row in zip(rows, rows[1:]):
         row["growth"] = row["fast_us"]["median"] / prev["fast_us"]["median"]
+        row["f_pass_growth"] = row["f_pass_us"]["median"] / prev["f_pass_us"]["median"]
     return rows
 
 
@@ -337,8 +358,8 @@ def format_bench(report: dict[str, Any]) -> str:
     lines += [
         "",
         "step cost against n [µs, median] (firing F̂ rules 4^n of 9^n)",
-        f"{'n':>2}{'compiled':>11}{'growth':>8}{'numpy ref':>11}{'ratio':>8}"
-        f"{'dense grid':>12}{'ratio':>9}",
+        f"{'n':>2}{'compiled':>11}{'growth':>8}{'F̂ pass':>9}{'growth':>8}{'numpy ref':>11}"
+        f"{'ratio':>8}{'dense grid':>12}{'ratio':>9}",
     ]
     for row in report["step_vs_n"]:
         ref = row.get("reference_us", {}).get("median")
@@ -346,6 +367,7 @@ def format_bench(report: dict[str, Any]) -> str:
         lines.append(
             f"{row['n']:>2}{row['fast_us']['median']:>11.1f}"
             f"{row.get('growth', float('nan')):>8.2f}"
+            f"{row['f_pass_us']['median']:>9.2f}{row.get('f_pass_growth', float('nan')):>8.2f}"
             + (
                 f"{ref:>11.1f}{row['ratio_reference']:>8.1f}"
                 if ref is not None
