@@ -167,7 +167,9 @@ def simulate(
     h = dt / substeps
     step_fn = _rk4 if integrator == "rk4" else _euler
     report_every = max(1, steps // 100)
-    kind = _compiled_kind(controller, reference, n) if compiled else None
+    kind = None
+    if compiled and _in_velocity_order(robot):
+        kind = _compiled_kind(controller, reference, n)
     if kind is not None:
         return _run_compiled(
             kind, robot, plant, controller, reference, steps, dt, substeps, integrator,
@@ -218,6 +220,9 @@ def _compiled_kind(controller: StepController, reference: Reference, n: int) -> 
     from .reference import Sinusoid
 
     if type(reference) is not Sinusoid:
+        return None
+    robots = [getattr(controller, "robot", None)]
+    if not all(_in_velocity_order(r) for r in robots if isinstance(r, Robot)):
         return None
     cls = type(controller)
     if isinstance(controller, AdaptiveFuzzyISMC):
@@ -313,6 +318,11 @@ def _setup_compiled(
     else:
         rest = (pm, inertia, ws, unc_arrays, pay, sc, ctrl, rec_arrays, info)
     return common, rest, tau_cmd, info
+
+
+def _in_velocity_order(robot: Robot) -> bool:
+    """Whether joint k of ``robot`` is Pinocchio's joint k + 1 (what the kernels assume)."""
+    return all(robot.model.joints[j.index].idx_v == j.index - 1 for j in robot.joints)
 
 
 def _run_compiled(
