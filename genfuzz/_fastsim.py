@@ -156,6 +156,9 @@ def _after_control(k, t, q, dq, qd, dqd, tau_cmd, tau, limit, rec, info):  # typ
         tau[i] = v
     if saturated:
         info[0] += 1
+    if k % info[2]:  # only every info[2]-th sample is kept
+        return True
+    k //= info[2]
     rec[0][k] = t
     for i in range(n):
         rec[1][k, i] = q[i]
@@ -206,12 +209,14 @@ def run_afismc(  # type: ignore[no-untyped-def]
             ie[i] += e[i] * dt
         if status < 0 or not _after_control(k, t, q, dq, qd, dqd, tau_cmd, tau, limit, rec, info):
             return BAD_TAU, k
-        for i in range(n):
-            tel[0][k, i] = s[i]
-            tel[1][k, i] = rho[i]
-            tel[2][k, i] = np.sqrt(max(fsum[i], 0.0))
-        for i in range(msum.shape[0]):
-            tel[3][k, i] = np.sqrt(max(msum[i], 0.0))
+        if k % info[2] == 0:
+            kk = k // info[2]
+            for i in range(n):
+                tel[0][kk, i] = s[i]
+                tel[1][kk, i] = rho[i]
+                tel[2][kk, i] = np.sqrt(max(fsum[i], 0.0))
+            for i in range(msum.shape[0]):
+                tel[3][kk, i] = np.sqrt(max(msum[i], 0.0))
         _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, rk)
         status = _check_state(q, dq, runaway)
         if status != DONE:

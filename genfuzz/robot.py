@@ -301,7 +301,8 @@ class Robot:
             i, iv = j.index, model.joints[j.index].idx_v
             if iv != i - 1:
                 raise RobotError(self.name, "joints are not in velocity order")
-            s = pin.getJointJacobian(model, data, i, pin.ReferenceFrame.LOCAL)[:, iv]
+            jac = np.asarray(pin.getJointJacobian(model, data, i, pin.ReferenceFrame.LOCAL))
+            s = jac.reshape(6, n)[:, iv]  # (6,) when n = 1
             prismatic = j.kind == "prismatic"
             out["kind"][iv] = 1 if prismatic else 0
             out["axis"][iv] = s[:3] if prismatic else s[3:]

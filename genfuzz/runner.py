@@ -34,7 +34,7 @@ from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
 from .scenarios import is_paper_arm
-from .sim import Progress, simulate
+from .sim import Observer, Progress, simulate_scenario
 
 #: Builds a controller for a robot and scenario.
 ControllerFactory = Callable[[Robot, Scenario], Controller]
@@ -120,6 +120,7 @@ def run(
     *,
     figures: bool = True,
     progress: Callable[[str], Progress | None] | None = None,
+    observer: Callable[[str], Observer | None] | None = None,
 ) -> RunReport:
     """Run ``scenario`` on ``robot`` with each controller and write the files.
 
@@ -130,6 +131,8 @@ def run(
         out: Folder for ``summary.json``, ``<name>.csv`` and PNG figures.
         figures: Whether to draw the figures.
         progress: Given a controller name, returns a progress callback.
+        observer: Given a controller name, returns an observer of its samples
+            (``simulate``'s ``observer``), e.g. a live viewer's.
 
     Returns:
         The results, the summary and the files written.
@@ -153,17 +156,12 @@ def run(
         controller = built.pop(name)  # freed after its run: one learned state at a time
         start = time.perf_counter()
         try:
-            result = simulate(
+            result = simulate_scenario(
                 robot,
                 controller,
-                scenario.reference,
-                scenario.duration,
-                dt=scenario.dt,
-                q0=scenario.q0,
-                dq0=scenario.dq0,
-                uncertainty=scenario.uncertainty,
-                torque_limit=scenario.torque_limit,
+                scenario,
                 progress=progress(name) if progress else None,
+                observer=observer(name) if observer else None,
                 name=name,
             )
         except DivergenceError as exc:

@@ -20,6 +20,7 @@ from .exceptions import ConfigError, DivergenceError, InterruptedRun
 from .reference import Reference
 from .result import SimResult
 from .robot import Robot
+from .scenario import Scenario
 from .uncertainty import Uncertainty
 
 #: Plant integrators.
@@ -27,6 +28,9 @@ INTEGRATORS = ("rk4", "euler")
 
 #: Progress callback: fraction done in [0, 1].
 Progress = Callable[[float], None]
+
+#: Observer of every sample: t [s], q (n,) [rad] and q_des (n,) [rad] (e.g. a live viewer).
+Observer = Callable[[float, np.ndarray, np.ndarray], None]
 
 
 class Plant:
@@ -99,7 +103,9 @@ def simulate(
     integrator: str = "rk4",
     runaway_velocity: float | None = None,
     progress: Progress | None = None,
+    observer: Observer | None = None,
     name: str | None = None,
+    record_every: int = 1,
     compiled: bool = True,
 ) -> SimResult:
     """Run ``controller`` on the plant of ``robot`` along ``reference``.
@@ -122,12 +128,16 @@ def simulate(
             diverged; 10× the velocity limit (at least 100) where the URDF
             gives one, else 1000.
         progress: Called with the fraction done, about 100 times.
+        observer: Called with (t, q, q_des) at every sample, as recorded.
         name: Name of the run in the result; the controller's ``name``.
+        record_every: Keep every k-th sample only (long runs); the result's
+            ``dt`` is then the sample period k·dt.
         compiled: Run the loop as compiled code when the controller and the
             reference have a compiled counterpart (``genfuzz._fastsim``:
             :class:`AdaptiveFuzzyISMC`, :class:`ComputedTorque`,
-            :class:`Sinusoid`, unmodified); False for the Python loop, the
-            reference. Both give the same samples to rounding.
+            :class:`Sinusoid`, unmodified) and there is no ``observer``;
+            False for the Python loop, the reference. Both give the same
+            samples to rounding.
 
     Returns:
         The samples at the controller rate.
@@ -142,8 +152,9 @@ def simulate(
     n = robot.n
     duration = _checks.positive("duration", duration)
     dt = _checks.positive("dt", dt)
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ConfigError("substeps", substeps, "must be an integer >= 1")
+    for label_, value in (("substeps", substeps), ("record_every", record_every)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ConfigError(label_, value, "must be an integer >= 1")
     _checks.choice("integrator", integrator, INTEGRATORS)
     if reference.n != n:
         raise ConfigError("reference", reference.n, f"must have {n} joints like the robot")
@@ -162,13 +173,13 @@ def simulate(
 
     controller.reset()
     label = str(name or getattr(controller, "name", type(controller).__name__))
-    rec = _Recorder(steps, robot, label, dt, duration)
+    rec = _Recorder(steps, robot, label, dt, duration, int(record_every))
     telemetry = getattr(controller, "telemetry", None)
     h = dt / substeps
     step_fn = _rk4 if integrator == "rk4" else _euler
     report_every = max(1, steps // 100)
     kind = None
-    if compiled and _in_velocity_order(robot):
+    if compiled and observer is None and _in_velocity_order(robot):
         kind = _compiled_kind(controller, reference, n)
     if kind is not None:
         return _run_compiled(
@@ -191,7 +202,19 @@ def simulate(
                 tau = np.clip(tau_cmd, -limit, limit)
                 if np.any(tau != tau_cmd):
                     rec.saturated += 1
-            rec.store(k, t, q, dq, ref.q, ref.dq, tau, tau_cmd, telemetry() if telemetry else None)
+            rec.store(
+                k,
+                t,
+                q,
+                dq,
+                ref.q,
+                ref.dq,
+                tau,
+                tau_cmd,
+                telemetry() if telemetry and k % rec.every == 0 else None,
+            )
+            if observer is not None:
+                observer(t, q, ref.q)
             for i in range(substeps):
                 ts = t + i * h
                 plant.set_time(ts)
@@ -288,7 +311,7 @@ def _setup_compiled(
     ref = np.array(
         [reference.amplitude, reference.omega, reference.phase, reference.offset], dtype=float
     )
-    info = np.array([0, limit is not None], dtype=np.int64)
+    info = np.array([0, limit is not None, rec.every], dtype=np.int64)
     lim = np.zeros(n) if limit is None else np.asarray(limit, dtype=float)
     rec_arrays = (rec.t, rec.q, rec.dq, rec.q_des, rec.dq_des, rec.tau, rec.tau_cmd)
     ie = controller._ie
@@ -297,7 +320,7 @@ def _setup_compiled(
     if kind == "afismc":
         tel_names = ("s", "rho", "theta_f_norm", "theta_m_norm")
         for key, width in zip(tel_names, (n, n, n, n * n)):
-            rec.telemetry[key] = np.full((steps, width), np.nan)
+            rec.telemetry[key] = np.full((rec.steps, width), np.nan)
         tel = tuple(rec.telemetry[key] for key in tel_names)
         ctrl = (
             controller._gains, controller.rho, controller._scalars, controller._m_law,
@@ -345,7 +368,7 @@ def _run_compiled(
 ) -> SimResult:
     """The loop of :func:`simulate` in ``genfuzz._fastsim`` (same samples)."""
     k = 0
-    info = np.zeros(2, dtype=np.int64)  # saturated steps, limit on (from the setup)
+    info = np.zeros(3, dtype=np.int64)  # saturated steps, limit on, record every (setup)
     try:  # Ctrl-C while loading the kernels is an interruption at t = 0 too
         from . import _fastsim
 
@@ -393,6 +416,39 @@ def _run_compiled(
         bad = np.flatnonzero(np.abs(dq) > runaway)
         raise _diverged(robot, t + dt, bad, f"|dq| exceeds {runaway[bad[0]]:g} rad/s", rec, k + 1)
     return rec.result(steps)
+
+
+def simulate_scenario(
+    robot: Robot,
+    controller: StepController,
+    scenario: Scenario,
+    *,
+    progress: Progress | None = None,
+    observer: Observer | None = None,
+    name: str | None = None,
+) -> SimResult:
+    """:func:`simulate` with everything but the robot and controller from ``scenario``.
+
+    The scenario's gravity, when it sets one, applies to the plant (a copy of
+    ``robot``); set it on ``robot`` too if a model-based controller uses it.
+    """
+    if scenario.gravity is not None and robot.gravity_magnitude != scenario.gravity:
+        robot = robot.copy()
+        robot.set_gravity(scenario.gravity)
+    return simulate(
+        robot,
+        controller,
+        scenario.reference,
+        scenario.duration,
+        dt=scenario.dt,
+        q0=scenario.q0,
+        dq0=scenario.dq0,
+        uncertainty=scenario.uncertainty,
+        torque_limit=scenario.torque_limit,
+        progress=progress,
+        observer=observer,
+        name=name,
+    )
 
 
 def _rk4(
@@ -465,7 +521,11 @@ def _diverged(
 class _Recorder:
     """Preallocated sample storage; ``result`` trims to what was stored."""
 
-    def __init__(self, steps: int, robot: Robot, label: str, dt: float, duration: float) -> None:
+    def __init__(
+        self, steps: int, robot: Robot, label: str, dt: float, duration: float, every: int = 1
+    ) -> None:
+        self.every = every
+        steps = -(-steps // every)  # samples kept
         shape = (steps, robot.n)
         self.t = np.empty(steps)
         self.q, self.dq = np.empty(shape), np.empty(shape)
@@ -492,6 +552,9 @@ class _Recorder:
         tau_cmd: np.ndarray,
         telemetry: dict[str, np.ndarray] | None,
     ) -> None:
+        if k % self.every:
+            return
+        k //= self.every
         self.t[k] = t
         self.q[k], self.dq[k] = q, dq
         self.q_des[k], self.dq_des[k] = q_des, dq_des
@@ -503,11 +566,12 @@ class _Recorder:
                     arr = self.telemetry[key] = np.full((self.steps, np.size(value)), np.nan)
                 arr[k] = np.ravel(value)
 
-    def result(self, count: int) -> SimResult:
+    def result(self, steps_done: int) -> SimResult:
+        count = -(-steps_done // self.every)
         return SimResult(
             controller=self.label,
             joint_names=list(self.joint_names),
-            dt=self.dt,
+            dt=self.dt * self.every,
             t=self.t[:count].copy(),
             q=self.q[:count].copy(),
             dq=self.dq[:count].copy(),

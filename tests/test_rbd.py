@@ -59,3 +59,13 @@ def test_example_robots(name) -> None:
     q, dq, u = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
     _rbd.aba(*args, q, dq, u, mats, vecs, rots, out)
     np.testing.assert_allclose(out, robot.forward_dynamics(q, dq, u), atol=1e-9)
+
+
+def test_one_joint_arm(write_urdf) -> None:
+    robot = Robot.from_urdf(write_urdf(chain_urdf(["revolute"])))
+    args = _args(robot)
+    mats, vecs, rots = _rbd.workspace(1)
+    out = np.empty(1)
+    q, dq, u = np.array([0.4]), np.array([-0.3]), np.array([2.0])
+    _rbd.aba(*args, q, dq, u, mats, vecs, rots, out)
+    np.testing.assert_allclose(out, robot.forward_dynamics(q, dq, u), atol=1e-12)

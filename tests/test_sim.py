@@ -60,24 +60,17 @@ def test_result_shapes(twolink) -> None:
 
 
 def test_divergence_names_time_and_joint_and_keeps_samples(twolink) -> None:
-    sc = paper_scenario()
+    # A constant 1000 N·m on joint 2 spins it past the runaway velocity.
     with pytest.raises(DivergenceError) as info:
-        simulate(
-            twolink,
-            paper_controller(m_law="printed"),
-            sc.reference,
-            5.0,
-            q0=sc.q0,
-            uncertainty=sc.uncertainty,
-        )
+        simulate(twolink, Constant([0.0, 1000.0]), Sinusoid(amplitude=[0, 0]), 5.0)
     exc = info.value
     assert 0.0 < exc.time < 1.0
-    assert exc.joint in ("joint1", "joint2")
-    assert str(exc).startswith(f"diverged at t = {exc.time:.3f} s on joint {exc.joint!r}")
+    assert exc.joint == "joint2"
+    assert str(exc) == f"diverged at t = {exc.time:.3f} s on joint 'joint2': |dq| exceeds 100 rad/s"
     res = exc.result
     assert res is not None and res.diverged and res.stopped_at == exc.time
     assert res.t.size == round(exc.time / 1e-3)
-    assert np.all(np.isfinite(res.q))
+    assert np.all(np.isfinite(res.q)) and np.all(np.abs(res.dq) <= 100.0)
 
 
 def test_non_finite_torque_is_divergence(twolink) -> None:
@@ -215,3 +208,19 @@ def test_compiled_loop_reports_progress_and_leaves_controller_state(twolink) -> 
     np.testing.assert_allclose(
         ctrl.f_hat.table.dense_values(), ref.f_hat.table.dense_values(), atol=1e-12
     )
+
+
+def test_record_every_keeps_every_kth_sample(twolink) -> None:
+    sc = paper_scenario()
+    full = simulate(twolink, paper_controller(), sc.reference, 1.0, q0=sc.q0)
+    thin = simulate(twolink, paper_controller(), sc.reference, 1.0, q0=sc.q0, record_every=10)
+    assert thin.t.size == 100 and thin.dt == pytest.approx(1e-2)
+    np.testing.assert_array_equal(thin.q, full.q[::10])
+    np.testing.assert_array_equal(thin.telemetry["rho"], full.telemetry["rho"][::10])
+
+
+def test_compiled_loop_keeps_every_kth_sample(twolink) -> None:
+    sc = paper_scenario()
+    a, b = _both(twolink, paper_controller, sc.reference, 0.7, q0=sc.q0, record_every=7)
+    _assert_same(a, b)
+    assert a.t.size == 100 and a.dt == pytest.approx(7e-3)
