@@ -25,9 +25,6 @@ _jit = nb.njit(cache=True, nogil=True)
 # assumption about NaN or inf (bounds and gains may be inf).
 _jit_sum = nb.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
 
-#: Runs of at least this many consecutive rows are processed as vectors (views).
-_LONG_RUN = 32
-
 #: Projection codes of the kernels, in the order of ``PROJECTIONS``.
 RULE, BALL = 0, 1
 
@@ -219,20 +216,17 @@ def output(
                 y[j] += w * values[r, j]
         return
     n_out = values.shape[0]  # output-major values[j, row], runs of rows
+    flat = values.reshape(-1)
+    cap = np.uint64(values.shape[1])
     for j in range(n_out):
-        col = values[j]
+        base = np.uint64(j) * cap
         acc = 0.0
         for k in range(runs[0]):
             c0, c1 = runs[1 + k], runs[2 + k]
-            r0 = cell[1 + c0]
-            if c1 - c0 < _LONG_RUN:  # short: no views
-                for c in range(c0, c1):
-                    acc += xi[c] * values[j, r0 + c - c0]
-                continue
-            seg = col[r0 : r0 + c1 - c0]
-            w = xi[c0:c1]
-            for i in range(c1 - c0):
-                acc += w[i] * seg[i]
+            r0 = base + np.uint64(cell[1 + c0])  # unsigned: no wraparound, vectorised
+            u0 = np.uint64(c0)
+            for i in range(np.uint64(c1 - c0)):
+                acc += xi[u0 + i] * flat[r0 + i]
         y[j] = acc
 
 
@@ -305,43 +299,32 @@ def adapt(
                 acc[j] += new * new - old * old
     else:  # output-major values[j, row]: contiguous runs of rows
         n_out = values.shape[0]
+        flat = values.reshape(-1)
+        cap = np.uint64(values.shape[1])
         for j in range(n_out):
-            col = values[j]
+            base = np.uint64(j) * cap
             g = gain[j]
             ya = 0.0
             aa = 0.0
             for k in range(runs[0]):
                 c0, c1 = runs[1 + k], runs[2 + k]
-                r0 = cell[1 + c0]
-                if c1 - c0 < _LONG_RUN:  # short: no views
-                    for c in range(c0, c1):
-                        r = r0 + c - c0
-                        w = xi[c]
-                        old = values[j, r]
-                        ya += w * old
-                        new = old + (w * dt) * g
-                        if rule:
-                            new = min(max(new, -bound), bound)
-                        values[j, r] = new
-                        aa += new * new - old * old
-                    continue
-                seg = col[r0 : r0 + c1 - c0]
-                ws = xi[c0:c1]
+                r0 = base + np.uint64(cell[1 + c0])  # unsigned: no wraparound, vectorised
+                u0 = np.uint64(c0)
                 if rule:
-                    for i in range(c1 - c0):
-                        w = ws[i]
-                        old = seg[i]
+                    for i in range(np.uint64(c1 - c0)):
+                        w = xi[u0 + i]
+                        old = flat[r0 + i]
                         ya += w * old
                         new = min(max(old + (w * dt) * g, -bound), bound)
-                        seg[i] = new
+                        flat[r0 + i] = new
                         aa += new * new - old * old
                 else:
-                    for i in range(c1 - c0):
-                        w = ws[i]
-                        old = seg[i]
+                    for i in range(np.uint64(c1 - c0)):
+                        w = xi[u0 + i]
+                        old = flat[r0 + i]
                         ya += w * old
                         new = old + (w * dt) * g
-                        seg[i] = new
+                        flat[r0 + i] = new
                         aa += new * new - old * old
             if with_output:
                 y[j] = ya
