@@ -7,18 +7,22 @@ Errors are one line on stderr, no traceback (``--debug`` shows it): exit code
 from __future__ import annotations
 
 import argparse
+import shlex
+import shutil
 import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .config import Study
     from .robot import Robot
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -116,14 +120,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate controllers on an arm and write the results")
     run.add_argument(
-        "robot", metavar="ROBOT", help="robot name (see 'genfuzz robots') or URDF file"
+        "robot",
+        metavar="ROBOT",
+        nargs="?",
+        help="robot name (see 'genfuzz robots') or URDF file (or robot in --config)",
     )
     run.add_argument(
         "--controller",
         default=None,
-        help="comma-separated controllers (default: afismc,ctc for the paper's arm, "
+        help="comma-separated controllers, or all (default: afismc,ctc for the paper's arm, "
         "afismc,afismc-prior,ctc otherwise)",
     )
+    run.add_argument(
+        "--scenario",
+        default=None,
+        help="nominal, payload, friction, disturbance, comma-separated, or all "
+        "(default: the robot's default scenario)",
+    )
+    run.add_argument("--config", type=Path, default=None, help="study file (TOML)")
     run.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     run.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     run.add_argument("--out", type=Path, default=None, help="output folder")
@@ -142,6 +156,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--html", type=Path, default=None, help="write an HTML replay to this file")
     run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
+
+    cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
+    cmp.add_argument("robots", metavar="ROBOT", nargs="*", help="URDF files or robot names")
+    cmp.add_argument("--controller", default=None, help="comma-separated controllers, or all")
+    cmp.add_argument("--scenario", default=None, help="comma-separated scenarios, or all")
+    cmp.add_argument("--config", type=Path, default=None, help="study file (TOML)")
+    cmp.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
+    cmp.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
+    cmp.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    cmp.add_argument("--out", type=Path, default=Path("genfuzz-out/compare"), help="output folder")
+    cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
+    cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
+    cmp.add_argument("--quiet", action="store_true", help="no progress display")
+    cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    cmp.set_defaults(func=cmd_compare)
 
     replay = sub.add_parser("replay", help="write the HTML replay of a finished run")
     replay.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="output folder of a run")
@@ -180,6 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         with _one_line_warnings():
             return int(args.func(args))
@@ -235,14 +265,64 @@ def _load(args: argparse.Namespace) -> Robot:
     return load_robot(args.robot, lock=lock)
 
 
+def _study(args: argparse.Namespace) -> Study:
+    """The study of ``--config`` (or an empty one) with ``--duration``/``--dt`` applied."""
+    from .config import Study, load_study
+
+    study = load_study(args.config) if args.config else Study()
+    changes = {k: getattr(args, k) for k in ("duration", "dt") if getattr(args, k) is not None}
+    if changes:
+        study = replace(study, settings={**study.settings, **changes})
+    return study
+
+
+def _scenario_names(args: argparse.Namespace, study: Study) -> list[str | None]:
+    """``--scenario``'s names, else the study's, else [None] (the default scenario)."""
+    from .scenarios import parse_scenarios
+
+    if not args.scenario:
+        return list(study.scenarios or [None])
+    if "uncertainty" in study.settings:
+        raise ConfigError(
+            "--scenario",
+            args.scenario,
+            "",
+            message="--scenario cannot be combined with [uncertainty] in --config",
+        )
+    return list(parse_scenarios(args.scenario))
+
+
+def _copy_config(args: argparse.Namespace, out: Path) -> None:
+    if args.config:
+        out.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(args.config, out / args.config.name)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
     from .reference import CsvReference
     from .runner import default_controllers, parse_controllers, run
-    from .scenarios import arm_scenario, default_scenario
+    from .scenario import Scenario
+    from .scenarios import arm_scenario
 
-    robot = _load(args)
-    names = parse_controllers(args.controller or ",".join(default_controllers(robot)))
+    study = _study(args)
+    if args.robot:
+        robot = _load(args)
+    elif len(study.robots) == 1:
+        robot = study.robots[0].load()
+    else:
+        raise ConfigError(
+            "ROBOT",
+            len(study.robots),
+            "",
+            message="run needs one robot: give ROBOT or robot in --config"
+            if not study.robots
+            else f"run takes one robot, --config names {len(study.robots)} (use genfuzz compare)",
+        )
+    names = parse_controllers(
+        args.controller or list(study.controllers) or ",".join(default_controllers(robot))
+    )
+    base: Scenario | None = None
     if args.reference is not None:
         reference = CsvReference(args.reference)
         if reference.n != robot.n:
@@ -251,25 +331,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                 f"has {reference.n} joint columns, {robot.name} has {robot.n} joints "
                 f"({', '.join(robot.joint_names)})",
             )
-        scenario = arm_scenario(
-            robot, args.duration or max(reference.t_end, 1.0), reference=reference
-        )
-    else:
-        scenario = default_scenario(robot)
-    changes: dict[str, float] = {}
-    if args.duration is not None:
-        changes["duration"] = args.duration
-    if args.dt is not None:
-        changes["dt"] = args.dt
-    if changes:
-        scenario = scenario.with_(**changes)
-    for joint in robot.joints:
-        if joint.effort == float("inf") and scenario.torque_limit == "urdf":
-            print(
-                f"note: joint {joint.name!r} has no effort limit in the URDF (0 or missing): "
-                "its torque is not saturated",
-                file=sys.stderr,
-            )
+        base = arm_scenario(robot, args.duration or max(reference.t_end, 1.0), reference=reference)
+    scenario_names = _scenario_names(args, study)
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
     if args.speed is not None and not args.viz:
@@ -284,26 +347,56 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         viewer = LiveViewer(robot, speed=args.speed or 1.0)
         print(f"meshcat: {viewer.url}", flush=True)
+    failed = False
     try:
-        report = run(
-            robot,
-            scenario,
-            names,
-            out,
-            figures=not args.no_figures,
-            progress=progress,
-            observer=viewer.observer if viewer else None,
-        )
-        print(format_table(report.summary))
-        print(f"wrote {len(report.files)} files to {out}")
-        replayable = [r for r in report.results if r.t.size]
-        if args.html is not None and replayable:
-            from .viz import write_replay
+        for k, scenario_name in enumerate(scenario_names):
+            scenario = study.scenario(robot, scenario_name, base)
+            if k == 0:
+                for joint in robot.joints:
+                    if joint.effort == float("inf") and scenario.torque_limit == "urdf":
+                        print(
+                            f"note: joint {joint.name!r} has no effort limit in the URDF (0 or "
+                            "missing): its torque is not saturated",
+                            file=sys.stderr,
+                        )
+            built = study.build_controllers(robot, scenario, names)
+            several = len(scenario_names) > 1
+            where = out / scenario.name if several else out
+            report = run(
+                robot,
+                scenario,
+                built,
+                where,
+                figures=not args.no_figures,
+                progress=progress,
+                observer=viewer.observer if viewer else None,
+            )
+            print(format_table(report.summary))
+            print(f"wrote {len(report.files)} files to {where}")
+            replayable = [r for r in report.results if r.t.size]
+            html = args.html
+            if html is not None and several:
+                html = html.with_name(f"{html.stem}_{scenario.name}{html.suffix}")
+            if html is not None and replayable:
+                from .viz import write_replay
 
-            print(f"wrote replay {write_replay(robot, replayable, args.html)}")
-        elif args.html is not None:
-            print(f"note: no sample to replay, {args.html} not written", file=sys.stderr)
-        if viewer is not None and not report.interrupted:
+                print(f"wrote replay {write_replay(robot, replayable, html)}")
+            elif html is not None:
+                print(f"note: no sample to replay, {html} not written", file=sys.stderr)
+            for message in report.errors:
+                print(f"genfuzz: error: {message}", file=sys.stderr)
+            failed = failed or bool(report.errors)
+            if report.interrupted:
+                stopped = report.results[-1].stopped_at if report.results else 0.0
+                print(
+                    f"genfuzz: interrupted at t = {stopped:.3f} s of "
+                    f"{report.results[-1].controller}; wrote what was simulated to {where}",
+                    file=sys.stderr,
+                )
+                _copy_config(args, out)
+                return EXIT_INTERRUPTED
+        _copy_config(args, out)
+        if viewer is not None:
             print("meshcat: playing (Ctrl-C to stop)", flush=True)
             try:
                 viewer.wait()
@@ -312,17 +405,73 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         if viewer is not None:
             viewer.close()
-    for message in report.errors:
-        print(f"genfuzz: error: {message}", file=sys.stderr)
-    if report.interrupted:
-        stopped = report.results[-1].stopped_at if report.results else 0.0
+    return EXIT_FAILURE if failed else EXIT_OK
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``genfuzz compare``."""
+    from .compare import check_jobs, compare, make_jobs, write_outputs
+    from .config import RobotSpec
+    from .executor import LocalProcessExecutor, SerialExecutor
+    from .runner import CONTROLLERS, parse_controllers
+
+    study = _study(args)
+    robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
+    if not robots:
+        raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
+    names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
+    scenarios = _scenario_names(args, study)
+    jobs = make_jobs(robots, scenarios, names, study)
+    check_jobs(jobs)
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError("--jobs", args.jobs, "must be >= 1")
+    executor = SerialExecutor() if args.jobs == 1 else LocalProcessExecutor(args.jobs)
+    display = None if args.quiet else JobProgress(sys.stderr, len(jobs))
+    rows = compare(jobs, executor, display)
+    command = "genfuzz " + " ".join(shlex.quote(a) for a in (args.argv or []))
+    files = write_outputs(
+        rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
+    )
+    _copy_config(args, args.out)
+    from .compare import markdown_table
+
+    print(markdown_table(rows))
+    print(f"wrote {len(files)} files to {args.out}")
+    diverged = [r for r in rows if r["diverged"]]
+    for r in diverged:
         print(
-            f"genfuzz: interrupted at t = {stopped:.3f} s of {report.results[-1].controller}; "
-            f"wrote what was simulated to {out}",
+            f"genfuzz: error: {r['robot']} {r['scenario']} {r['controller']}: {r['message']}",
             file=sys.stderr,
         )
-        return EXIT_INTERRUPTED
-    return EXIT_FAILURE if report.errors else EXIT_OK
+    return EXIT_FAILURE if diverged else EXIT_OK
+
+
+class JobProgress:
+    """One progress display for a set of jobs: a bar on a terminal, else a line per job."""
+
+    def __init__(self, stream: TextIO, total: int, width: int = 30) -> None:
+        self.stream = stream
+        self.total = total
+        self.width = width
+        self.count = 0
+        self.tty = stream.isatty()
+        self.start = time.perf_counter()
+
+    def __call__(self, index: int, job: Any, row: dict) -> None:
+        self.count += 1
+        what = f"{row['robot']} {row['scenario']} {row['controller']}"
+        elapsed = time.perf_counter() - self.start
+        if self.tty:
+            done = int(self.width * self.count / self.total)
+            bar = "#" * done + "." * (self.width - done)
+            self.stream.write(
+                f"\r[{bar}] {self.count}/{self.total} {elapsed:6.1f} s  {what:<40.40}"
+            )
+            if self.count == self.total:
+                self.stream.write("\n")
+        else:
+            self.stream.write(f"[{self.count}/{self.total}] {what} ({row['wall_s']:.1f} s)\n")
+        self.stream.flush()
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

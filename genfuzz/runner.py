@@ -18,11 +18,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .controllers import AdaptiveFuzzyISMC, Controller
+from . import __version__, _checks
+from .controllers import (
+    AdaptiveFuzzyISMC,
+    ComputedTorque,
+    Controller,
+    PDGravity,
+    SlidingMode,
+    SlotineLi,
+)
 from .exceptions import ConfigError, DivergenceError, InterruptedRun, OutputError
 from .metrics import compute_metrics
-from .paper import paper_computed_torque, paper_controller
+from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
 from .report import (
     adaptation_figure,
     error_comparison_figure,
@@ -33,32 +40,53 @@ from .report import (
 from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
-from .scenarios import is_paper_arm
+from .scenarios import is_paper_arm, is_paper_scenario
 from .sim import Observer, Progress, simulate_scenario
 
-#: Builds a controller for a robot and scenario.
-ControllerFactory = Callable[[Robot, Scenario], Controller]
+#: Builds a controller for a robot and scenario; keyword arguments override
+#: its gains (unknown ones raise :class:`ConfigError`).
+ControllerFactory = Callable[..., Controller]
 
 
-def _afismc(robot: Robot, scenario: Scenario) -> Controller:
-    if scenario.name == "paper":
-        return paper_controller()
-    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration)
+def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    if is_paper_scenario(robot, scenario):
+        return paper_controller(**gains)
+    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration, **gains)
 
 
-def _afismc_prior(robot: Robot, scenario: Scenario) -> Controller:
-    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration, prior=True)
+def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return AdaptiveFuzzyISMC.for_robot(
+        robot, scenario.reference, scenario.duration, prior=True, **gains
+    )
 
 
-def _ctc(robot: Robot, scenario: Scenario) -> Controller:
-    return paper_computed_torque(robot)
+def _ctc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    if not gains:
+        return paper_computed_torque(robot)
+    _checks.known_gains(gains, ("kp", "kv"))
+    return ComputedTorque(robot, gains.get("kp", PAPER_KP), gains.get("kv", PAPER_KV))
 
 
-#: Controllers by name, as ``--controller`` takes them.
+def _pdg(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return PDGravity.for_robot(robot, **gains)
+
+
+def _smc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return SlidingMode.for_robot(robot, **gains)
+
+
+def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
+    return SlotineLi.for_robot(robot, **gains)
+
+
+#: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
 CONTROLLERS: dict[str, ControllerFactory] = {
     "afismc": _afismc,
     "afismc-prior": _afismc_prior,
     "ctc": _ctc,
+    "pdg": _pdg,
+    "smc": _smc,
+    "slotine-li": _slotine_li,
 }
 
 #: Controllers run when none are named: for the paper's arm, and for any other.
@@ -75,6 +103,8 @@ def parse_controllers(spec: str | Sequence[str]) -> list[str]:
     """Controller names from ``"a,b"`` or a list, checked against :data:`CONTROLLERS`."""
     names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
     names = [s for s in names if s]
+    if names == ["all"]:
+        return list(CONTROLLERS)
     if not names:
         raise ConfigError("--controller", spec, "names no controller")
     for name in names:
@@ -83,7 +113,8 @@ def parse_controllers(spec: str | Sequence[str]) -> list[str]:
                 "--controller",
                 name,
                 "is unknown",
-                message=f"unknown controller {name!r}; controllers: {', '.join(CONTROLLERS)}",
+                message=f"unknown controller {name!r}; controllers: "
+                f"{', '.join(CONTROLLERS)} (or all)",
             )
     if len(set(names)) != len(names):
         raise ConfigError("--controller", spec, "names a controller twice")
@@ -138,9 +169,7 @@ def run(
         The results, the summary and the files written.
 
     """
-    if scenario.gravity is not None:
-        robot = robot.copy()
-        robot.set_gravity(scenario.gravity)
+    robot = with_gravity(robot, scenario)
     if isinstance(controllers, Mapping):
         built = dict(controllers)
     else:
@@ -154,25 +183,21 @@ def run(
     interrupted = False
     for name in list(built):
         controller = built.pop(name)  # freed after its run: one learned state at a time
-        start = time.perf_counter()
         try:
-            result = simulate_scenario(
+            result = run_one(
                 robot,
-                controller,
                 scenario,
+                controller,
+                name,
                 progress=progress(name) if progress else None,
                 observer=observer(name) if observer else None,
-                name=name,
             )
-        except DivergenceError as exc:
-            assert exc.result is not None
-            result = exc.result
-            errors.append(f"{name}: {exc}")
         except InterruptedRun as exc:  # Ctrl-C: keep what was simulated, run no more
             assert exc.result is not None
             result = exc.result
             interrupted = True
-        result.wall_s = time.perf_counter() - start
+        if result.diverged:
+            errors.append(f"{name}: {result.message}")
         results.append(result)
         del controller
         if interrupted:
@@ -194,6 +219,46 @@ def run(
         names = sorted(p.name for p in staging.iterdir())
     report.files = [out / name for name in names]
     return report
+
+
+def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
+    """``robot``, or a copy with the scenario's gravity if it sets one."""
+    if scenario.gravity is None:
+        return robot
+    robot = robot.copy()
+    robot.set_gravity(scenario.gravity)
+    return robot
+
+
+def run_one(
+    robot: Robot,
+    scenario: Scenario,
+    controller: Controller,
+    name: str,
+    *,
+    progress: Progress | None = None,
+    observer: Observer | None = None,
+) -> SimResult:
+    """One closed-loop run of ``scenario``; a divergence is kept in the result.
+
+    ``robot`` should carry the scenario's gravity (:func:`with_gravity`) when
+    ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
+    [s]; if it diverged, ``diverged`` is set and ``message`` says where.
+
+    Raises:
+        InterruptedRun: Ctrl-C; its ``result`` holds what was simulated.
+
+    """
+    start = time.perf_counter()
+    try:
+        result = simulate_scenario(
+            robot, controller, scenario, progress=progress, observer=observer, name=name
+        )
+    except DivergenceError as exc:
+        assert exc.result is not None
+        result = exc.result
+    result.wall_s = time.perf_counter() - start
+    return result
 
 
 def check_output_folder(out: Path) -> None:

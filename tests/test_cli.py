@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from genfuzz.cli import main
+from genfuzz.runner import CONTROLLERS
 from tests.conftest import ROOT, TWOLINK
 
 
@@ -89,7 +90,9 @@ def run_cli(argv: list[str]) -> int:
         (
             ["run", str(TWOLINK), "--controller", "pid"],
             2,
-            "genfuzz: error: unknown controller 'pid'; controllers: afismc, afismc-prior, ctc",
+            "genfuzz: error: unknown controller 'pid'; controllers: "
+            + ", ".join(CONTROLLERS)
+            + " (or all)",
         ),
         (
             ["run", str(TWOLINK), "--lock", "joint1=abc"],
@@ -217,3 +220,82 @@ def test_csv_reference_with_wrong_joint_count(tmp_path, capsys) -> None:
     assert capsys.readouterr().err == (
         f"genfuzz: error: {ref}: has 1 joint columns, twolink has 2 joints (joint1, joint2)\n"
     )
+
+
+def test_run_scenarios_and_config(tmp_path, capsys) -> None:
+    study = tmp_path / "study.toml"
+    study.write_text(f'robot = "{TWOLINK}"\nduration = 0.3\n[controllers.pdg]\nkp = 100\n')
+    out = tmp_path / "run"
+    argv = ["run", "--config", str(study), "--scenario", "nominal,friction", "--no-figures"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert (out / "study.toml").read_text() == study.read_text()
+    for name in ("nominal", "friction"):
+        summary = json.loads((out / name / "summary.json").read_text())
+        assert summary["scenario"] == name and list(summary["controllers"]) == ["pdg"]
+        assert summary["duration_s"] == 0.3
+
+
+def test_compare_end_to_end(tmp_path, capsys) -> None:
+    out = tmp_path / "cmp"
+    argv = ["compare", str(TWOLINK), "--scenario", "payload", "--controller", "ctc,pdg"]
+    assert main([*argv, "--duration", "0.3", "--jobs", "1", "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "| twolink | payload | pdg |" in printed
+    rows = json.loads((out / "compare.json").read_text())
+    assert [(r["robot"], r["scenario"], r["controller"]) for r in rows] == [
+        ("twolink", "payload", "ctc"),
+        ("twolink", "payload", "pdg"),
+    ]
+    assert (out / "compare.png").stat().st_size > 10_000
+    assert "genfuzz compare" in (out / "compare.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (
+            ["run", str(TWOLINK), "--scenario", "wind"],
+            "genfuzz: error: unknown scenario 'wind'; scenarios: nominal, payload, friction, "
+            "disturbance (or all)",
+        ),
+        (["run"], "genfuzz: error: run needs one robot: give ROBOT or robot in --config"),
+        (["compare"], "genfuzz: error: compare needs a robot: ROBOT... or --config"),
+        (
+            ["compare", str(TWOLINK), "--jobs", "0"],
+            "genfuzz: error: --jobs must be >= 1, got 0",
+        ),
+    ],
+)
+def test_compare_and_scenario_usage_errors(argv, message, capsys) -> None:
+    assert run_cli(argv) == 2
+    assert capsys.readouterr().err.strip() == message
+
+
+def test_scenario_and_config_uncertainty_exclude_each_other(tmp_path, capsys) -> None:
+    study = tmp_path / "study.toml"
+    study.write_text("[uncertainty]\nfriction = { viscous = 1.0 }\n")
+    argv = ["run", str(TWOLINK), "--config", str(study), "--scenario", "payload"]
+    assert run_cli(argv) == 2
+    assert capsys.readouterr().err == (
+        "genfuzz: error: --scenario cannot be combined with [uncertainty] in --config\n"
+    )
+    study.write_text("duration = -2\n")
+    assert run_cli(["run", str(TWOLINK), "--config", str(study)]) == 2
+    assert capsys.readouterr().err == f"genfuzz: error: {study}: duration must be > 0, got -2\n"
+
+
+def test_compare_from_config_with_a_diverging_controller(tmp_path, capsys) -> None:
+    study = tmp_path / "study.toml"
+    study.write_text(
+        f'robot = ["{TWOLINK}"]\nduration = 1.0\nscenario = "nominal"\n'
+        '[controllers.afismc]\nm_law = "printed"\n[controllers.ctc]\n'
+    )
+    out = tmp_path / "cmp"
+    assert main(["compare", "--config", str(study), "--jobs", "1", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "genfuzz: error: twolink nominal afismc: diverged at t = " in err
+    rows = json.loads((out / "compare.json").read_text())
+    assert [(r["controller"], r["diverged"]) for r in rows] == [("afismc", True), ("ctc", False)]
+    assert rows[0]["settling_time"] == [None, None] and rows[0]["vs_ctc"] is None
+    assert (out / "study.toml").read_text() == study.read_text()
+    assert "(diverged)" in (out / "compare.md").read_text()
