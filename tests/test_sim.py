@@ -224,3 +224,20 @@ def test_compiled_loop_keeps_every_kth_sample(twolink) -> None:
     a, b = _both(twolink, paper_controller, sc.reference, 0.7, q0=sc.q0, record_every=7)
     _assert_same(a, b)
     assert a.t.size == 100 and a.dt == pytest.approx(7e-3)
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_compiled_loop_with_a_prior_and_sparse_tables(monkeypatch, twolink, sparse) -> None:
+    """New rules met inside the compiled loop are created (and initialised) in Python."""
+    from genfuzz import AdaptiveFuzzyISMC
+    from genfuzz.fuzzy import consequents
+
+    if sparse:
+        monkeypatch.setattr(consequents, "DENSE_LIMIT", 0)
+    sc = paper_scenario()
+
+    def make():
+        return AdaptiveFuzzyISMC.for_robot(twolink, sc.reference, prior=True)
+
+    a, b = _both(twolink, make, sc.reference, 1.0, q0=sc.q0, uncertainty=sc.uncertainty)
+    _assert_same(a, b)
