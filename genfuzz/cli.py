@@ -196,6 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--masses", type=_float_list, default=[1.0], help="tip masses [kg], comma-separated"
     )
     make_arm.set_defaults(func=cmd_make_arm)
+
+    bench = sub.add_parser("bench", help="measure the performance figures on this machine")
+    bench.add_argument("--quick", action="store_true", help="a subset that runs in seconds")
+    bench.add_argument("--repeats", type=int, default=None, help="repeats per figure")
+    bench.add_argument("--out", type=Path, default=None, help="write the figures as JSON")
+    bench.set_defaults(func=cmd_bench)
     return parser
 
 
@@ -522,6 +528,19 @@ def cmd_make_arm(args: argparse.Namespace) -> int:
     masses = args.masses * n if len(args.masses) == 1 else args.masses
     path = planar(n, lengths, masses, path=args.out)
     print(f"wrote {path} ({n} links)")
+    return EXIT_OK
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``genfuzz bench``."""
+    from .bench import format_bench, run_bench, write_bench
+
+    if args.repeats is not None and args.repeats < 1:
+        raise ConfigError("--repeats", args.repeats, "must be >= 1")
+    report = run_bench(quick=args.quick, repeats=args.repeats)
+    print(format_bench(report))
+    if args.out is not None:
+        print(f"wrote {write_bench(args.out, report)}")
     return EXIT_OK
 
 

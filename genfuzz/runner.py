@@ -181,7 +181,8 @@ def run(
     results: list[SimResult] = []
     errors: list[str] = []
     interrupted = False
-    for name, controller in built.items():
+    for name in list(built):
+        controller = built.pop(name)  # freed after its run: one learned state at a time
         try:
             result = run_one(
                 robot,
@@ -198,6 +199,7 @@ def run(
         if result.diverged:
             errors.append(f"{name}: {result.message}")
         results.append(result)
+        del controller
         if interrupted:
             break
     summary = make_summary(robot, scenario, results)

@@ -173,10 +173,12 @@ def test_computed_torque_with_the_printed_sign_is_unstable(twolink) -> None:
         simulate(twolink, PrintedSign(twolink), sc.reference, 5.0, q0=sc.q0)
 
 
-def test_rho_dead_zone_and_cap() -> None:
+@pytest.mark.parametrize("fast", [True, False])
+def test_rho_dead_zone_and_cap(fast: bool) -> None:
     z = np.zeros(2)
     e_small, e_big = np.array([0.01, 0.0]), np.array([1.0, 0.0])  # s = c e at rest
-    ctrl = paper_controller(rho_deadzone=0.1, rho_max=0.25)
+    gains = paper_controller().gains.replace(rho_deadzone=0.1, rho_max=0.25)
+    ctrl = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
     ctrl.step(e_small, z, z, z, z, 1e-3)  # |s| = 0.012 < δ: no growth
     np.testing.assert_allclose(ctrl.rho, 0.2)
     for _ in range(5):
@@ -184,3 +186,54 @@ def test_rho_dead_zone_and_cap() -> None:
     np.testing.assert_allclose(ctrl.rho, [0.25, 0.2])
     with pytest.raises(ConfigError, match="rho_deadzone must be >= 0, got -1.0"):
         AFISMCGains(rho_deadzone=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("n", "changes", "sparse"),
+    [
+        (1, {}, False),
+        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, False),
+        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, True),
+        (3, {"bound_f": 0.5, "rho_max": 0.3}, True),
+        (2, {"rho_deadzone": 0.8, "rho_max": 2.0}, False),
+        (2, {"m_law": "printed"}, False),
+        (2, {"m_law": "printed-tau"}, False),
+    ],
+)
+def test_fast_step_equals_reference(monkeypatch, n, changes, sparse) -> None:
+    """The compiled step against ``compute_reference``, on random states, to 1e-12."""
+    from genfuzz.fuzzy import consequents
+
+    if sparse:
+        monkeypatch.setattr(consequents, "DENSE_LIMIT", 0)
+    gains = AFISMCGains(**changes)
+    universes = Universes.symmetric(n, 1.0, 1.5)
+    priors = {
+        "f_prior": lambda c: np.tile(np.sin(c.sum(axis=1))[:, None], (1, n)),
+        "m_prior": lambda c: np.tile(np.eye(n).ravel(), (len(c), 1)) * (1 + 0.1 * c[:, :1]),
+    }
+    fast = AdaptiveFuzzyISMC(n, gains, universes, **priors)
+    ref = AdaptiveFuzzyISMC(n, gains, universes, **priors, fast=False)
+    rng = np.random.default_rng(n)
+    q = rng.uniform(-1, 1, n)
+    for k in range(300):
+        q = q + rng.normal(scale=0.1, size=n)
+        args = (q, rng.normal(size=n), rng.normal(size=n), rng.normal(size=n), rng.normal(size=n))
+        tau_fast = fast.step(*args, 1e-2)
+        tau_ref = ref.step(*args, 1e-2)
+        np.testing.assert_allclose(tau_fast, tau_ref, atol=1e-12, rtol=1e-12)
+    np.testing.assert_allclose(fast.s, ref.s, atol=1e-12)
+    np.testing.assert_allclose(fast.rho, ref.rho, atol=1e-12)
+    for a, b in ((fast.f_hat, ref.f_hat), (fast.m_hat, ref.m_hat)):
+        assert a.table.n_stored == b.table.n_stored
+        np.testing.assert_allclose(a.table.dense_values(), b.table.dense_values(), atol=1e-12)
+    for key, value in fast.telemetry().items():
+        np.testing.assert_allclose(value, ref.telemetry()[key], atol=1e-10)
+
+
+def test_fast_step_falls_back_on_non_finite_state() -> None:
+    z = np.zeros(2)
+    for fast in (True, False):
+        ctrl = AdaptiveFuzzyISMC(2, fast=fast)
+        with pytest.raises(ValueError):
+            ctrl.step(np.array([np.nan, 0.0]), z, z, z, z, 1e-3)

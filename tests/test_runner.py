@@ -90,7 +90,9 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path) -> None:
+def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> None:
+    # Compile (or load) the numba kernels here first, so that the child only loads them.
+    run(twolink, paper_scenario().with_(duration=0.01), ["afismc", "ctc"], tmp_path / "warm")
     out = tmp_path / "o"
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     proc = subprocess.Popen(
@@ -106,6 +108,8 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path) -> None:
             "--quiet",
             "--controller",
             "afismc,ctc",
+            "--duration",
+            "3600",  # long enough to be interrupted whatever the speed
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -114,7 +118,7 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path) -> None:
     )
     # Wait until it has spent enough CPU time to be simulating (past the imports).
     deadline = time.monotonic() + 120
-    while _cpu_seconds(proc.pid) < 4.0 and time.monotonic() < deadline:
+    while _cpu_seconds(proc.pid) < 8.0 and time.monotonic() < deadline:
         assert proc.poll() is None
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
@@ -126,7 +130,7 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path) -> None:
     assert summary["interrupted"] is True
     assert list(summary["controllers"]) == ["afismc"]  # ctc never started
     afismc = summary["controllers"]["afismc"]
-    assert 0 < afismc["stopped_at"] < 60.0
+    assert 0 < afismc["stopped_at"] < 3600.0
     data = np.loadtxt(out / "afismc.csv", delimiter=",", skiprows=1, ndmin=2)
     assert data.shape[0] == afismc["samples"] > 0
 
