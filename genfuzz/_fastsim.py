@@ -129,14 +129,26 @@ def _advance(pm, inertia, ws, unc, pay, t, q, dq, tau, h, substeps, euler, sc): 
 
 @_jit_inline
 def _reference(ref, t, qd, dqd, ddqd):  # type: ignore[no-untyped-def]
-    """Sinusoid.__call__: rows of ``ref`` are amplitude, ω, phase, offset."""
+    """Sinusoid.__call__: rows of ``ref`` are amplitude, ω, phase, offset, ramp."""
+    ramp = ref[4, 0]
+    r, dr, ddr = 1.0, 0.0, 0.0
+    if ramp > 0.0 and t < ramp:  # the quintic smooth start of Sinusoid
+        u = max(t, 0.0) / ramp
+        r = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        dr = 30.0 * u**2 * (1.0 - u) ** 2 / ramp
+        ddr = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / ramp**2
     for i in range(qd.shape[0]):
         a, w = ref[0, i], ref[1, i]
         arg = w * t + ref[2, i]
         s, c = np.sin(arg), np.cos(arg)
-        qd[i] = ref[3, i] + a * s
-        dqd[i] = a * w * c
-        ddqd[i] = -a * w * w * s
+        if r == 1.0 and dr == 0.0:
+            qd[i] = ref[3, i] + a * s
+            dqd[i] = a * w * c
+            ddqd[i] = -a * w * w * s
+        else:
+            qd[i] = ref[3, i] + r * a * s
+            dqd[i] = a * (dr * s + r * w * c)
+            ddqd[i] = a * (ddr * s + 2.0 * dr * w * c - r * w * w * s)
 
 
 @_jit_inline

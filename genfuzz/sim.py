@@ -309,7 +309,14 @@ def _setup_compiled(
     )
     sc = np.zeros((18, n))
     ref = np.array(
-        [reference.amplitude, reference.omega, reference.phase, reference.offset], dtype=float
+        [
+            reference.amplitude,
+            reference.omega,
+            reference.phase,
+            reference.offset,
+            np.full(n, reference.ramp),
+        ],
+        dtype=float,
     )
     info = np.array([0, limit is not None, rec.every], dtype=np.int64)
     lim = np.zeros(n) if limit is None else np.asarray(limit, dtype=float)

@@ -241,3 +241,56 @@ def test_compiled_loop_with_a_prior_and_sparse_tables(monkeypatch, twolink, spar
 
     a, b = _both(twolink, make, sc.reference, 1.0, q0=sc.q0, uncertainty=sc.uncertainty)
     _assert_same(a, b)
+
+
+@pytest.mark.parametrize(
+    "field",
+    ["amplitude", "omega", "phase", "offset", "ramp"],
+)
+def test_compiled_loop_reads_every_sinusoid_field(twolink, field) -> None:
+    """No field of the reference is silently ignored by the compiled loop."""
+    import dataclasses
+
+    values = {
+        "amplitude": [0.7, 0.4],
+        "omega": [1.3, 0.7],
+        "phase": [0.2, 1.1],
+        "offset": [0.3, -0.2],
+        "ramp": 0.8,
+    }
+    kwargs = {"amplitude": [0.5, 0.5], field: values[field]}
+    ref = Sinusoid(**kwargs)
+    assert {f.name for f in dataclasses.fields(Sinusoid) if f.init} == set(values)
+    runs = [
+        simulate(twolink, ComputedTorque(twolink), ref, 1.0, q0=[0.1, 0.1], compiled=compiled)
+        for compiled in (True, False)
+    ]
+    np.testing.assert_allclose(runs[0].q_des, runs[1].q_des, atol=1e-12)
+    np.testing.assert_allclose(runs[0].tau, runs[1].tau, atol=1e-9)
+
+
+def test_compiled_loop_on_the_ur5_arm_scenario() -> None:
+    from genfuzz.robots import load_robot
+    from genfuzz.runner import CONTROLLERS
+    from genfuzz.scenarios import arm_scenario
+
+    robot = load_robot("ur5")
+    sc = arm_scenario(robot, 4.0)  # ramped reference, payload picked up at 1 s
+    runs = [
+        simulate(
+            robot,
+            CONTROLLERS[name](robot, sc),
+            sc.reference,
+            sc.duration,
+            q0=sc.q0,
+            dq0=sc.dq0,
+            uncertainty=sc.uncertainty,
+            torque_limit=sc.torque_limit,
+            compiled=compiled,
+        )
+        for name in ("ctc", "afismc-prior")
+        for compiled in (True, False)
+    ]
+    for fast, slow in (runs[0:2], runs[2:4]):
+        np.testing.assert_allclose(fast.tau, slow.tau, atol=1e-7)
+        np.testing.assert_allclose(fast.q, slow.q, atol=1e-9)
