@@ -196,6 +196,7 @@ def test_rho_dead_zone_and_cap(fast: bool) -> None:
         (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, True),
         (3, {"bound_f": 0.5, "rho_max": 0.3}, True),
         (2, {"rho_deadzone": 0.8, "rho_max": 2.0}, False),
+        (2, {"phi_sampling": 0.4, "gamma_rho": 50.0}, False),
         (2, {"m_law": "printed"}, False),
         (2, {"m_law": "printed-tau"}, False),
     ],
@@ -237,3 +238,24 @@ def test_fast_step_falls_back_on_non_finite_state() -> None:
         ctrl = AdaptiveFuzzyISMC(2, fast=fast)
         with pytest.raises(ValueError):
             ctrl.step(np.array([np.nan, 0.0]), z, z, z, z, 1e-3)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_sampled_boundary_layer_widens_with_rho(fast: bool) -> None:
+    """With φ_sampling = κ, Φ' = max(Φ, (ρ + η) dt / κ): the layer's gain is at most κ/dt."""
+    base = paper_controller().gains.replace(rho0=5.0, eta=0.0, gamma_rho=1e-12)
+    z = np.zeros(2)
+    q = np.array([0.05, 0.0])  # s = c e = 0.06 at rest
+    dt = 1e-2
+    taus = {}
+    for kappa in (0.0, 0.4):
+        gains = base.replace(phi_sampling=kappa)
+        ctrl = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
+        ctrl.step(q, z, z, z, z, dt)
+        taus[kappa] = ctrl.last_a.copy()
+    s = 1.2 * 0.05
+    # a = v' − F̂ with F̂ = 0: v'_1 = −c ė − k e − (ρ + η) sat(s/Φ').
+    fixed = -0.5 * 0.05 - 5.0 * min(s / 0.1, 1.0)
+    widened = -0.5 * 0.05 - 5.0 * (s / (5.0 * dt / 0.4))
+    assert taus[0.0][0] == pytest.approx(fixed)
+    assert taus[0.4][0] == pytest.approx(widened)

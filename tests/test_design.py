@@ -107,3 +107,16 @@ def test_prior_does_not_chatter_on_the_paper_arm(twolink) -> None:
     m = compute_metrics(res, sc.tail_s)
     assert max(m.chattering) < 200.0  # N·m/s; 8·10⁴ without the dead zone
     assert max(m.rms_error_tail) < 0.01
+
+
+def test_prior_does_not_chatter_under_friction(twolink) -> None:
+    """The sampled boundary layer of for_robot (docs/deviations.md D10)."""
+    from genfuzz import compute_metrics, simulate_scenario
+    from genfuzz.scenarios import default_scenario, scenario_variant
+
+    sc = scenario_variant(twolink, default_scenario(twolink), "friction").with_(duration=20.0)
+    ctrl = AdaptiveFuzzyISMC.for_robot(twolink, sc.reference, sc.duration, prior=True)
+    assert ctrl.gains.phi_sampling == pytest.approx(0.4)
+    m = compute_metrics(simulate_scenario(twolink, ctrl, sc), sc.tail_s)
+    assert max(m.chattering) < 200.0  # N·m/s; 1.2·10⁵ with a fixed Φ
+    assert max(m.rms_error_tail) < 0.01

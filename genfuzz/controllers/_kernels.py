@@ -85,7 +85,7 @@ def afismc_step(
         ie: ∫e up to this instant [rad·s], shape (n,).
         gains: Rows c, k, Φ, η, shape (4, n).
         rho: ρ, shape (n,), updated in place.
-        scalars: γ_f, γ_m, γ_ρ, ρ_max, ρ dead zone.
+        scalars: γ_f, γ_m, γ_ρ, ρ_max, ρ dead zone, κ of the sampled layer.
         m_law: GRADIENT, PRINTED or PRINTED_TAU.
         dt: Step [s].
         x: Scratch, shape (2n,).
@@ -113,12 +113,14 @@ def afismc_step(
     if status != 0:
         return NONFINITE if status < 0 else M_NEW
     gamma_f, gamma_m, gamma_rho, rho_max = scalars[0], scalars[1], scalars[2], scalars[3]
-    rho_deadzone = scalars[4]
+    rho_deadzone, phi_sampling = scalars[4], scalars[5]
     fgain = fs[_GAIN]
     v = tau  # v' is kept in tau until τ is formed
     for i in range(n):
         c, k, phi, eta = gains[0, i], gains[1, i], gains[2, i], gains[3, i]
         si = c * e[i] + de[i] + k * ie[i]  # (13)
+        if phi_sampling > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
+            phi = max(phi, (rho[i] + eta) * dt / phi_sampling)
         sat = min(max(si / phi, -1.0), 1.0)
         v[i] = ddq_des[i] - c * de[i] - k * e[i] - (rho[i] + eta) * sat  # (39)
         s[i] = si

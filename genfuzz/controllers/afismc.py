@@ -40,6 +40,10 @@ class AFISMCGains:
         rho0: Initial bound ρ_i(0) >= 0 [rad/s²].
         rho_deadzone: Dead zone δ >= 0 of the ρ law [rad/s]: ρ̇_i = γ_ρ
             max(|s_i| − δ, 0) (0: the paper's (28); docs/deviations.md D8).
+        phi_sampling: κ >= 0: widen the boundary layer at each step to
+            Φ_i' = max(Φ_i, (ρ_i + η_i) dt / κ), so that the sampled robust
+            gain inside it stays at most κ/dt (0: the paper's fixed Φ;
+            docs/deviations.md D10).
         rho_max: Upper bound on ρ_i [rad/s²] (projection; inf for the
             paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f > 0 of F̂ [rad/s²] (46).
@@ -62,6 +66,7 @@ class AFISMCGains:
     rho0: Any = 0.2
     rho_deadzone: float = 0.0
     rho_max: float = float("inf")
+    phi_sampling: float = 0.0
     bound_f: float = 40.0
     bound_m: float = 80.0
     projection: str = "rule"
@@ -76,6 +81,9 @@ class AFISMCGains:
             object.__setattr__(self, name, _checks.positive(name, getattr(self, name)))
         object.__setattr__(
             self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
+        )
+        object.__setattr__(
+            self, "phi_sampling", _checks.nonnegative("phi_sampling", self.phi_sampling)
         )
         rho_max = float(self.rho_max)
         if not rho_max > 0 or np.isnan(rho_max):
@@ -247,7 +255,9 @@ class AdaptiveFuzzyISMC(Controller):
         self._x = np.empty(2 * self.n)
         self.fast = bool(fast)
         self._gains = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
-        self._scalars = np.array([g.gamma_f, g.gamma_m, g.gamma_rho, g.rho_max, g.rho_deadzone])
+        self._scalars = np.array(
+            [g.gamma_f, g.gamma_m, g.gamma_rho, g.rho_max, g.rho_deadzone, g.phi_sampling]
+        )
         self._m_law = M_LAWS.index(g.m_law)
         self._s, self._a, self._tau = np.empty(self.n), np.empty(self.n), np.empty(self.n)
         self.reset()
@@ -348,7 +358,10 @@ class AdaptiveFuzzyISMC(Controller):
         """The law in plain numpy, through the :class:`FuzzySystem` API (the reference)."""
         g, n = self.gains, self.n
         s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
-        sat = np.clip(s / self._phi, -1.0, 1.0)
+        phi = self._phi
+        if g.phi_sampling > 0.0:  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
+            phi = np.maximum(phi, (self.rho + self._eta) * dt / g.phi_sampling)
+        sat = np.clip(s / phi, -1.0, 1.0)
         v = ddq_des - self._c * err.de - self._k * err.e - (self.rho + self._eta) * sat  # (39)
 
         x = self._x

@@ -21,9 +21,13 @@ uncertainty), each default as documented here and in docs/design.md:
   robust gain (ρ + η)/Φ makes τ chatter. Measured on the paper's arm with
   the prior (60 s): without the dead zone ρ → 55 rad/s² and the total
   variation of τ is 8·10⁴ N·m/s; with it, 12 N·m/s and 6·10⁻⁴ rad tail RMS.
-  A cap of ρ at 0.4 Φ/dt = 20 rad/s² instead also stops the chatter but
-  leaves the UR5 and Panda without prior at 0.46 / 0.98 rad: they need a
-  large ρ while F̂ and M̂ learn. PAPER.md item 6 measured
+  The boundary layer also widens with ρ at each step,
+  Φ' = max(Φ, (ρ + η) dt / 0.4) (``phi_sampling = 0.4``): the layer's
+  sampled gain (ρ + η)/Φ' stays at most 0.4/dt however large ρ grows
+  (with friction on the paper's arm ρ still reaches 35–55 rad/s²;
+  docs/deviations.md D10). A cap of ρ at 0.4 Φ/dt = 20 rad/s² instead also
+  stops the chatter but leaves the UR5 and Panda without prior at 0.46 /
+  0.98 rad: they need a large ρ while F̂ and M̂ learn. PAPER.md item 6 measured
   c = k = 5, γ_ρ = 20 on a UR5; on the Panda without prior, c = k = 5 and 6.5
   left joint 4 at 0.035 / 0.031 rad tail RMS over 20 s, c = k = 8 at 0.007
   (docs/design.md).
@@ -47,6 +51,8 @@ Q_MARGIN_MIN = 0.1
 DQ_FACTOR = 1.5
 #: ... plus this [rad/s].
 DQ_MIN = 0.3
+#: κ of the sampled boundary layer: its gain (ρ + η)/Φ stays at most κ/dt.
+PHI_SAMPLING = 0.4
 #: Samples of the nominal model used to size the bounds.
 BOUND_SAMPLES = 512
 
@@ -100,6 +106,7 @@ def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
+        phi_sampling=PHI_SAMPLING,
         rho_max=bound_f,
         bound_f=bound_f,
         bound_m=bound_m,
