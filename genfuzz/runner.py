@@ -8,11 +8,14 @@ figures in the output folder. A controller that diverges is recorded as such
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import shutil
+import signal
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -208,17 +211,54 @@ def run(
         out=out, results=results, summary=summary, errors=errors, interrupted=interrupted
     )
     with staged_folder(out) as staging:
-        for result in results:
-            write_csv(staging / f"{result.controller}.csv", result)
-        write_json(staging / "summary.json", summary)
+        jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
         if figures and results and results[0].t.size:
             for result in results:
-                tracking_figure(result, staging / f"tracking_{result.controller}.png")
-                adaptation_figure(result, staging / f"adaptation_{result.controller}.png")
-            error_comparison_figure(results, staging / "errors.png")
+                jobs.append(
+                    (tracking_figure, (result, staging / f"tracking_{result.controller}.png"))
+                )
+                jobs.append(
+                    (adaptation_figure, (result, staging / f"adaptation_{result.controller}.png"))
+                )
+            jobs.append((error_comparison_figure, (results, staging / "errors.png")))
+        # Figures draw in forked workers while this process writes the data files;
+        # not beside a live viewer (its threads), nor on one core.
+        with _figure_workers(len(jobs), observer is None) as pool:
+            pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
+            for result in results:
+                write_csv(staging / f"{result.controller}.csv", result)
+            write_json(staging / "summary.json", summary)
+            for future in pending:
+                future.result()
+            if pool is None:
+                for fn, args in jobs:
+                    fn(*args)
         names = sorted(p.name for p in staging.iterdir())
     report.files = [out / name for name in names]
     return report
+
+
+@contextmanager
+def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | None]:
+    """Two forked processes for drawing, or None where that would not pay or be safe."""
+    if not allowed or jobs < 2 or (os.cpu_count() or 1) < 2:
+        yield None
+        return
+    try:
+        context = multiprocessing.get_context("fork")
+    except ValueError:  # no fork on this platform
+        yield None
+        return
+    pool = ProcessPoolExecutor(max_workers=2, mp_context=context, initializer=_quiet_worker)
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _quiet_worker() -> None:
+    # Ctrl-C is the parent's to handle: it cancels the work and keeps the old folder.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def with_gravity(robot: Robot, scenario: Scenario) -> Robot:

@@ -57,7 +57,7 @@ def tracking_figure(result: SimResult, path: str | Path) -> Path:
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
     fig.suptitle(_title(result, "tracking"))
-    fig.tight_layout()
+    _margins(fig, left=1.0, right=0.2, top=0.5, bottom=0.5, wspace=0.3, hspace=0.12)
     return _save(fig, Path(path))
 
 
@@ -90,7 +90,7 @@ def adaptation_figure(result: SimResult, path: str | Path) -> Path:
             ax.legend(loc="upper right", fontsize=7, ncol=min(arr.shape[1], 7))
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(_title(result, "error and adaptation"))
-    fig.tight_layout()
+    _margins(fig, left=0.8, right=0.2, top=0.5, bottom=0.5, wspace=0.0, hspace=0.12)
     return _save(fig, Path(path))
 
 
@@ -109,8 +109,23 @@ def error_comparison_figure(results: Sequence[SimResult], path: str | Path) -> P
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle("tracking error e = q − q_d")
-    fig.tight_layout()
+    _margins(fig, left=1.0, right=0.2, top=0.5, bottom=0.5, wspace=0.0, hspace=0.12)
     return _save(fig, Path(path))
+
+
+def _margins(
+    fig: Any, left: float, right: float, top: float, bottom: float, wspace: float, hspace: float
+) -> None:
+    """Fixed margins in inches: no layout pass (tight/constrained layout is a second draw)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=left / w,
+        right=1 - right / w,
+        top=1 - top / h,
+        bottom=bottom / h,
+        wspace=wspace,
+        hspace=hspace,
+    )
 
 
 def _title(result: SimResult, what: str) -> str:
