@@ -40,6 +40,7 @@ from .paper import (  # noqa: E402
 from .reference import Reference, ReferenceSample, Sinusoid  # noqa: E402
 from .result import SimResult  # noqa: E402
 from .robot import JointInfo, Robot  # noqa: E402
+from .robots import available_robots, load_robot  # noqa: E402
 from .scenario import Scenario  # noqa: E402
 from .sim import Plant, simulate, simulate_scenario  # noqa: E402
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402
@@ -78,7 +79,9 @@ __all__ = [
     "Universes",
     "UnknownRobotError",
     "__version__",
+    "available_robots",
     "compute_metrics",
+    "load_robot",
     "paper_computed_torque",
     "paper_controller",
     "paper_reference",

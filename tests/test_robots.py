@@ -97,3 +97,11 @@ def test_a_folder_named_like_a_robot_does_not_hide_it(tmp_path, monkeypatch) -> 
     (tmp_path / "ur5").mkdir()
     monkeypatch.chdir(tmp_path)
     assert load_robot("ur5").n == 6
+
+
+def test_top_level_api() -> None:
+    import genfuzz
+
+    assert genfuzz.load_robot is load_robot
+    assert "panda" in genfuzz.available_robots()
+    assert set(genfuzz.__all__) <= set(dir(genfuzz))
