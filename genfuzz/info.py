@@ -69,7 +69,8 @@ def describe(robot: Robot) -> str:
         f"  gains: c = {np.asarray(g.c)[0]:g}, k = {np.asarray(g.k)[0]:g}, "
         f"Φ = {np.asarray(g.phi)[0]:g}, η = {np.asarray(g.eta)[0]:g}, γ_f = {g.gamma_f:.3g}, "
         f"γ_m = {g.gamma_m:.3g}, γ_ρ = {g.gamma_rho:g}, M_f = {g.bound_f:.3g}, "
-        f"M_m = {g.bound_m:.3g} ({g.projection} projection)"
+        f"M_m = {g.bound_m:.3g} ({g.projection} projection), ρ dead zone {g.rho_deadzone:g}, "
+        f"ρ_max = {g.rho_max:.3g}, κ = {g.phi_sampling:g}"
     )
     lines.append(f"  dense storage up to {DENSE_LIMIT:,} consequents")
     lines.append("")
