@@ -232,12 +232,15 @@ def test_fast_step_equals_reference(monkeypatch, n, changes, sparse) -> None:
         np.testing.assert_allclose(value, ref.telemetry()[key], atol=1e-10)
 
 
-def test_fast_step_falls_back_on_non_finite_state() -> None:
+def test_non_finite_state_is_a_clear_error() -> None:
     z = np.zeros(2)
     for fast in (True, False):
         ctrl = AdaptiveFuzzyISMC(2, fast=fast)
-        with pytest.raises(ValueError):
+        with pytest.raises(ConfigError) as info:
             ctrl.step(np.array([np.nan, 0.0]), z, z, z, z, 1e-3)
+        assert str(info.value) == "q must be finite, got array([nan,  0.])"
+        with pytest.raises(ConfigError, match="ddq_des must be finite"):
+            ctrl.step(z, z, z, z, np.array([0.0, np.inf]), 1e-3)
 
 
 @pytest.mark.parametrize("fast", [True, False])

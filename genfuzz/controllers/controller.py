@@ -90,7 +90,7 @@ class Controller(abc.ABC):
             dt: Time until the next step [s], > 0.
 
         Raises:
-            ConfigError: dt is not a finite number > 0.
+            ConfigError: dt is not a finite number > 0, or an input is not finite.
             DimensionError: An array does not have shape (n,).
 
         """
@@ -102,6 +102,18 @@ class Controller(abc.ABC):
         q_des = _checks.state("q_des", q_des, n)
         dq_des = _checks.state("dq_des", dq_des, n)
         ddq_des = _checks.state("ddq_des", ddq_des, n)
+        if not (
+            np.isfinite(q).all()
+            and np.isfinite(dq).all()
+            and np.isfinite(q_des).all()
+            and np.isfinite(dq_des).all()
+            and np.isfinite(ddq_des).all()
+        ):
+            for name, value in (
+                ("q", q), ("dq", dq), ("q_des", q_des), ("dq_des", dq_des), ("ddq_des", ddq_des)
+            ):  # fmt: skip
+                if not np.isfinite(value).all():
+                    raise ConfigError(name, value, "must be finite")
         e = q - q_des
         err = TrackingError(e, dq - dq_des, self._ie.copy())
         tau = self.compute(q, dq, ddq_des, err, float(dt))
