@@ -37,37 +37,6 @@ def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @_jit
-def _transform(kind, axis, rot0, pos0, qi, rot, pos):  # type: ignore[no-untyped-def]
-    """Pose (rot, pos) of the joint frame in its parent at coordinate qi."""
-    if kind == 0:
-        s, c = np.sin(qi), np.cos(qi)
-        ax, ay, az = axis[0], axis[1], axis[2]
-        t = 1.0 - c
-        # Rodrigues: R_J = I + s [a]x + (1 − c) [a]x²
-        rj00 = c + t * ax * ax
-        rj01 = t * ax * ay - s * az
-        rj02 = t * ax * az + s * ay
-        rj10 = t * ax * ay + s * az
-        rj11 = c + t * ay * ay
-        rj12 = t * ay * az - s * ax
-        rj20 = t * ax * az - s * ay
-        rj21 = t * ay * az + s * ax
-        rj22 = c + t * az * az
-        for i in range(3):
-            a0, a1, a2 = rot0[i, 0], rot0[i, 1], rot0[i, 2]
-            rot[i, 0] = a0 * rj00 + a1 * rj10 + a2 * rj20
-            rot[i, 1] = a0 * rj01 + a1 * rj11 + a2 * rj21
-            rot[i, 2] = a0 * rj02 + a1 * rj12 + a2 * rj22
-            pos[i] = pos0[i]
-    else:
-        for i in range(3):
-            rot[i, 0], rot[i, 1], rot[i, 2] = rot0[i, 0], rot0[i, 1], rot0[i, 2]
-            pos[i] = pos0[i] + qi * (
-                rot0[i, 0] * axis[0] + rot0[i, 1] * axis[1] + rot0[i, 2] * axis[2]
-            )
-
-
-@_jit
 def _motion_to_child(rot, pos, m, out):  # type: ignore[no-untyped-def]
     """Out = X m: a motion (v, ω) at the parent origin, seen in the child frame."""
     v0 = m[0] + m[4] * pos[2] - m[5] * pos[1]  # v + ω × p
@@ -351,8 +320,8 @@ def rnea(
     n = parent.shape[0]
     # vecs rows: 0 v, 1 a, 2 f, 3 S, 6 scratch, 7 pos
     for i in range(n):
+        _pose(kind, axis, rot0, pos0, i, q[i], rots, vecs)
         rot, pos = rots[i], vecs[i, 7]
-        _transform(kind[i], axis[i], rot0[i], pos0[i], q[i], rot, pos)
         v, a, f, s, vj = vecs[i, 0], vecs[i, 1], vecs[i, 2], vecs[i, 3], vecs[i, 6]
         _subspace(kind[i], axis[i], s)
         p = parent[i]
