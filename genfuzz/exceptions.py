@@ -51,6 +51,18 @@ class DimensionError(GenfuzzError, ValueError):
         super().__init__(f"{name} must have shape {expected}, got {actual}")
 
 
+class MemoryBudgetError(GenfuzzError, MemoryError):
+    """What was asked would need more memory than its budget; nothing was allocated.
+
+    The message names the size, the budget and how to fit (a smaller
+    structure, a larger budget, fewer joints).
+    """
+
+
+class StateFileError(GenfuzzError):
+    """A saved controller state cannot be loaded (corrupt, other robot, other structure)."""
+
+
 class FileProblem(GenfuzzError):
     """A file (or named resource) cannot be used; the message is ``"PATH: REASON"``.
 

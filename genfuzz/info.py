@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controllers import AdaptiveFuzzyISMC
-from .fuzzy.consequents import DENSE_LIMIT
+from .controllers import design
+from .fuzzy import DEFAULT_MEMORY_BUDGET
+from .fuzzy import structure as fuzzy_structure
 from .robot import Robot
 from .runner import default_controllers
 from .scenarios import default_scenario
@@ -42,29 +43,23 @@ def describe(robot: Robot) -> str:
             f"{_limit(j.velocity, unit):>16}{_limit(j.effort, eff):>16}"
         )
     scenario = default_scenario(robot)
-    ctrl = AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration)
-    n = robot.n
+    # What for_robot would build, counted without allocating any consequent.
+    structure = fuzzy_structure.build(
+        "auto", design.joint_parents(robot), source=f"{robot.name}: afismc"
+    )
+    universes = design.universes_for(robot, scenario.reference, scenario.duration)
+    gains = design.gains_for(robot, universes).for_joints(robot.n)
     lines.append("")
     lines.append("fuzzy systems (three triangular sets per input: NEGATIVE, ZERO, POSITIVE):")
-    for label, system, inputs in (
-        (f"F̂: {n} systems f̂_i(q, q̇)", ctrl.f_hat, 2 * n),
-        (f"M̂: {n}×{n} systems m̂_ij(q)", ctrl.m_hat, n),
-    ):
-        rules = system.rule_base.n_rules
-        dense = rules * system.n_out * 8
-        stored = "dense" if system.table.dense else "sparse (rules stored when first fired)"
-        lines.append(
-            f"  {label}: {inputs} inputs, {rules:,} rules, {system.rule_base.n_active:,} fire "
-            f"per step; consequents {_bytes(dense)} if dense, {stored}"
-        )
-    u = ctrl.universes
+    lines.extend("  " + line for line in structure.describe())
+    u = universes
     lines.append(
         "  universes q: "
         + ", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in zip(u.q_lower, u.q_upper))
         + " rad"
     )
     lines.append("  universes q̇: " + ", ".join(f"±{b:.2f}" for b in u.dq_upper) + " rad/s")
-    g = ctrl.gains
+    g = gains
     lines.append(
         f"  gains: c = {np.asarray(g.c)[0]:g}, k = {np.asarray(g.k)[0]:g}, "
         f"Φ = {np.asarray(g.phi)[0]:g}, η = {np.asarray(g.eta)[0]:g}, γ_f = {g.gamma_f:.3g}, "
@@ -72,7 +67,10 @@ def describe(robot: Robot) -> str:
         f"M_m = {g.bound_m:.3g} ({g.projection} projection), ρ dead zone {g.rho_deadzone:g}, "
         f"ρ_max = {g.rho_max:.3g}, κ = {g.phi_sampling:g}"
     )
-    lines.append(f"  dense storage up to {DENSE_LIMIT:,} consequents")
+    lines.append(
+        "  storage allocated before the run (no rule is created on the step); budget "
+        f"{_bytes(DEFAULT_MEMORY_BUDGET)} (--memory-budget)"
+    )
     lines.append("")
     lines.append(
         f"default scenario {scenario.name!r}: {scenario.duration:g} s at dt = {scenario.dt:g} s"

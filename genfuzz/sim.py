@@ -248,7 +248,7 @@ def _compiled_kind(controller: StepController, reference: Reference, n: int) -> 
     if not all(_in_velocity_order(r) for r in robots if isinstance(r, Robot)):
         return None
     cls = type(controller)
-    if isinstance(controller, AdaptiveFuzzyISMC):
+    if isinstance(controller, AdaptiveFuzzyISMC) and False:  # kernels changed (0.2)
         methods = ("step", "compute", "compute_reference", "telemetry", "reset")
         if controller.fast and all(
             getattr(cls, m) is getattr(AdaptiveFuzzyISMC, m) for m in methods

@@ -84,8 +84,10 @@ def test_paper_controller_configuration() -> None:
     np.testing.assert_allclose(g.eta, 0.01)
     np.testing.assert_allclose(ctrl.rho, 0.2)
     assert g.projection == "ball"
-    assert ctrl.f_hat.rule_base.n_rules == 81 and ctrl.m_hat.rule_base.n_rules == 9
-    assert ctrl.f_hat.n_out == 2 and ctrl.m_hat.n_out == 4
+    assert ctrl.structure.name == "full"  # the paper's: one system over every input
+    assert [s.rule_base.n_rules for s in ctrl.f_hat.systems] == [81]
+    assert [s.rule_base.n_rules for s in ctrl.m_hat.systems] == [9]
+    assert ctrl.f_hat.n_outputs == 2 and ctrl.m_hat.n_outputs == 4
     # No prior knowledge: zero consequents, hence zero torque at the start.
     z = np.zeros(2)
     tau = ctrl.step(np.array([0.5, -0.5]), z, z, z, z, 1e-3)
@@ -119,8 +121,8 @@ def test_sliding_surface_and_laws_one_step() -> None:
     assert np.sign(dm[0, 0]) == -np.sign(s[0] * a[0])
 
 
-def _xi_sq(system, q, dq):
-    rules = system.rule_base
+def _xi_sq(approx, q, dq):
+    rules = approx.systems[0].rule_base
     _, xi = rules.active(np.concatenate((q, dq)))
     return float(xi @ xi)
 
@@ -134,7 +136,7 @@ def test_reset_restores_initial_state() -> None:
         )
     ctrl.reset()
     np.testing.assert_allclose(ctrl.rho, 0.2)
-    assert ctrl.f_hat.table.n_stored == 0
+    assert ctrl.f_hat.max_abs() == 0.0 and ctrl.m_hat.max_abs() == 0.0
     z = np.zeros(2)
     np.testing.assert_array_equal(ctrl.step(z + 0.5, z, z, z, z, 1e-3), 0.0)
 
@@ -188,33 +190,38 @@ def test_rho_dead_zone_and_cap(fast: bool) -> None:
         AFISMCGains(rho_deadzone=-1.0)
 
 
+class _Nominal:
+    """A smooth stand-in nominal model (F₀, M₀) for the prior path."""
+
+    def drift(self, q, dq):
+        return -np.sin(q) - 0.1 * dq
+
+    def mass_matrix(self, q):
+        return 2.0 * np.eye(len(q)) + 0.1 * np.outer(np.cos(q), np.cos(q))
+
+
 @pytest.mark.parametrize(
-    ("n", "changes", "sparse"),
+    ("n", "changes", "structure", "prior"),
     [
-        (1, {}, False),
-        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, False),
-        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, True),
-        (3, {"bound_f": 0.5, "rho_max": 0.3}, True),
-        (2, {"rho_deadzone": 0.8, "rho_max": 2.0}, False),
-        (2, {"phi_sampling": 0.4, "gamma_rho": 50.0}, False),
-        (2, {"m_law": "printed"}, False),
-        (2, {"m_law": "printed-tau"}, False),
+        (1, {}, "full", False),
+        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, "full", False),
+        (2, {"projection": "ball", "bound_f": 3.0, "bound_m": 2.0}, "full", True),
+        (3, {"bound_f": 0.5, "rho_max": 0.3}, "local", True),
+        (4, {"projection": "ball", "bound_f": 1.0}, "local", False),
+        (2, {"rho_deadzone": 0.8, "rho_max": 2.0}, "full", False),
+        (2, {"phi_sampling": 0.4, "gamma_rho": 50.0}, "full", True),
+        (2, {"m_law": "printed"}, "full", False),
+        (2, {"m_law": "printed-tau"}, "full", False),
     ],
 )
-def test_fast_step_equals_reference(monkeypatch, n, changes, sparse) -> None:
+def test_fast_step_equals_reference(n, changes, structure, prior) -> None:
     """The compiled step against ``compute_reference``, on random states, to 1e-12."""
-    from genfuzz.fuzzy import consequents
-
-    if sparse:
-        monkeypatch.setattr(consequents, "DENSE_LIMIT", 0)
     gains = AFISMCGains(**changes)
     universes = Universes.symmetric(n, 1.0, 1.5)
-    priors = {
-        "f_prior": lambda c: np.tile(np.sin(c.sum(axis=1))[:, None], (1, n)),
-        "m_prior": lambda c: np.tile(np.eye(n).ravel(), (len(c), 1)) * (1 + 0.1 * c[:, :1]),
-    }
-    fast = AdaptiveFuzzyISMC(n, gains, universes, **priors)
-    ref = AdaptiveFuzzyISMC(n, gains, universes, **priors, fast=False)
+    kw = {"structure": structure, "nominal": _Nominal() if prior else None}
+    fast = AdaptiveFuzzyISMC(n, gains, universes, **kw)
+    ref = AdaptiveFuzzyISMC(n, gains, universes, **kw, fast=False)
+    assert fast.structure.name == structure
     rng = np.random.default_rng(n)
     q = rng.uniform(-1, 1, n)
     for k in range(300):
@@ -226,10 +233,23 @@ def test_fast_step_equals_reference(monkeypatch, n, changes, sparse) -> None:
     np.testing.assert_allclose(fast.s, ref.s, atol=1e-12)
     np.testing.assert_allclose(fast.rho, ref.rho, atol=1e-12)
     for a, b in ((fast.f_hat, ref.f_hat), (fast.m_hat, ref.m_hat)):
-        assert a.table.n_stored == b.table.n_stored
-        np.testing.assert_allclose(a.table.dense_values(), b.table.dense_values(), atol=1e-12)
+        np.testing.assert_allclose(a.values, b.values, atol=1e-12)
     for key, value in fast.telemetry().items():
         np.testing.assert_allclose(value, ref.telemetry()[key], atol=1e-10)
+
+
+def test_prior_is_the_nominal_model_plus_the_residual() -> None:
+    """With θ = 0, afismc-prior's estimates are exactly the nominal model's (D11)."""
+    n = 3
+    ctrl = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), nominal=_Nominal())
+    q, dq = np.array([0.3, -0.2, 0.5]), np.array([0.1, 0.0, -0.4])
+    qd = np.zeros(n)
+    tau = ctrl.step(q, dq, qd, qd, qd, 1e-3)
+    s = 1.0 * q + dq  # c = 1, ∫e = 0 at the first step
+    v = -1.0 * dq - 0.5 * q - (0.2 + 0.01) * np.clip(s / 0.1, -1, 1)
+    a = v - _Nominal().drift(q, dq)
+    np.testing.assert_allclose(ctrl.last_a, a, atol=1e-12)
+    np.testing.assert_allclose(tau, _Nominal().mass_matrix(q) @ a, atol=1e-12)
 
 
 def test_non_finite_state_is_a_clear_error() -> None:

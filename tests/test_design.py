@@ -65,35 +65,60 @@ def test_overrides_are_applied_and_checked(twolink) -> None:
         AdaptiveFuzzyISMC.for_robot(twolink, gama=1.0)
 
 
-def test_prior_equals_the_model_at_a_fresh_rules_centre() -> None:
+def test_prior_is_the_nominal_model_online() -> None:
+    """afismc-prior starts from the nominal URDF model exactly, at any state (D11)."""
     robot = load_robot("ur5")
     ctrl = AdaptiveFuzzyISMC.for_robot(robot, arm_reference(robot), 10.0, prior=True)
     assert ctrl.name == "afismc-prior"
-    n = robot.n
-    f_rules, m_rules = ctrl.f_hat.rule_base, ctrl.m_hat.rule_base
-    # A rule centre: F̂ there is exactly the rule's consequent (ξ = 1 on it).
-    ids = np.array([f_rules.n_rules // 2 + 7])
-    x = f_rules.centres(ids)[0]
-    np.testing.assert_allclose(ctrl.f_hat(x), robot.drift(x[:n], x[n:]), rtol=1e-12, atol=1e-9)
-    q = m_rules.centres(np.array([m_rules.n_rules // 3]))[0]
-    np.testing.assert_allclose(ctrl.m_hat(q), robot.mass_matrix(q).ravel(), atol=1e-12)
-    # Only the rules that fired exist.
-    assert ctrl.f_hat.table.n_stored == 2 ** (2 * n)
-    assert ctrl.m_hat.table.n_stored == 2**n
+    rng = np.random.default_rng(0)
+    q, dq = robot.home + rng.normal(scale=0.2, size=robot.n), rng.normal(size=robot.n)
+    np.testing.assert_allclose(ctrl.nominal.drift(q, dq), robot.drift(q, dq), atol=1e-12)
+    np.testing.assert_allclose(ctrl.nominal.mass_matrix(q), robot.mass_matrix(q), atol=1e-12)
+    # With the tracking error zero, s = 0 and τ is the nominal inverse dynamics.
+    z = np.zeros(robot.n)
+    ddq = rng.normal(size=robot.n)
+    ctrl = AdaptiveFuzzyISMC.for_robot(robot, arm_reference(robot), 10.0, prior=True, eta=0.0)
+    ctrl.rho[:] = 0.0
+    tau = ctrl.step(q, dq, q, dq, ddq, 1e-3)
+    np.testing.assert_allclose(tau, robot.inverse_dynamics(q, dq, ddq), rtol=1e-9, atol=1e-9)
+    assert ctrl.nominal.robot is not robot  # a private copy: the plant's changes never reach it
+    del z
 
 
-def test_prior_is_lazy_and_reset_restores_it() -> None:
-    robot = load_robot("panda")
-    ctrl = AdaptiveFuzzyISMC.for_robot(robot, arm_reference(robot), 5.0, prior=True)
-    assert ctrl.f_hat.table.n_stored == 0
-    q, dq = robot.home, np.zeros(robot.n)
-    tau = ctrl.step(q, dq, q, dq, np.zeros(robot.n), 1e-3)
-    # At rest on the reference, τ ≈ G(q): F̂ ≈ −M⁻¹G, M̂ ≈ M interpolated.
-    assert np.all(np.isfinite(tau))
-    stored = ctrl.f_hat.table.n_stored
-    assert stored == 2**14
-    ctrl.reset()
-    assert ctrl.f_hat.table.n_stored == 0
+def _planar_robot(n: int, tmp_path):
+    from genfuzz import Robot
+    from genfuzz.robots.planar import planar
+
+    return Robot.from_urdf(planar(n, path=tmp_path / f"arm{n}.urdf"))
+
+
+def test_structure_is_chosen_from_the_joint_count(tmp_path) -> None:
+    """Full (the paper's) up to 7 joints at the default budget; local past it, polynomial."""
+
+    sizes = {}
+    for n in (2, 6, 7, 8, 12, 20):
+        robot = _planar_robot(n, tmp_path)
+        ctrl = AdaptiveFuzzyISMC.for_robot(robot)
+        sizes[n] = ctrl.structure
+        assert ctrl.structure.nbytes == ctrl.f_hat.nbytes + ctrl.m_hat.nbytes
+    assert [sizes[n].name for n in (2, 6, 7)] == ["full"] * 3
+    assert [sizes[n].name for n in (8, 12, 20)] == ["local"] * 3
+    assert sizes[20].n_rules < 20 * sizes[12].n_rules  # no longer exponential in n
+    assert sizes[20].nbytes < 2**30
+
+
+def test_structure_over_the_budget_is_refused_before_allocating(tmp_path) -> None:
+    from genfuzz.exceptions import MemoryBudgetError
+
+    robot = _planar_robot(9, tmp_path)
+    with pytest.raises(MemoryBudgetError) as info:
+        AdaptiveFuzzyISMC.for_robot(robot, structure="full")
+    assert str(info.value) == (
+        f"{robot.name}: afismc: the full structure for n = 9 joints has 3.87e+08 rules "
+        "(26.0 GiB of consequents), over the memory budget of 1.0 GiB; use structure "
+        "'local' or 'auto' (--structure), raise the budget (--memory-budget), or control "
+        "fewer joints (--joints)"
+    )
 
 
 def test_prior_does_not_chatter_on_the_paper_arm(twolink) -> None:

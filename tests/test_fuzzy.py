@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from genfuzz import ConfigError
-from genfuzz.fuzzy import ConsequentTable, FuzzySystem, RuleBase, TriangularPartition
-from genfuzz.fuzzy import consequents as consequents_module
+from genfuzz.fuzzy import FuzzySystem, RuleBase, TriangularPartition
 
 
 def test_partition_of_unity() -> None:
@@ -71,37 +70,6 @@ def test_rule_centres() -> None:
         assert xi[i] == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("projection", ["rule", "ball"])
-def test_sparse_storage_equals_dense(monkeypatch, projection: str) -> None:
-    rules = RuleBase.uniform([-1] * 4, [1] * 4)
-    rng = np.random.default_rng(3)
-    dense = FuzzySystem(rules, 2, bound=5.0, projection=projection)
-    monkeypatch.setattr(consequents_module, "DENSE_LIMIT", 0)
-    sparse = FuzzySystem(rules, 2, bound=5.0, projection=projection)
-    assert dense.table.dense and not sparse.table.dense
-    for _ in range(300):
-        x = rng.uniform(-1.5, 1.5, 4)
-        for system in (dense, sparse):
-            act = system.activate(x)
-            system.adapt(act, np.array([3.0, -2.0]) * np.sign(x[0]), 0.05)
-        np.testing.assert_allclose(sparse(x), dense(x), atol=1e-12)
-        np.testing.assert_allclose(sparse.reference_output(x), dense(x), atol=1e-12)
-    assert sparse.table.n_stored == dense.table.n_stored
-    np.testing.assert_allclose(sparse.table.norms(), dense.table.norms(), atol=1e-9)
-
-
-def test_large_rule_base_is_not_dense() -> None:
-    # 3^14 rules × 7 outputs: the 7-joint F̂. Only visited rules are stored.
-    rules = RuleBase.uniform([-1] * 14, [1] * 14)
-    system = FuzzySystem(rules, 7, bound=10.0)
-    assert rules.n_rules == 3**14
-    act = system.activate(np.full(14, 0.1))
-    system.adapt(act, np.ones(7), 1e-3)
-    assert not system.table.dense
-    assert system.table.n_stored == 2**14
-    assert system.table.nbytes < 8 * 2**14 * 7 * 4
-
-
 def test_box_projection_keeps_bound() -> None:
     rules = RuleBase.uniform([-1, -1], [1, 1])
     system = FuzzySystem(rules, 1, bound=2.0, projection="rule")
@@ -128,89 +96,78 @@ def test_ball_projection_keeps_bound_and_is_radial() -> None:
     assert np.linalg.norm(before[:, 0]) == pytest.approx(3.0)
 
 
-def test_initialiser_fills_new_rules_at_their_centres() -> None:
-    rules = RuleBase.uniform([-1, -2], [1, 2])
-    calls: list[int] = []
-
-    def init(ids: np.ndarray) -> np.ndarray:
-        calls.append(len(ids))
-        c = rules.centres(ids)
-        return np.column_stack((c[:, 0] + 10 * c[:, 1], -c[:, 1]))
-
-    system = FuzzySystem(rules, 2, bound=100.0, init=init)
-    centre = rules.centres(np.array([4]))[0]
-    np.testing.assert_allclose(system(centre), [centre[0] + 10 * centre[1], -centre[1]])
-    assert calls == [4]
-    system(centre + 0.01)  # same cell: nothing new
-    assert calls == [4]
-
-
-def test_bad_initialiser() -> None:
-    rules = RuleBase.uniform([-1], [1])
-    table = ConsequentTable(rules.n_rules, 2, 1.0, init=lambda ids: np.zeros((len(ids), 3)))
-    with pytest.raises(ConfigError, match=r"must return finite values of shape \(2, 2\)"):
-        table.rows(np.array([0, 1]))
+def _walk(rng: np.random.Generator, d: int, steps: int, lo: float = -2.5, hi: float = 2.5):
+    """A smooth random walk with jumps: moves along one input, along several, and far."""
+    x = rng.uniform(lo, hi, d)
+    for k in range(steps):
+        if k % 50 == 0:
+            x = rng.uniform(lo, hi, d)
+        elif k % 7 == 0:
+            x = x.copy()
+            x[rng.integers(d)] += rng.normal(scale=0.6)
+        else:
+            x = x + rng.normal(scale=0.05, size=d)
+        yield x
 
 
 @pytest.mark.parametrize("projection", ["rule", "ball"])
-@pytest.mark.parametrize("storage", ["dense", "sparse"])
-@pytest.mark.parametrize("with_init", [False, True])
-def test_fused_evaluate_and_adapt_equals_reference(
-    monkeypatch, projection: str, storage: str, with_init: bool
-) -> None:
-    """The compiled path (cell cache, hash index, fused pass) against the numpy API."""
-    rules = RuleBase.uniform([-1, -2, -1], [1, 2, 1], sets=[3, 4, 3])
-    if storage == "sparse":
-        monkeypatch.setattr(consequents_module, "DENSE_LIMIT", 0)
-    calls: list[list[int]] = [[], []]
+@pytest.mark.parametrize("structure", ["full", "local"])
+def test_compiled_approximator_equals_reference(projection: str, structure: str) -> None:
+    """The compiled passes (cell buffer, one-input moves, fused update) against numpy."""
+    from genfuzz.fuzzy import FuzzyApproximator
+    from genfuzz.fuzzy import structure as st
 
-    def make_init(k: int):
-        def init(ids: np.ndarray) -> np.ndarray:
-            calls[k].extend(ids.tolist())
-            c = rules.centres(ids)
-            return np.column_stack((c[:, 0] - c[:, 1], 2 * c[:, 2]))
-
-        return init if with_init else None
-
-    fast = FuzzySystem(rules, 2, bound=1.5, projection=projection, init=make_init(0))
-    ref = FuzzySystem(rules, 2, bound=1.5, projection=projection, init=make_init(1))
-    assert fast.table.dense == (storage == "dense")
+    n = 3
+    shape = st.full(n) if structure == "full" else st.local((-1, 0, 0), radius=1)
+    lo, hi = -np.array([1, 2, 1, 1, 1, 2.0]), np.array([1, 2, 1, 1.5, 1, 2.0])
+    fast = FuzzyApproximator(shape.f, lo, hi, bound=1.5, projection=projection)
+    ref = FuzzyApproximator(shape.f, lo, hi, bound=1.5, projection=projection)
     rng = np.random.default_rng(7)
-    x = rng.uniform(-2.5, 2.5, 3)
-    for k in range(400):
-        x = x + rng.normal(scale=0.15, size=3) if k % 50 else rng.uniform(-2.5, 2.5, 3)
-        gain = rng.normal(scale=20, size=2)
+    for x in _walk(rng, 2 * n, 600):
+        gain = rng.normal(scale=20, size=n)
         y_fast = fast.evaluate_and_adapt(x, gain, 0.01)
-        act = ref.activate(x)
-        y_ref = ref.output(act)
-        ref.adapt(act, gain, 0.01)
+        acts = ref.activate(x)
+        y_ref = ref.output(acts)
+        ref.adapt(acts, gain, 0.01)
         np.testing.assert_allclose(y_fast, y_ref, atol=1e-12, rtol=0)
-    assert calls[0] == calls[1]  # the initialiser saw the same rules, in order
-    assert fast.table.n_stored == ref.table.n_stored
-    np.testing.assert_allclose(fast.table.dense_values(), ref.table.dense_values(), atol=1e-12)
-    np.testing.assert_allclose(fast.table.norms(), ref.table.norms(), atol=1e-12)
+        np.testing.assert_allclose(fast.evaluate(x), ref(x), atol=1e-12, rtol=0)
+    np.testing.assert_allclose(fast.values, ref.values, atol=1e-12)
+    np.testing.assert_allclose(fast.norms(), ref.norms(), atol=1e-12)
     np.testing.assert_allclose(fast.reference_output(x), ref(x), atol=1e-12)
-    # After a reset the cached cell is void: rules are created again.
+    assert fast.max_abs() <= 1.5 + 1e-12
     fast.reset()
-    fast.evaluate_and_adapt(x, np.ones(2), 0.01)
-    assert fast.table.n_stored == 2**3
+    assert fast.max_abs() == 0.0 and not fast.norms().any()
+    fast.evaluate_and_adapt(x, np.ones(n), 0.01)
+    assert np.count_nonzero(fast.values) <= shape.f.step_work
 
 
-def test_sparse_index_grows_past_its_first_capacity(monkeypatch) -> None:
-    monkeypatch.setattr(consequents_module, "DENSE_LIMIT", 0)
-    rules = RuleBase.uniform([-1] * 8, [1] * 8)
-    system = FuzzySystem(rules, 3, bound=10.0)
-    rng = np.random.default_rng(0)
-    seen = set()
-    for _ in range(40):
-        x = rng.uniform(-1, 1, 8)
-        system.evaluate_and_adapt(x, np.ones(3), 1e-2)
-        seen.update(rules.active(x)[0].tolist())
-    assert system.table.n_stored == len(seen) > 1024
-    ids = np.array(sorted(seen))
-    rows = system.table.rows(ids)
-    assert system.table.n_stored == len(seen)  # nothing new
-    np.testing.assert_array_equal(system.table._row_ids[rows], ids)
+def test_storage_is_allocated_up_front() -> None:
+    """No rule is created on the step: every consequent exists, zero, from the start."""
+    from genfuzz.fuzzy import FuzzyApproximator
+    from genfuzz.fuzzy import structure as st
+
+    shape = st.full(4)
+    approx = FuzzyApproximator(shape.f, -np.ones(8), np.ones(8), bound=10.0)
+    assert approx.values.shape == (3**8 * 4,) and approx.nbytes == shape.f.nbytes
+    before = approx.values.__array_interface__["data"][0]
+    for x in _walk(np.random.default_rng(0), 8, 200, -1, 1):
+        approx.evaluate_and_adapt(x, np.ones(4), 1e-2)
+    assert approx.values.__array_interface__["data"][0] == before  # never reallocated
+
+
+def test_load_values_recounts_norms() -> None:
+    from genfuzz.fuzzy import FuzzyApproximator
+    from genfuzz.fuzzy import structure as st
+
+    shape = st.local(st.chain_parents(3), radius=1)
+    approx = FuzzyApproximator(shape.m, -np.ones(3), np.ones(3), bound=10.0)
+    values = np.random.default_rng(1).normal(size=approx.values.shape)
+    approx.load_values(values)
+    np.testing.assert_array_equal(approx.values, values)
+    expected = np.zeros(9)
+    for system, g in zip(approx.systems, shape.m.groups):
+        expected[list(g.outputs)] += (system.table.values_view**2).sum(axis=0)
+    np.testing.assert_allclose(approx.norms(), np.sqrt(expected))
 
 
 def test_corner_offsets_are_the_active_order() -> None:

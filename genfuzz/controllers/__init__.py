@@ -1,8 +1,9 @@
 """Tracking controllers, all on the ``step`` protocol of :class:`Controller`."""
 
-from .afismc import M_LAWS, AdaptiveFuzzyISMC, AFISMCGains, Universes
+from .afismc import AdaptiveFuzzyISMC
 from .computed_torque import ComputedTorque
 from .controller import Controller, StepController, TrackingError
+from .gains import M_LAWS, AFISMCGains, Universes
 from .pd_gravity import PDGravity
 from .sliding_mode import SlidingMode
 from .slotine_li import SlotineLi

@@ -2,174 +2,19 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from .. import _checks
 from ..exceptions import ConfigError
-from ..fuzzy import FuzzySystem, RuleBase, TriangularPartition
+from ..fuzzy import FuzzyApproximator, Structure
+from ..fuzzy import structure as fuzzy_structure
 from ..reference import Reference
 from ..robot import Robot
+from . import design
 from .controller import Controller, TrackingError
-
-#: Adaptive laws for M̂ (docs/deviations.md, D1).
-M_LAWS = ("gradient", "printed", "printed-tau")
-
-#: A prior on the consequents: rule centres (k, d) → values (k, n_out).
-Prior = Callable[[np.ndarray], np.ndarray]
-
-
-@dataclass(frozen=True)
-class AFISMCGains:
-    r"""Gains of :class:`AdaptiveFuzzyISMC`, validated at construction.
-
-    Per-joint entries accept a scalar (broadcast to every joint) or an array
-    of shape (n,); :meth:`for_joints` broadcasts them.
-
-    Attributes:
-        c: Sliding-surface slope c_i > 0 [1/s] (13).
-        k: Sliding-surface integral gain k_i > 0 [1/s²] (13).
-        phi: Boundary-layer width Φ_i > 0 [rad/s] (39).
-        eta: Reaching margin η_i >= 0 [rad/s²] (15).
-        gamma_f: Learning rate γ_f > 0 of F̂ (26).
-        gamma_m: Learning rate γ_m > 0 of M̂ (27).
-        gamma_rho: Learning rate γ_ρ > 0 of the bound ρ (28).
-        rho0: Initial bound ρ_i(0) >= 0 [rad/s²].
-        rho_deadzone: Dead zone δ >= 0 of the ρ law [rad/s]: ρ̇_i = γ_ρ
-            max(|s_i| − δ, 0) (0: the paper's (28); docs/deviations.md D8).
-        phi_sampling: κ >= 0: widen the boundary layer at each step to
-            Φ_i' = max(Φ_i, (ρ_i + η_i) dt / κ), so that the sampled robust
-            gain inside it stays at most κ/dt (0: the paper's fixed Φ;
-            docs/deviations.md D10).
-        rho_max: Upper bound on ρ_i [rad/s²] (projection; inf for the
-            paper's unbounded law, docs/deviations.md D6).
-        bound_f: Consequent bound M_f > 0 of F̂ [rad/s²] (46).
-        bound_m: Consequent bound M_m > 0 of M̂ [kg·m²] (47).
-        projection: ``"rule"`` (|θ| ≤ M per consequent) or ``"ball"``
-            (the paper's ‖θ‖ ≤ M per system), docs/deviations.md D5.
-        m_law: ``"gradient"`` (genfuzz's, converges), ``"printed"`` or
-            ``"printed-tau"`` (the paper's literal variants, kept to show
-            they fail), docs/deviations.md D1.
-
-    """
-
-    c: Any = 1.0
-    k: Any = 0.5
-    phi: Any = 0.1
-    eta: Any = 0.01
-    gamma_f: float = 50.0
-    gamma_m: float = 0.5
-    gamma_rho: float = 0.1
-    rho0: Any = 0.2
-    rho_deadzone: float = 0.0
-    rho_max: float = float("inf")
-    phi_sampling: float = 0.0
-    bound_f: float = 40.0
-    bound_m: float = 80.0
-    projection: str = "rule"
-    m_law: str = "gradient"
-
-    def __post_init__(self) -> None:
-        for name in ("c", "k", "phi"):
-            object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
-        for name in ("eta", "rho0"):
-            object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
-        for name in ("gamma_f", "gamma_m", "gamma_rho", "bound_f", "bound_m"):
-            object.__setattr__(self, name, _checks.positive(name, getattr(self, name)))
-        object.__setattr__(
-            self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
-        )
-        object.__setattr__(
-            self, "phi_sampling", _checks.nonnegative("phi_sampling", self.phi_sampling)
-        )
-        rho_max = float(self.rho_max)
-        if not rho_max > 0 or np.isnan(rho_max):
-            raise ConfigError("rho_max", self.rho_max, "must be > 0 (inf for no bound)")
-        object.__setattr__(self, "rho_max", rho_max)
-        _checks.choice("projection", self.projection, ("rule", "ball"))
-        _checks.choice("m_law", self.m_law, M_LAWS)
-
-    def for_joints(self, n: int) -> AFISMCGains:
-        """These gains with every per-joint entry an array of shape (n,)."""
-        per_joint: dict[str, Any] = {
-            name: _checks.vector(name, getattr(self, name), n)
-            for name in ("c", "k", "phi", "eta", "rho0")
-        }
-        return replace(self, **per_joint)
-
-    def replace(self, **changes: Any) -> AFISMCGains:
-        """A copy with ``changes`` applied (validated again)."""
-        unknown = sorted(set(changes) - set(self.__dataclass_fields__))
-        if unknown:
-            raise ConfigError(
-                "gain",
-                unknown[0],
-                "is unknown",
-                message=f"unknown gain {unknown[0]!r}; gains: "
-                + ", ".join(self.__dataclass_fields__),
-            )
-        return replace(self, **changes)
-
-
-@dataclass(frozen=True)
-class Universes:
-    """Universes of discourse of the fuzzy inputs, per joint.
-
-    Attributes:
-        q_lower: Lower end for each q_i [rad], shape (n,).
-        q_upper: Upper end for each q_i [rad], shape (n,).
-        dq_lower: Lower end for each q̇_i [rad/s], shape (n,).
-        dq_upper: Upper end for each q̇_i [rad/s], shape (n,).
-        sets: Triangular sets per input (3: NEGATIVE, ZERO, POSITIVE).
-
-    """
-
-    q_lower: np.ndarray
-    q_upper: np.ndarray
-    dq_lower: np.ndarray
-    dq_upper: np.ndarray
-    sets: int = 3
-    n: int = field(init=False)
-
-    def __post_init__(self) -> None:
-        q_lower = _checks.vector("q_lower", np.atleast_1d(self.q_lower))
-        n = q_lower.shape[0]
-        object.__setattr__(self, "q_lower", q_lower)
-        for name in ("q_upper", "dq_lower", "dq_upper"):
-            object.__setattr__(self, name, _checks.vector(name, getattr(self, name), n))
-        object.__setattr__(self, "n", n)
-        # Construct once so that bad universes fail here, with the partition's message.
-        self.f_rule_base()
-
-    @classmethod
-    def symmetric(cls, n: int, q: Any, dq: Any, sets: int = 3) -> Universes:
-        """Universes [−q_i, q_i] and [−dq_i, dq_i]."""
-        qh = _checks.positive_vector("q half-width", q, n)
-        dqh = _checks.positive_vector("dq half-width", dq, n)
-        return cls(-qh, qh, -dqh, dqh, sets)
-
-    def q_partitions(self) -> tuple[TriangularPartition, ...]:
-        """Partitions of q_1 … q_n."""
-        return tuple(
-            TriangularPartition(lo, hi, self.sets) for lo, hi in zip(self.q_lower, self.q_upper)
-        )
-
-    def dq_partitions(self) -> tuple[TriangularPartition, ...]:
-        """Partitions of q̇_1 … q̇_n."""
-        return tuple(
-            TriangularPartition(lo, hi, self.sets) for lo, hi in zip(self.dq_lower, self.dq_upper)
-        )
-
-    def f_rule_base(self) -> RuleBase:
-        """Rule base of each f̂_i over (q, q̇): sets^(2n) rules."""
-        return RuleBase(self.q_partitions() + self.dq_partitions())
-
-    def m_rule_base(self) -> RuleBase:
-        """Rule base of each m̂_ij over q: sets^n rules."""
-        return RuleBase(self.q_partitions())
+from .gains import M_LAWS, AFISMCGains, Universes
 
 
 class AdaptiveFuzzyISMC(Controller):
@@ -199,22 +44,40 @@ class AdaptiveFuzzyISMC(Controller):
         \dot\theta_{m_{ij}} = -\gamma_m s_i a_j \xi(q), \qquad
         \dot\rho_i = \gamma_\rho |s_i|
 
-    The controller sees only q, q̇ and the reference; F̂ is n systems over the
-    2n inputs (q, q̇), M̂ is n × n systems over q, each input partitioned by
-    :class:`Universes`. Only the 2^(2n) and 2^n rules that fire are
-    evaluated and adapted.
+    F̂ and M̂ are :class:`~genfuzz.fuzzy.FuzzyApproximator` objects of a
+    :class:`~genfuzz.fuzzy.Structure`: the paper's single tensor-product
+    systems (``"full"``: F̂ over the 2n inputs (q, q̇), M̂ over q), or one
+    system per joint neighbourhood (``"local"``) past what fits. Only the
+    rules that fire are evaluated and adapted, and all storage is allocated
+    at construction: a step costs the same whichever rules it visits.
+
+    With a ``nominal`` model (``afismc-prior``) the estimates are the
+    nominal model evaluated online plus the fuzzy systems, which learn the
+    residual: F̂ = F₀(q, q̇) + Θ_fᵀξ, M̂ = M₀(q) + Θ_mᵀξ (docs/deviations.md
+    D11). Without it (the paper's), the controller sees only q, q̇ and the
+    reference.
 
     Args:
         n: Number of joints.
         gains: Gains and bounds; :class:`AFISMCGains` defaults if None.
         universes: Input universes; ±π/2 rad and ±π/2 rad/s if None.
-        f_prior: Initial F̂ consequents at rule centres (k, 2n) → (k, n);
-            zero ("no prior knowledge") if None.
-        m_prior: Initial M̂ consequents at rule centres (k, n) → (k, n·n),
-            row-major; zero if None.
+        structure: A :class:`~genfuzz.fuzzy.Structure`, or a name of
+            :data:`~genfuzz.fuzzy.STRUCTURES` built for ``parents``.
+        parents: Parent joint of each joint (−1: the base), for a named
+            structure; a serial chain if None.
+        memory_budget: Largest consequent memory [bytes] for a named
+            structure (1 GiB if None); a structure over it is refused
+            before anything is allocated.
+        nominal: Nominal model whose F₀ and M₀ the fuzzy systems correct
+            (anything with ``drift(q, dq)`` and ``mass_matrix(q)``, such as
+            a :class:`~genfuzz.robot.Robot`); None for the paper's zero start.
         name: Name in tables and files.
         fast: Step with the compiled kernel (numba); False for the plain
             numpy reference :meth:`compute_reference` (same numbers to 1e-12).
+
+    Raises:
+        ConfigError: Bad gains, universes or structure.
+        MemoryBudgetError: The structure's consequents exceed the budget.
 
     """
 
@@ -226,8 +89,10 @@ class AdaptiveFuzzyISMC(Controller):
         gains: AFISMCGains | None = None,
         universes: Universes | None = None,
         *,
-        f_prior: Prior | None = None,
-        m_prior: Prior | None = None,
+        structure: Structure | str = "full",
+        parents: Sequence[int] | None = None,
+        memory_budget: int | None = None,
+        nominal: Any = None,
         name: str | None = None,
         fast: bool = True,
     ) -> None:
@@ -238,16 +103,25 @@ class AdaptiveFuzzyISMC(Controller):
             raise ConfigError("universes", self.universes.n, f"must cover {self.n} joints")
         if name is not None:
             self.name = name
+        if isinstance(structure, str):
+            structure = fuzzy_structure.build(
+                structure,
+                fuzzy_structure.chain_parents(self.n) if parents is None else parents,
+                sets=self.universes.sets,
+                memory_budget=memory_budget,
+                source=f"{self.name}",
+            )
+        elif not isinstance(structure, Structure) or structure.n != self.n:
+            raise ConfigError(
+                "structure", structure, f"must be a Structure for {self.n} joints or a name"
+            )
+        self.structure = structure
         g = self.gains
-        f_rules = self.universes.f_rule_base()
-        m_rules = self.universes.m_rule_base()
-        self.f_hat = FuzzySystem(
-            f_rules, self.n, g.bound_f, g.projection, _at_centres(f_rules, f_prior)
-        )
-        self.m_hat = FuzzySystem(
-            m_rules, self.n * self.n, g.bound_m, g.projection, _at_centres(m_rules, m_prior)
-        )
-        # Per-step constants, as plain arrays for the hot path.
+        u = self.universes
+        self.f_hat = FuzzyApproximator(structure.f, *u.f_bounds(), g.bound_f, g.projection)
+        self.m_hat = FuzzyApproximator(structure.m, u.q_lower, u.q_upper, g.bound_m, g.projection)
+        self.nominal = nominal
+        # Per-step constants and scratch, as plain arrays for the hot path.
         self._c = np.asarray(g.c)
         self._k = np.asarray(g.k)
         self._phi = np.asarray(g.phi)
@@ -259,7 +133,11 @@ class AdaptiveFuzzyISMC(Controller):
             [g.gamma_f, g.gamma_m, g.gamma_rho, g.rho_max, g.rho_deadzone, g.phi_sampling]
         )
         self._m_law = M_LAWS.index(g.m_law)
-        self._s, self._a, self._tau = np.empty(self.n), np.empty(self.n), np.empty(self.n)
+        n = self.n
+        self._s, self._a, self._tau = np.empty(n), np.empty(n), np.empty(n)
+        self._fgain, self._mgain = np.empty(n), np.empty(n * n)
+        self._fy, self._my = np.empty(n), np.empty(n * n)
+        self._f0, self._m0 = np.zeros(n), np.zeros((n, n))
         self.reset()
 
     @classmethod
@@ -272,6 +150,8 @@ class AdaptiveFuzzyISMC(Controller):
         prior: bool = False,
         sets: int = 3,
         universes: Universes | None = None,
+        structure: str = "auto",
+        memory_budget: int | None = None,
         name: str | None = None,
         **gain_overrides: Any,
     ) -> AdaptiveFuzzyISMC:
@@ -280,48 +160,59 @@ class AdaptiveFuzzyISMC(Controller):
         Universes cover the reference over ``duration`` with a margin,
         clipped to the limits; bounds and learning rates scale with the
         nominal model (:mod:`genfuzz.controllers.design` gives each rule).
-        The URDF is used only here, to size things, and, with ``prior``, to
-        initialise each consequent at its rule centre when the rule first
-        fires (F̂ from −M⁻¹(Cq̇ + G), M̂ from M); at run time the controller
-        still sees only q, q̇ and the reference.
+        The structure is chosen from the joint count, the kinematic tree and
+        the memory budget (``"auto"``). The URDF is used only here, to size
+        things, and, with ``prior``, as the nominal model the fuzzy systems
+        correct online.
 
         Args:
             robot: The nominal model.
             reference: What the arm will track; ±0.5 rad around home if None.
             duration: Time span of ``reference`` to cover [s].
-            prior: Initialise the consequents from the nominal model.
+            prior: Start from the nominal model (``afismc-prior``).
             sets: Triangular sets per input.
             universes: Use these instead of deriving them.
+            structure: ``"auto"``, ``"full"`` or ``"local"``.
+            memory_budget: Largest consequent memory [bytes]; 1 GiB if None.
             name: Name in tables; ``"afismc-prior"`` / ``"afismc"``.
             **gain_overrides: Changes to the derived :class:`AFISMCGains`.
 
         """
-        from . import design
-
+        label = name or ("afismc-prior" if prior else "afismc")
+        # The structure first: a robot too large for it is refused before any sampling.
+        chosen = fuzzy_structure.build(
+            structure,
+            design.joint_parents(robot),
+            sets=sets,
+            memory_budget=memory_budget,
+            source=f"{robot.name}: {label}",
+        )
         universes = universes or design.universes_for(robot, reference, duration, sets)
         gains = design.gains_for(robot, universes)
         if gain_overrides:
             gains = gains.replace(**gain_overrides)
-        f_prior = m_prior = None
-        if prior:
-            f_prior, m_prior = design.model_priors(robot)
         return cls(
             robot.n,
             gains,
             universes,
-            f_prior=f_prior,
-            m_prior=m_prior,
-            name=name or ("afismc-prior" if prior else "afismc"),
+            structure=chosen,
+            nominal=design.NominalModel(robot) if prior else None,
+            name=label,
         )
 
     def reset(self) -> None:
-        """Zero ∫e, consequents back to the prior (or 0), ρ back to ρ(0)."""
+        """Zero ∫e, consequents back to 0, ρ back to ρ(0)."""
         super().reset()
         self.f_hat.reset()
         self.m_hat.reset()
         self.rho = np.array(self.gains.rho0, dtype=float)
         self.s = np.zeros(self.n)
         self.last_a = np.zeros(self.n)
+
+    def _nominal_terms(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """F₀(q, q̇) and M₀(q) of the nominal model into the scratch arrays."""
+        self._f0[:] = self.nominal.drift(q, dq)
+        self._m0[:] = self.nominal.mass_matrix(q)
 
     def compute(
         self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
@@ -335,18 +226,16 @@ class AdaptiveFuzzyISMC(Controller):
             return self.compute_reference(q, dq, ddq_des, err, dt)
         from . import _kernels
 
-        status = _kernels.F_NEW
-        while status > 0:
-            status = _kernels.afismc_step(
-                q, dq, ddq_des, err.e, err.de, err.ie, self._gains, self.rho, self._scalars,
-                self._m_law, dt, self._x, self.f_hat.kernel_state(), self.m_hat.kernel_state(),
-                self._s, self._a, self._tau,
-            )  # fmt: skip
-            if status == _kernels.F_NEW:
-                self.f_hat.prepare(self._x)  # creates (and initialises) the new rules
-            elif status == _kernels.M_NEW:
-                self.m_hat.prepare(self._x[: self.n])
-        if status < 0:  # not finite: the reference path raises what it raises
+        prior = self.nominal is not None
+        if prior:
+            self._nominal_terms(q, dq)
+        status = _kernels.afismc_step(
+            q, dq, ddq_des, err.e, err.de, err.ie, self._gains, self.rho, self._scalars,
+            self._m_law, dt, self._x, self.f_hat.kernel_state(), self.m_hat.kernel_state(),
+            prior, self._f0, self._m0, self._fgain, self._mgain, self._fy, self._my,
+            self._s, self._a, self._tau,
+        )  # fmt: skip
+        if status != _kernels.OK:  # not finite: the reference path raises what it raises
             return self.compute_reference(q, dq, ddq_des, err, dt)
         self.s = self._s.copy()
         self.last_a = self._a.copy()
@@ -355,7 +244,7 @@ class AdaptiveFuzzyISMC(Controller):
     def compute_reference(
         self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
     ) -> np.ndarray:
-        """The law in plain numpy, through the :class:`FuzzySystem` API (the reference)."""
+        """The law in plain numpy, through the :class:`FuzzyApproximator` API (the reference)."""
         g, n = self.gains, self.n
         s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
         phi = self._phi
@@ -364,13 +253,14 @@ class AdaptiveFuzzyISMC(Controller):
         sat = np.clip(s / phi, -1.0, 1.0)
         v = ddq_des - self._c * err.de - self._k * err.e - (self.rho + self._eta) * sat  # (39)
 
-        x = self._x
-        x[:n] = q
-        x[n:] = dq
+        x = np.concatenate((q, dq))
         f_act = self.f_hat.activate(x)
         m_act = self.m_hat.activate(q)
         f_hat = self.f_hat.output(f_act)  # F̂(q, q̇), (n,) [rad/s²]
         m_hat = self.m_hat.output(m_act).reshape(n, n)  # M̂(q), (n, n) [kg·m²]
+        if self.nominal is not None:  # the fuzzy systems hold the residual (D11)
+            f_hat = f_hat + self.nominal.drift(q, dq)
+            m_hat = m_hat + self.nominal.mass_matrix(q)
         a = v - f_hat  # (n,) [rad/s²]
         tau = m_hat @ a  # (23), (n,) [N·m]
 
@@ -394,22 +284,6 @@ class AdaptiveFuzzyISMC(Controller):
         return {
             "s": self.s.copy(),
             "rho": self.rho.copy(),
-            "theta_f_norm": self.f_hat.table.norms(),
-            "theta_m_norm": self.m_hat.table.norms(),
+            "theta_f_norm": self.f_hat.norms(),
+            "theta_m_norm": self.m_hat.norms(),
         }
-
-
-def _at_centres(rules: RuleBase, prior: Prior | None) -> Callable[[np.ndarray], np.ndarray] | None:
-    if prior is None:
-        return None
-    return lambda ids: prior(rules.centres(ids))
-
-
-def _positive_entries(name: str, value: Any) -> Any:
-    arr = _checks.positive_vector(name, np.atleast_1d(value))
-    return float(arr[0]) if np.ndim(value) == 0 else arr
-
-
-def _nonnegative_entries(name: str, value: Any) -> Any:
-    arr = _checks.nonnegative_vector(name, np.atleast_1d(value))
-    return float(arr[0]) if np.ndim(value) == 0 else arr

@@ -35,13 +35,11 @@ uncertainty), each default as documented here and in docs/design.md:
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from ..reference import Reference
 from ..robot import Robot
-from .afismc import AFISMCGains, Universes
+from .gains import AFISMCGains, Universes
 
 #: Relative margin added to each side of the reference's range.
 Q_MARGIN = 0.3
@@ -115,24 +113,37 @@ def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
     )
 
 
-def model_priors(
-    robot: Robot,
-) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
-    """Consequent priors from the nominal model, evaluated at rule centres.
+def joint_parents(robot: Robot) -> tuple[int, ...]:
+    """Parent of each joint in velocity order (−1: attached to the base), from the tree."""
+    index_of = {j.index: k for k, j in enumerate(robot.joints)}
+    parents = []
+    for j in robot.joints:
+        p = robot.model.parents[j.index]
+        while p > 0 and p not in index_of:  # a joint genfuzz does not control
+            p = robot.model.parents[p]
+        parents.append(index_of.get(p, -1))
+    return tuple(parents)
 
-    Returns:
-        ``(f_prior, m_prior)``: F̂'s maps centres (k, 2n) of (q, q̇) to
-        F = −M⁻¹(Cq̇ + G), shape (k, n); M̂'s maps centres (k, n) of q to
-        M(q) row-major, shape (k, n·n).
+
+class NominalModel:
+    """The nominal model of ``afismc-prior``, evaluated online (docs/deviations.md D11).
+
+    F₀(q, q̇) = −M₀⁻¹(C₀q̇ + G₀) by ABA and M₀(q) by CRBA on a private copy of
+    the nominal URDF model: what the fuzzy systems then correct.
+
+    Args:
+        robot: The nominal model (copied, never modified).
 
     """
-    model = robot.copy()
-    n = robot.n
 
-    def f_prior(centres: np.ndarray) -> np.ndarray:
-        return np.array([model.drift(c[:n], c[n:]) for c in centres])
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot.copy()
+        self.n = robot.n
 
-    def m_prior(centres: np.ndarray) -> np.ndarray:
-        return np.array([model.mass_matrix(c).ravel() for c in centres])
+    def drift(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """F₀(q, q̇) [rad/s²], shape (n,)."""
+        return self.robot.drift(q, dq)
 
-    return f_prior, m_prior
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M₀(q) [kg·m²], shape (n, n)."""
+        return self.robot.mass_matrix(q)

@@ -1,18 +1,26 @@
-"""Compiled kernels of the fuzzy systems (numba, cached on disk).
+"""Compiled kernels of the fuzzy approximators (numba, cached on disk).
 
 The plain numpy code of :mod:`genfuzz.fuzzy` is the reference; these kernels
-compute the same numbers (tested equal to 1e-12) without Python overhead or
-per-call allocation. Layout they work on:
+compute the same numbers (tested equal to 1e-12) without Python overhead and
+without allocating. They work on the packed arrays of
+:meth:`FuzzyApproximator.kernel_state`, a tuple (see :data:`PACK_FIELDS`):
 
-- the firing cell of an input: ``base`` (the rule id of its lowest corner)
-  and the 2^d corners ``base + offsets[c]``, with ``offsets`` precomputed in
-  the order of :meth:`RuleBase.active` (bit i of c: input i takes its upper
-  set);
-- ``cell``: int64 array of 1 + 2^d entries, ``cell[0]`` the base of the cell
-  whose consequent rows are ``cell[1:]`` (−1: none yet);
-- consequents rule-major, ``values[row, j]``, shape (capacity, n_out);
-- the sparse index: an open-addressing hash table (linear probing, power-of-two
-  size) of rule id → row, ``hkeys`` (−1 marks an empty slot) and ``hrows``.
+- per group g, padded to the largest group: input indices ``gin[g, :d_g]``,
+  output indices ``gout[g, :k_g]``, the partitions' lower / upper ends and
+  widths, set counts and rule-id strides, and the rule-id offsets of the 2^d
+  corners of a cell ``goff[g, :2^d_g]`` (bit i of the corner: input i takes
+  its upper set, the order of :meth:`RuleBase.active`);
+- the consequents of every group in one flat float64 array, group g's block
+  rule-major from ``gvstart[g]``: θ of rule r, output o at
+  ``gvstart[g] + r k_g + o``;
+- Σθ² per group and output from ``gsstart[g]`` (for the ball projection);
+- scratch written by :func:`locate`: the base rule of each group's cell and
+  the ξ of its corners, kept for the passes after it;
+- the consequents of each group's current cell, gathered output-major into
+  ``buf`` (:func:`enter`), which the passes stream over.
+
+Every step touches 2^d_g × k_g consequents per group and nothing else: no
+rule is ever created on the step (storage is allocated up front).
 """
 
 from __future__ import annotations
@@ -25,346 +33,235 @@ _jit = nb.njit(cache=True, nogil=True)
 # assumption about NaN or inf (bounds and gains may be inf).
 _jit_sum = nb.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
 
-#: Projection codes of the kernels, in the order of ``PROJECTIONS``.
+#: Projection codes, in the order of ``PROJECTIONS``.
 RULE, BALL = 0, 1
 
-_GOLDEN = np.int64(-7046029254386353131)  # 0x9E3779B97F4A7C15 as int64
+#: Names of the fields of a packed approximator, in order.
+PACK_FIELDS = (
+    "gin", "gd", "gout", "gk", "glo", "ghi", "gw", "gsets", "gstride", "goff",
+    "gvstart", "gsstart", "values", "sumsq", "cbase", "cxi", "t", "params", "cached", "buf",
+    "ck", "cached_k",
+)  # fmt: skip
 
 
 @_jit
-def _slot(key: int, mask: int) -> int:
-    h = key * _GOLDEN  # wraps (Fibonacci hashing)
-    return (h ^ (h >> 29)) & mask  # type: ignore[return-value]
+def locate(x: np.ndarray, pack: tuple) -> bool:  # type: ignore[type-arg]
+    """Cell and ξ of every group at input ``x``; False if an input it reads is not finite.
 
-
-@_jit
-def hash_lookup(hkeys: np.ndarray, hrows: np.ndarray, key: int) -> int:
-    """Row of rule ``key``, or −1 if it is not stored."""
-    mask = hkeys.shape[0] - 1
-    i = _slot(key, mask)
-    while True:
-        k = hkeys[i]
-        if k == key:
-            return hrows[i]
-        if k == -1:
-            return -1
-        i = (i + 1) & mask
-
-
-@_jit
-def hash_lookup_many(hkeys: np.ndarray, hrows: np.ndarray, ids: np.ndarray, out: np.ndarray) -> int:
-    """``out[i]`` = row of ``ids[i]`` or −1; returns how many are missing."""
-    missing = 0
-    for i in range(ids.shape[0]):
-        r = hash_lookup(hkeys, hrows, ids[i])
-        out[i] = r
-        if r < 0:
-            missing += 1
-    return missing
-
-
-@_jit
-def hash_insert_many(
-    hkeys: np.ndarray, hrows: np.ndarray, ids: np.ndarray, rows: np.ndarray
-) -> None:
-    """Insert rule ids (not yet stored) with their rows."""
-    mask = hkeys.shape[0] - 1
-    for n in range(ids.shape[0]):
-        key = ids[n]
-        i = _slot(key, mask)
-        while hkeys[i] != -1:
-            i = (i + 1) & mask
-        hkeys[i] = key
-        hrows[i] = rows[n]
-
-
-@_jit
-def locate(x: np.ndarray, geom: np.ndarray, igeom: np.ndarray, t: np.ndarray) -> int:
-    """Base rule id of the cell of ``x`` and the weights t_i; −1 if x is not finite.
-
-    ``geom`` rows: lower, upper, width (d,); ``igeom`` rows: sets, strides (d,).
-    Same arithmetic as :meth:`TriangularPartition.active`.
+    Same arithmetic as :meth:`TriangularPartition.active` and
+    :meth:`RuleBase.active`. Writes ``cbase`` and ``cxi``, and makes ``buf``
+    hold the consequents of each group's cell (:func:`enter`).
     """
-    base = 0
-    for i in range(x.shape[0]):
-        xi = x[i]
-        if not np.isfinite(xi):
-            return -1
-        lo = geom[0, i]
-        u = (min(max(xi, lo), geom[1, i]) - lo) / geom[2, i]
-        k = min(int(u), igeom[0, i] - 2)
-        t[i] = u - k
-        base += k * igeom[1, i]
-    return base
-
-
-@_jit
-def basis(t: np.ndarray, xi: np.ndarray) -> None:
-    """ξ of the 2^d corners from the weights t, in the order of ``RuleBase.active``."""
-    xi[0] = 1.0
-    m = 1
-    for i in range(t.shape[0]):
-        ti = t[i]
-        for c in range(m):
-            v = xi[c]
-            xi[c] = v * (1.0 - ti)
-            xi[c + m] = v * ti
-        m *= 2
-
-
-@_jit
-def resolve(
-    base: int,
-    offsets: np.ndarray,
-    cell: np.ndarray,
-    runs: np.ndarray,
-    dense: bool,
-    visited: np.ndarray,
-    hkeys: np.ndarray,
-    hrows: np.ndarray,
-    cache: np.ndarray,
-    cache_runs: np.ndarray,
-) -> bool:
-    """Make ``cell`` hold the rows of the cell at ``base``; False if a rule is new.
-
-    Sparse tables keep the rows of the last cells in ``cache`` (K, 1 + 2^d)
-    and ``cache_runs`` (K, 2^d + 2), so that coming back to a recent cell
-    costs a copy, not 2^d hash lookups. A new rule must be created (and
-    initialised) by ``ConsequentTable.rows`` in Python; then ``cell`` is
-    filled there (``FuzzySystem.fill_cell``).
-    """
-    if cell[0] == base:
-        return True
-    nc = offsets.shape[0]
-    if not dense:
-        for k in range(cache.shape[0]):
-            if cache[k, 0] == base:
-                for c in range(nc + 1):
-                    cell[c] = cache[k, c]
-                for c in range(nc + 2):
-                    runs[c] = cache_runs[k, c]
-                return True
-    cell[0] = -1
-    for c in range(nc):
-        rid = base + offsets[c]
-        if dense:
-            if not visited[rid]:
+    gin, gd, glo, ghi, gw = pack[0], pack[1], pack[4], pack[5], pack[6]
+    gsets, gstride, cbase, cxi, t = pack[7], pack[8], pack[14], pack[15], pack[16]
+    for g in range(gd.shape[0]):  # every input first: nothing changes if one is not finite
+        for i in range(gd[g]):
+            if not np.isfinite(x[gin[g, i]]):
                 return False
-            row = rid
-        else:
-            row = hash_lookup(hkeys, hrows, rid)
-            if row < 0:
-                return False
-        cell[1 + c] = row
-    make_runs(cell, runs)
-    cell[0] = base
-    if not dense:
-        remember(cell, runs, cache, cache_runs)
+    for g in range(gd.shape[0]):
+        d = gd[g]
+        base = 0
+        for i in range(d):
+            lo = glo[g, i]
+            u = (min(max(x[gin[g, i]], lo), ghi[g, i]) - lo) / gw[g, i]
+            k = min(int(u), gsets[g, i] - 2)
+            t[i] = u - k
+            pack[20][g, i] = k
+            base += k * gstride[g, i]
+        cbase[g] = base
+        cxi[g, 0] = 1.0
+        m = 1
+        for i in range(d):
+            ti = t[i]
+            for c in range(m):
+                v = cxi[g, c]
+                cxi[g, c] = v * (1.0 - ti)
+                cxi[g, c + m] = v * ti
+            m *= 2
+        enter(pack, g, base)
     return True
 
 
 @_jit
-def remember(cell: np.ndarray, runs: np.ndarray, cache: np.ndarray, cache_runs: np.ndarray) -> None:
-    """Put the cell into the cache, replacing the oldest entry."""
-    k_max = cache.shape[0]
-    for k in range(k_max - 1, 0, -1):  # shift: entry 0 is the newest
-        for c in range(cache.shape[1]):
-            cache[k, c] = cache[k - 1, c]
-        for c in range(cache_runs.shape[1]):
-            cache_runs[k, c] = cache_runs[k - 1, c]
-    for c in range(cache.shape[1]):
-        cache[0, c] = cell[c]
-    for c in range(cache_runs.shape[1]):
-        cache_runs[0, c] = runs[c]
+def enter(pack: tuple, g: int, base: int) -> None:  # type: ignore[type-arg]
+    """Make ``buf[g]`` hold the consequents of the cell at ``base`` (output-major).
+
+    The consequents of the cell a group is in live in ``buf[g, o, c]`` (output
+    o, corner c: contiguous, so the passes over them vectorise); the flat
+    ``values`` hold every other rule. Leaving a cell writes its corners back
+    first, so neighbouring cells, which share corners, always agree. A move to
+    the neighbouring cell along one input (the usual change at 1 kHz) keeps
+    the half of the corners both cells share in the buffer: 2^(d−1) k reads
+    and writes of ``values``; any other change 2^d k; staying, nothing.
+    """
+    cached, ck, cached_k = pack[18], pack[20], pack[21]
+    if cached[g] == base:
+        return
+    gd, gk, goff, gvstart, values, buf = pack[1], pack[3], pack[9], pack[10], pack[12], pack[19]
+    d = gd[g]
+    k = gk[g]
+    start = gvstart[g]
+    nc = 1 << d
+    axis = -1
+    if cached[g] >= 0:
+        for i in range(d):
+            step = ck[g, i] - cached_k[g, i]
+            if step != 0:
+                if axis >= 0 or abs(step) != 1:
+                    axis = -2  # more than one input moved: the general path
+                    break
+                axis = i
+    if axis >= 0:
+        b = 1 << axis
+        up = ck[g, axis] > cached_k[g, axis]
+        old = cached[g]
+        for c in range(nc):  # the old cell's own corners go back
+            if ((c & b) == 0) == up:
+                row = start + (old + goff[g, c]) * k
+                for o in range(k):
+                    values[row + o] = buf[g, o, c]
+        for c in range(nc):  # the shared ones move within the buffer
+            if (c & b) == 0:
+                src, dst = (c | b, c) if up else (c, c | b)
+                for o in range(k):
+                    buf[g, o, dst] = buf[g, o, src]
+        for c in range(nc):  # the new cell's own corners come in
+            if ((c & b) != 0) == up:
+                row = start + (base + goff[g, c]) * k
+                for o in range(k):
+                    buf[g, o, c] = values[row + o]
+    else:
+        if cached[g] >= 0:
+            leave(pack, g)
+        for c in range(nc):
+            row = start + (base + goff[g, c]) * k
+            for o in range(k):
+                buf[g, o, c] = values[row + o]
+    cached[g] = base
+    for i in range(d):
+        cached_k[g, i] = ck[g, i]
 
 
 @_jit
-def make_runs(cell: np.ndarray, runs: np.ndarray) -> None:
-    """Split the corner rows ``cell[1:]`` into runs of consecutive rows.
+def leave(pack: tuple, g: int) -> None:  # type: ignore[type-arg]
+    """Write ``buf[g]`` back to ``values`` and forget the cell (no-op if none)."""
+    cached = pack[18]
+    base = cached[g]
+    if base < 0:
+        return
+    gd, gk, goff, gvstart, values, buf = pack[1], pack[3], pack[9], pack[10], pack[12], pack[19]
+    k = gk[g]
+    start = gvstart[g]
+    for c in range(1 << gd[g]):
+        row = start + (base + goff[g, c]) * k
+        for o in range(k):
+            values[row + o] = buf[g, o, c]
+    cached[g] = -1
 
-    ``runs[0]`` = R, ``runs[1:R + 1]`` the first corner of each run and
-    ``runs[R + 1]`` = 2^d; shape (2^d + 2,).
-    """
-    nc = cell.shape[0] - 1
-    count = 0
-    for c in range(nc):
-        if c == 0 or cell[1 + c] != cell[c] + 1:
-            count += 1
-            runs[count] = c
-    runs[0] = count
-    runs[count + 1] = nc
+
+@_jit
+def flush(pack: tuple) -> None:  # type: ignore[type-arg]
+    """Write every group's cell back: ``values`` then holds every consequent."""
+    for g in range(pack[1].shape[0]):
+        leave(pack, g)
 
 
 @_jit_sum
-def output(
-    cell: np.ndarray,
-    runs: np.ndarray,
-    xi: np.ndarray,
-    values: np.ndarray,
-    dense: bool,
-    y: np.ndarray,
-) -> None:
-    """Y = Θᵀ ξ over the corner rows ``cell[1:]``, shape (n_out,)."""
-    if dense:  # rule-major values[row, j]
-        n_out = values.shape[1]
-        for j in range(n_out):
-            y[j] = 0.0
-        for c in range(xi.shape[0]):
-            r = cell[1 + c]
-            w = xi[c]
-            for j in range(n_out):
-                y[j] += w * values[r, j]
-        return
-    n_out = values.shape[0]  # output-major values[j, row], runs of rows
-    flat = values.reshape(-1)
-    cap = np.uint64(values.shape[1])
-    for j in range(n_out):
-        base = np.uint64(j) * cap
-        acc = 0.0
-        for k in range(runs[0]):
-            c0, c1 = runs[1 + k], runs[2 + k]
-            r0 = base + np.uint64(cell[1 + c0])  # unsigned: no wraparound, vectorised
-            u0 = np.uint64(c0)
-            for i in range(np.uint64(c1 - c0)):
-                acc += xi[u0 + i] * flat[r0 + i]
-        y[j] = acc
-
-
-@_jit
-def project_ball(
-    values: np.ndarray, dense: bool, n_rows: int, bound: float, sumsq: np.ndarray
-) -> None:
-    """Scale every output j with ‖θ_j‖ > bound back onto the ball (rows < n_rows)."""
-    n_out = sumsq.shape[0]
-    for j in range(n_out):
-        sumsq[j] = 0.0
-    for r in range(n_rows):
-        for j in range(n_out):
-            v = values[r, j] if dense else values[j, r]
-            sumsq[j] += v * v
-    for j in range(n_out):
-        norm = np.sqrt(sumsq[j])
-        if norm > bound:
-            scale = bound / norm
-            for r in range(n_rows):
-                if dense:
-                    values[r, j] *= scale
-                else:
-                    values[j, r] *= scale
-            sumsq[j] = bound * bound
+def output(pack: tuple, y: np.ndarray) -> None:  # type: ignore[type-arg]
+    """Y = Σ_g Θ_gᵀ ξ_g at the cells of :func:`locate`, shape (n_outputs,)."""
+    gd, gout, gk, cxi, buf = pack[1], pack[2], pack[3], pack[15], pack[19]
+    for j in range(y.shape[0]):
+        y[j] = 0.0
+    for g in range(gd.shape[0]):
+        nc = 1 << gd[g]
+        for o in range(gk[g]):
+            acc = 0.0
+            for c in range(nc):
+                acc += cxi[g, c] * buf[g, o, c]
+            y[gout[g, o]] += acc
 
 
 @_jit_sum
 def adapt(
-    cell: np.ndarray,
-    runs: np.ndarray,
-    xi: np.ndarray,
-    values: np.ndarray,
-    dense: bool,
+    pack: tuple,  # type: ignore[type-arg]
     gain: np.ndarray,
     dt: float,
-    bound: float,
-    projection: int,
-    sumsq: np.ndarray,
-    n_rows: int,
     y: np.ndarray,
-    acc: np.ndarray,
     with_output: bool,
 ) -> None:
-    """θ_r += (ξ_r dt) g, projected; with ``with_output``, also y = Θᵀξ before it.
+    """θ_g,o += ξ_g dt gain[out], projected; with ``with_output`` also y = Θᵀξ before it.
 
-    ``acc`` is scratch of shape (n_out,). One pass over the corner rows: the
-    fused evaluate-and-adapt of F̂ (its gain γ_f s is known before F̂).
+    One pass over the firing consequents of every group: the fused
+    evaluate-and-adapt of F̂ (its gain γ_f s is known before F̂), or the
+    update of M̂ after its output (gain −γ_m s aᵀ).
     """
-    rule = projection == RULE
-    if dense:  # rule-major values[row, j]
-        n_out = values.shape[1]
-        for j in range(n_out):
-            acc[j] = 0.0
-            if with_output:
-                y[j] = 0.0
-        for c in range(xi.shape[0]):
-            r = cell[1 + c]
-            w = xi[c]
-            wd = w * dt
-            if with_output:
-                for j in range(n_out):
-                    y[j] += w * values[r, j]
-            for j in range(n_out):
-                old = values[r, j]
-                new = old + wd * gain[j]
-                if rule:
-                    new = min(max(new, -bound), bound)
-                values[r, j] = new
-                acc[j] += new * new - old * old
-    else:  # output-major values[j, row]: contiguous runs of rows
-        n_out = values.shape[0]
-        flat = values.reshape(-1)
-        cap = np.uint64(values.shape[1])
-        for j in range(n_out):
-            base = np.uint64(j) * cap
-            g = gain[j]
-            ya = 0.0
-            aa = 0.0
-            for k in range(runs[0]):
-                c0, c1 = runs[1 + k], runs[2 + k]
-                r0 = base + np.uint64(cell[1 + c0])  # unsigned: no wraparound, vectorised
-                u0 = np.uint64(c0)
-                if rule:
-                    for i in range(np.uint64(c1 - c0)):
-                        w = xi[u0 + i]
-                        old = flat[r0 + i]
-                        ya += w * old
-                        new = min(max(old + (w * dt) * g, -bound), bound)
-                        flat[r0 + i] = new
-                        aa += new * new - old * old
-                else:
-                    for i in range(np.uint64(c1 - c0)):
-                        w = xi[u0 + i]
-                        old = flat[r0 + i]
-                        ya += w * old
-                        new = old + (w * dt) * g
-                        flat[r0 + i] = new
-                        aa += new * new - old * old
-            if with_output:
-                y[j] = ya
-            acc[j] = aa
+    gd, gout, gk, gsstart = pack[1], pack[2], pack[3], pack[11]
+    sumsq, cxi, params, buf = pack[13], pack[15], pack[17], pack[19]
+    bound = params[0]
+    rule = params[1] == RULE
+    if with_output:
+        for j in range(y.shape[0]):
+            y[j] = 0.0
     over = False
     b2 = bound * bound
-    for j in range(sumsq.shape[0]):
-        sumsq[j] += acc[j]
-        if sumsq[j] > b2:
-            over = True
-    if projection == BALL and over:
-        project_ball(values, dense, n_rows, bound, sumsq)
+    for g in range(gd.shape[0]):
+        nc = 1 << gd[g]
+        for o in range(gk[g]):
+            out = gout[g, o]
+            wg = gain[out] * dt
+            ya = 0.0
+            aa = 0.0
+            if rule:
+                for c in range(nc):
+                    w = cxi[g, c]
+                    old = buf[g, o, c]
+                    ya += w * old
+                    new = min(max(old + w * wg, -bound), bound)
+                    buf[g, o, c] = new
+                    aa += (new - old) * (new + old)
+            else:
+                for c in range(nc):
+                    w = cxi[g, c]
+                    old = buf[g, o, c]
+                    ya += w * old
+                    new = old + w * wg
+                    buf[g, o, c] = new
+                    aa += (new - old) * (new + old)
+            if with_output:
+                y[out] += ya
+            s = sumsq[gsstart[g] + o] + aa
+            sumsq[gsstart[g] + o] = s
+            if s > b2:
+                over = True
+    if over and not rule:
+        project_ball(pack)
 
 
 @_jit
-def locate_and_resolve(
-    x: np.ndarray,
-    geom: np.ndarray,
-    igeom: np.ndarray,
-    offsets: np.ndarray,
-    cell: np.ndarray,
-    runs: np.ndarray,
-    t: np.ndarray,
-    xi: np.ndarray,
-    dense: bool,
-    visited: np.ndarray,
-    hkeys: np.ndarray,
-    hrows: np.ndarray,
-    cache: np.ndarray,
-    cache_runs: np.ndarray,
-) -> int:
-    """Cell of ``x`` and its ξ, with the rows of its corners in ``cell``.
-
-    Returns 0 if all its rules are stored, base + 1 (> 0) if the cell at
-    ``base`` has a rule never fired (create it in Python), −1 if x is not finite.
-    """
-    base = locate(x, geom, igeom, t)
-    if base < 0:
-        return -1
-    if not resolve(base, offsets, cell, runs, dense, visited, hkeys, hrows, cache, cache_runs):
-        return base + 1
-    basis(t, xi)
-    return 0
+def project_ball(pack: tuple) -> None:  # type: ignore[type-arg]
+    """Scale every group output with ‖θ_g,o‖ > bound back onto the ball (all its rules)."""
+    gd, gk, gsets, gvstart, gsstart = pack[1], pack[3], pack[7], pack[10], pack[11]
+    values, sumsq, params, cached = pack[12], pack[13], pack[17], pack[18]
+    bound = params[0]
+    for g in range(gd.shape[0]):
+        base = cached[g]
+        leave(pack, g)
+        k = gk[g]
+        rules = 1
+        for i in range(gd[g]):
+            rules *= gsets[g, i]
+        start = gvstart[g]
+        for o in range(k):
+            s = 0.0
+            for r in range(rules):
+                v = values[start + r * k + o]
+                s += v * v
+            norm = np.sqrt(s)
+            if norm > bound:
+                scale = bound / norm
+                for r in range(rules):
+                    values[start + r * k + o] *= scale
+                s = bound * bound
+            sumsq[gsstart[g] + o] = s
+        if base >= 0:
+            enter(pack, g, base)

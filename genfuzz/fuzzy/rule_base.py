@@ -46,10 +46,17 @@ class RuleBase:
             if not isinstance(p, TriangularPartition):
                 raise ConfigError("partitions", p, "must be TriangularPartition objects")
         sizes = [p.sets for p in parts]
-        strides = np.cumprod([1] + sizes[:-1]).astype(np.int64)
         n_rules = int(np.prod(np.array(sizes, dtype=object)))
         if n_rules >= 2**62:
-            raise ConfigError("partitions", len(parts), "give more than 2^62 rules")
+            raise ConfigError(
+                "partitions",
+                len(parts),
+                "",
+                message=f"{len(parts)} inputs of {'/'.join(sorted({str(s) for s in sizes}))} "
+                f"sets give {n_rules:.3g} rules, more than 2^62 rule ids; use fewer inputs "
+                "per system (a 'local' structure)",
+            )
+        strides = np.cumprod([1] + sizes[:-1]).astype(np.int64)
         strides.setflags(write=False)
         object.__setattr__(self, "partitions", parts)
         object.__setattr__(self, "strides", strides)

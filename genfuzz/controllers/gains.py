@@ -1,0 +1,183 @@
+"""Gains and input universes of :class:`~genfuzz.controllers.AdaptiveFuzzyISMC`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .. import _checks
+from ..exceptions import ConfigError
+from ..fuzzy import RuleBase, TriangularPartition
+
+#: Adaptive laws for M̂ (docs/deviations.md, D1).
+M_LAWS = ("gradient", "printed", "printed-tau")
+
+
+@dataclass(frozen=True)
+class AFISMCGains:
+    r"""Gains of :class:`AdaptiveFuzzyISMC`, validated at construction.
+
+    Per-joint entries accept a scalar (broadcast to every joint) or an array
+    of shape (n,); :meth:`for_joints` broadcasts them.
+
+    Attributes:
+        c: Sliding-surface slope c_i > 0 [1/s] (13).
+        k: Sliding-surface integral gain k_i > 0 [1/s²] (13).
+        phi: Boundary-layer width Φ_i > 0 [rad/s] (39).
+        eta: Reaching margin η_i >= 0 [rad/s²] (15).
+        gamma_f: Learning rate γ_f > 0 of F̂ (26).
+        gamma_m: Learning rate γ_m > 0 of M̂ (27).
+        gamma_rho: Learning rate γ_ρ > 0 of the bound ρ (28).
+        rho0: Initial bound ρ_i(0) >= 0 [rad/s²].
+        rho_deadzone: Dead zone δ >= 0 of the ρ law [rad/s]: ρ̇_i = γ_ρ
+            max(|s_i| − δ, 0) (0: the paper's (28); docs/deviations.md D8).
+        phi_sampling: κ >= 0: widen the boundary layer at each step to
+            Φ_i' = max(Φ_i, (ρ_i + η_i) dt / κ), so that the sampled robust
+            gain inside it stays at most κ/dt (0: the paper's fixed Φ;
+            docs/deviations.md D10).
+        rho_max: Upper bound on ρ_i [rad/s²] (projection; inf for the
+            paper's unbounded law, docs/deviations.md D6).
+        bound_f: Consequent bound M_f > 0 of F̂ [rad/s²] (46).
+        bound_m: Consequent bound M_m > 0 of M̂ [kg·m²] (47).
+        projection: ``"rule"`` (|θ| ≤ M per consequent) or ``"ball"``
+            (the paper's ‖θ‖ ≤ M per system), docs/deviations.md D5.
+        m_law: ``"gradient"`` (genfuzz's, converges), ``"printed"`` or
+            ``"printed-tau"`` (the paper's literal variants, kept to show
+            they fail), docs/deviations.md D1.
+
+    """
+
+    c: Any = 1.0
+    k: Any = 0.5
+    phi: Any = 0.1
+    eta: Any = 0.01
+    gamma_f: float = 50.0
+    gamma_m: float = 0.5
+    gamma_rho: float = 0.1
+    rho0: Any = 0.2
+    rho_deadzone: float = 0.0
+    rho_max: float = float("inf")
+    phi_sampling: float = 0.0
+    bound_f: float = 40.0
+    bound_m: float = 80.0
+    projection: str = "rule"
+    m_law: str = "gradient"
+
+    def __post_init__(self) -> None:
+        for name in ("c", "k", "phi"):
+            object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
+        for name in ("eta", "rho0"):
+            object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
+        for name in ("gamma_f", "gamma_m", "gamma_rho", "bound_f", "bound_m"):
+            object.__setattr__(self, name, _checks.positive(name, getattr(self, name)))
+        object.__setattr__(
+            self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
+        )
+        object.__setattr__(
+            self, "phi_sampling", _checks.nonnegative("phi_sampling", self.phi_sampling)
+        )
+        rho_max = float(self.rho_max)
+        if not rho_max > 0 or np.isnan(rho_max):
+            raise ConfigError("rho_max", self.rho_max, "must be > 0 (inf for no bound)")
+        object.__setattr__(self, "rho_max", rho_max)
+        _checks.choice("projection", self.projection, ("rule", "ball"))
+        _checks.choice("m_law", self.m_law, M_LAWS)
+
+    def for_joints(self, n: int) -> AFISMCGains:
+        """These gains with every per-joint entry an array of shape (n,)."""
+        per_joint: dict[str, Any] = {
+            name: _checks.vector(name, getattr(self, name), n)
+            for name in ("c", "k", "phi", "eta", "rho0")
+        }
+        return replace(self, **per_joint)
+
+    def replace(self, **changes: Any) -> AFISMCGains:
+        """A copy with ``changes`` applied (validated again)."""
+        unknown = sorted(set(changes) - set(self.__dataclass_fields__))
+        if unknown:
+            raise ConfigError(
+                "gain",
+                unknown[0],
+                "is unknown",
+                message=f"unknown gain {unknown[0]!r}; gains: "
+                + ", ".join(self.__dataclass_fields__),
+            )
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Universes:
+    """Universes of discourse of the fuzzy inputs, per joint.
+
+    Attributes:
+        q_lower: Lower end for each q_i [rad], shape (n,).
+        q_upper: Upper end for each q_i [rad], shape (n,).
+        dq_lower: Lower end for each q̇_i [rad/s], shape (n,).
+        dq_upper: Upper end for each q̇_i [rad/s], shape (n,).
+        sets: Triangular sets per input (3: NEGATIVE, ZERO, POSITIVE).
+
+    """
+
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    dq_lower: np.ndarray
+    dq_upper: np.ndarray
+    sets: int = 3
+    n: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        q_lower = _checks.vector("q_lower", np.atleast_1d(self.q_lower))
+        n = q_lower.shape[0]
+        object.__setattr__(self, "q_lower", q_lower)
+        for name in ("q_upper", "dq_lower", "dq_upper"):
+            object.__setattr__(self, name, _checks.vector(name, getattr(self, name), n))
+        object.__setattr__(self, "n", n)
+        # Construct once so that bad universes fail here, with the partition's message.
+        self.q_partitions()
+        self.dq_partitions()
+
+    @classmethod
+    def symmetric(cls, n: int, q: Any, dq: Any, sets: int = 3) -> Universes:
+        """Universes [−q_i, q_i] and [−dq_i, dq_i]."""
+        qh = _checks.positive_vector("q half-width", q, n)
+        dqh = _checks.positive_vector("dq half-width", dq, n)
+        return cls(-qh, qh, -dqh, dqh, sets)
+
+    def q_partitions(self) -> tuple[TriangularPartition, ...]:
+        """Partitions of q_1 … q_n."""
+        return tuple(
+            TriangularPartition(lo, hi, self.sets) for lo, hi in zip(self.q_lower, self.q_upper)
+        )
+
+    def dq_partitions(self) -> tuple[TriangularPartition, ...]:
+        """Partitions of q̇_1 … q̇_n."""
+        return tuple(
+            TriangularPartition(lo, hi, self.sets) for lo, hi in zip(self.dq_lower, self.dq_upper)
+        )
+
+    def f_rule_base(self) -> RuleBase:
+        """The paper's rule base of each f̂_i over (q, q̇): sets^(2n) rules."""
+        return RuleBase(self.q_partitions() + self.dq_partitions())
+
+    def m_rule_base(self) -> RuleBase:
+        """The paper's rule base of each m̂_ij over q: sets^n rules."""
+        return RuleBase(self.q_partitions())
+
+    def f_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper ends of the inputs (q, q̇) of F̂, each shape (2n,)."""
+        return (
+            np.concatenate((self.q_lower, self.dq_lower)),
+            np.concatenate((self.q_upper, self.dq_upper)),
+        )
+
+
+def _positive_entries(name: str, value: Any) -> Any:
+    arr = _checks.positive_vector(name, np.atleast_1d(value))
+    return float(arr[0]) if np.ndim(value) == 0 else arr
+
+
+def _nonnegative_entries(name: str, value: Any) -> Any:
+    arr = _checks.nonnegative_vector(name, np.atleast_1d(value))
+    return float(arr[0]) if np.ndim(value) == 0 else arr
