@@ -24,6 +24,13 @@ def _bytes(n: float) -> str:
     return f"{n:.1f} TiB"
 
 
+def _span(values: object) -> str:
+    """``a`` or ``a–b``: the range of a gain over joints or entries."""
+    arr = np.asarray(values, dtype=float)
+    lo, hi = float(arr.min()), float(arr.max())
+    return f"{lo:.3g}" if np.isclose(lo, hi) else f"{lo:.3g}–{hi:.3g}"
+
+
 def describe(robot: Robot) -> str:
     """A text report: joints, fuzzy systems, default scenario and controllers."""
     lines = [f"robot {robot.name}: n = {robot.n} joints, moving mass {robot.total_mass():.2f} kg"]
@@ -61,11 +68,13 @@ def describe(robot: Robot) -> str:
     lines.append("  universes q̇: " + ", ".join(f"±{b:.2f}" for b in u.dq_upper) + " rad/s")
     g = gains
     lines.append(
-        f"  gains: c = {np.asarray(g.c)[0]:g}, k = {np.asarray(g.k)[0]:g}, "
-        f"Φ = {np.asarray(g.phi)[0]:g}, η = {np.asarray(g.eta)[0]:g}, γ_f = {g.gamma_f:.3g}, "
-        f"γ_m = {g.gamma_m:.3g}, γ_ρ = {g.gamma_rho:g}, M_f = {g.bound_f:.3g}, "
-        f"M_m = {g.bound_m:.3g} ({g.projection} projection), ρ dead zone {g.rho_deadzone:g}, "
-        f"ρ_max = {g.rho_max:.3g}, κ = {g.phi_sampling:g}"
+        f"  gains: c = {_span(g.c)}, k = {_span(g.k)}, Φ = {_span(g.phi)}, η = {_span(g.eta)}, "
+        f"γ_ρ = {g.gamma_rho:g}, ρ dead zone {g.rho_deadzone:g}, κ = {_span(g.phi_sampling)}"
+    )
+    lines.append(
+        f"  per joint: M_f = {_span(g.bound_f)}, γ_f = {_span(g.gamma_f)}, "
+        f"ρ_max = {_span(g.rho_max)}; per entry of M̂: M_m = {_span(g.bound_m)}, "
+        f"γ_m = {_span(g.gamma_m)} ({g.projection} projection)"
     )
     lines.append(
         "  storage allocated before the run (no rule is created on the step); budget "

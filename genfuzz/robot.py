@@ -339,6 +339,24 @@ class Robot:
         q[outside] = 0.5 * (lo[outside] + hi[outside])
         return q
 
+    def tip_point(self) -> np.ndarray:
+        """The tip of the last joint's body, in that joint's frame [m], shape (3,).
+
+        The frame attached to the last joint farthest from it (e.g. a UR's
+        ``tool0``, the Panda's hand TCP when its fingers are locked); the
+        body's centre of mass if no frame is attached.
+        """
+        last = self.joints[-1].index
+        best = np.zeros(3)
+        for frame in self.model.frames:
+            if frame.parentJoint == last:
+                p = np.array(frame.placement.translation)
+                if np.linalg.norm(p) > np.linalg.norm(best):
+                    best = p
+        if not np.any(best):
+            best = np.array(self.model.inertias[last].lever)
+        return best
+
     def add_point_mass(self, joint: int, mass: float, point: np.ndarray) -> None:
         """Add a point mass [kg] at ``point`` [m] (joint frame) to the body of ``joint``.
 

@@ -68,22 +68,8 @@ def arm_reference(robot: Robot, omega: float = OMEGA, ramp: float = RAMP) -> Sin
 
 
 def tip_point(robot: Robot) -> np.ndarray:
-    """The tip of the last joint's body, in that joint's frame [m], shape (3,).
-
-    The frame attached to the last joint farthest from it (e.g. a UR's
-    ``tool0``, the Panda's hand TCP when its fingers are locked).
-    """
-    last = robot.joints[-1].index
-    best = np.zeros(3)
-    for frame in robot.model.frames:
-        if frame.parentJoint == last:
-            p = np.array(frame.placement.translation)
-            if np.linalg.norm(p) > np.linalg.norm(best):
-                best = p
-    if not np.any(best):
-        com = np.array(robot.model.inertias[last].lever)
-        best = com
-    return best
+    """The tip of the last joint's body, in that joint's frame [m] (:meth:`Robot.tip_point`)."""
+    return robot.tip_point()
 
 
 def pick_and_place_payload(robot: Robot, duration: float) -> Payload:

@@ -19,9 +19,9 @@ from genfuzz import (
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"c": 0.0}, "c must be > 0, got array([0.])"),
-        ({"k": -1.0}, "k must be > 0, got array([-1.])"),
-        ({"phi": [0.1, 0.0]}, "phi must be > 0, got array([0.1, 0. ])"),
+        ({"c": 0.0}, "c must be > 0, got 0.0"),
+        ({"k": -1.0}, "k must be > 0, got -1.0"),
+        ({"phi": [0.1, 0.0]}, "phi must be > 0, got [0.1, 0.0]"),
         ({"gamma_f": 0.0}, "gamma_f must be > 0, got 0.0"),
         ({"gamma_m": -0.5}, "gamma_m must be > 0, got -0.5"),
         ({"gamma_rho": float("nan")}, "gamma_rho must be finite, got nan"),
@@ -78,8 +78,11 @@ def test_paper_controller_configuration() -> None:
     g = ctrl.gains
     np.testing.assert_allclose(g.c, [1.2, 0.8])
     np.testing.assert_allclose(g.k, [0.5, 0.5])
-    assert (g.gamma_f, g.gamma_m, g.gamma_rho) == (50.0, 0.5, 0.1)
-    assert (g.bound_f, g.bound_m) == (40.0, 80.0)
+    np.testing.assert_array_equal(g.gamma_f, 50.0)
+    np.testing.assert_array_equal(g.gamma_m, 0.5)
+    assert g.gamma_rho == 0.1
+    np.testing.assert_array_equal(g.bound_f, 40.0)
+    np.testing.assert_array_equal(g.bound_m, 80.0)
     np.testing.assert_allclose(g.phi, 0.1)
     np.testing.assert_allclose(g.eta, 0.01)
     np.testing.assert_allclose(ctrl.rho, 0.2)

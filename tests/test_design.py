@@ -41,18 +41,31 @@ def test_continuous_joint_universe_is_not_two_pi(write_urdf) -> None:
     assert u.q_upper[0] == pytest.approx(1.8, abs=1e-4)
 
 
-def test_bounds_cover_the_nominal_model(twolink) -> None:
-    ref = Sinusoid(amplitude=[1.0, 0.8], phase=[0.0, np.pi / 2])
-    ctrl = AdaptiveFuzzyISMC.for_robot(twolink, ref, 2 * np.pi)
-    u = ctrl.universes
+@pytest.mark.parametrize("name", ["twolink", "ur10"])
+def test_bounds_cover_the_model_with_a_payload_per_joint_and_entry(name: str) -> None:
+    """D13: each f̂_i and m̂_ij has its own bound, covering the arm with and without a payload."""
+    from genfuzz.controllers import design
+
+    robot = load_robot(name)
+    ref = Sinusoid(amplitude=[0.3] * robot.n, offset=robot.home, phase=np.arange(robot.n))
+    ctrl = AdaptiveFuzzyISMC.for_robot(robot, ref, 2 * np.pi)
+    g, u = ctrl.gains, ctrl.universes
+    assert np.shape(g.bound_f) == (robot.n,) and np.shape(g.bound_m) == (robot.n, robot.n)
     rng = np.random.default_rng(5)
     for _ in range(200):
         q = rng.uniform(u.q_lower, u.q_upper)
         dq = rng.uniform(u.dq_lower, u.dq_upper)
-        assert np.max(np.abs(twolink.drift(q, dq))) < ctrl.gains.bound_f
-        assert np.max(np.abs(twolink.mass_matrix(q))) < ctrl.gains.bound_m
-    assert ctrl.gains.projection == "rule"
-    assert ctrl.gains.gamma_f == pytest.approx(50 * ctrl.gains.bound_f / 40)
+        for model in design.design_models(robot):
+            assert np.all(np.abs(model.drift(q, dq)) < g.bound_f)
+            assert np.all(np.abs(model.mass_matrix(q)) < g.bound_m)
+        # The diagonal floor sits below the true inertia: the true M̂ is admissible (D12).
+        assert np.all(g.m_floor < np.diag(robot.mass_matrix(q)))
+    assert g.projection == "rule"
+    np.testing.assert_allclose(g.gamma_f, design.F_RATE * g.bound_f)
+    np.testing.assert_allclose(g.gamma_m, design.M_RATE * g.bound_m)
+    # The wrist of a UR10 no longer shares the shoulder's bound (it diverged in 0.1).
+    if name == "ur10":
+        assert g.bound_m[5, 5] < g.bound_m[1, 1] / 50
 
 
 def test_overrides_are_applied_and_checked(twolink) -> None:

@@ -34,6 +34,8 @@ def afismc_step(
     gains: np.ndarray,
     rho: np.ndarray,
     scalars: np.ndarray,
+    rates: np.ndarray,
+    rates_m: np.ndarray,
     m_law: int,
     dt: float,
     x: np.ndarray,
@@ -61,7 +63,9 @@ def afismc_step(
         ie: ∫e up to this instant [rad·s], shape (n,).
         gains: Rows c, k, Φ, η, shape (4, n).
         rho: ρ, shape (n,), updated in place.
-        scalars: γ_f, γ_m, γ_ρ, ρ_max, ρ dead zone, κ of the sampled layer.
+        scalars: γ_ρ, ρ dead zone.
+        rates: Rows γ_f,i, ρ_max,i and κ_i of the sampled layer, shape (3, n).
+        rates_m: γ_m,ij row-major, shape (n·n,).
         m_law: GRADIENT, PRINTED or PRINTED_TAU.
         dt: Step [s].
         x: Scratch, shape (2n,).
@@ -89,18 +93,18 @@ def afismc_step(
     # Locate every cell before changing anything.
     if not fk.locate(x, fp) or not fk.locate(q, mp):
         return NONFINITE
-    gamma_f, gamma_m, gamma_rho, rho_max = scalars[0], scalars[1], scalars[2], scalars[3]
-    rho_deadzone, phi_sampling = scalars[4], scalars[5]
+    gamma_rho, rho_deadzone = scalars[0], scalars[1]
     v = tau  # v' is kept in tau until τ is formed
     for i in range(n):
         c, k, phi, eta = gains[0, i], gains[1, i], gains[2, i], gains[3, i]
         si = c * e[i] + de[i] + k * ie[i]  # (13)
-        if phi_sampling > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
-            phi = max(phi, (rho[i] + eta) * dt / phi_sampling)
+        kappa = rates[2, i]
+        if kappa > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
+            phi = max(phi, (rho[i] + eta) * dt / kappa)
         sat = min(max(si / phi, -1.0), 1.0)
         v[i] = ddq_des[i] - c * de[i] - k * e[i] - (rho[i] + eta) * sat  # (39)
         s[i] = si
-        fgain[i] = gamma_f * si  # (26): θ̇_fi = γ_f s_i ξ
+        fgain[i] = rates[0, i] * si  # (26): θ̇_fi = γ_f s_i ξ
     # F̂(q, q̇) at the current θ_f, and its update (26) in the same pass.
     fk.adapt(fp, fgain, dt, f_hat, True)
     fk.output(mp, m_hat)  # M̂(q), (n·n,)
@@ -118,6 +122,7 @@ def afismc_step(
         tau[i] = acc  # (23): τ = M̂ (−F̂ + v')
     for i in range(n):
         for j in range(n):
+            gamma_m = rates_m[i * n + j]
             if m_law == GRADIENT:  # θ̇_mij = −γ_m s_i a_j ξ (docs/deviations.md D1)
                 mgain[i * n + j] = -gamma_m * (s[i] * a[j])
             elif m_law == PRINTED:
@@ -127,5 +132,5 @@ def afismc_step(
     fk.adapt(mp, mgain, dt, m_hat, False)
     for i in range(n):
         growth = max(abs(s[i]) - rho_deadzone, 0.0)  # (28), with the optional dead zone
-        rho[i] = min(rho[i] + dt * gamma_rho * growth, rho_max)
+        rho[i] = min(rho[i] + dt * gamma_rho * growth, rates[1, i])
     return OK

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -119,7 +120,15 @@ class AdaptiveFuzzyISMC(Controller):
         g = self.gains
         u = self.universes
         self.f_hat = FuzzyApproximator(structure.f, *u.f_bounds(), g.bound_f, g.projection)
-        self.m_hat = FuzzyApproximator(structure.m, u.q_lower, u.q_upper, g.bound_m, g.projection)
+        floor = None
+        if np.any(g.m_floor > 0) and nominal is None:  # keep M̂'s diagonal positive (D12)
+            if g.projection != "rule":
+                raise ConfigError("m_floor", g.m_floor, "needs the 'rule' (box) projection")
+            floor = -np.ravel(g.bound_m).copy()
+            floor[:: self.n + 1] = g.m_floor
+        self.m_hat = FuzzyApproximator(
+            structure.m, u.q_lower, u.q_upper, np.ravel(g.bound_m), g.projection, floor
+        )
         self.nominal = nominal
         # Per-step constants and scratch, as plain arrays for the hot path.
         self._c = np.asarray(g.c)
@@ -129,15 +138,19 @@ class AdaptiveFuzzyISMC(Controller):
         self._x = np.empty(2 * self.n)
         self.fast = bool(fast)
         self._gains = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
-        self._scalars = np.array(
-            [g.gamma_f, g.gamma_m, g.gamma_rho, g.rho_max, g.rho_deadzone, g.phi_sampling]
-        )
+        self._scalars = np.array([g.gamma_rho, g.rho_deadzone])
+        self._rates = np.array([g.gamma_f, g.rho_max, g.phi_sampling], dtype=float)  # (3, n)
+        self._rates_m = np.ravel(g.gamma_m).astype(float)  # (n·n,), row-major
         self._m_law = M_LAWS.index(g.m_law)
         n = self.n
         self._s, self._a, self._tau = np.empty(n), np.empty(n), np.empty(n)
         self._fgain, self._mgain = np.empty(n), np.empty(n * n)
         self._fy, self._my = np.empty(n), np.empty(n * n)
         self._f0, self._m0 = np.zeros(n), np.zeros((n, n))
+        #: Joints and robot this controller was built for (None if not from a robot).
+        self.joint_names: list[str] | None = None
+        self.robot_name: str | None = None
+        self._initial: tuple[np.ndarray, ...] | None = None
         self.reset()
 
     @classmethod
@@ -191,7 +204,7 @@ class AdaptiveFuzzyISMC(Controller):
         gains = design.gains_for(robot, universes)
         if gain_overrides:
             gains = gains.replace(**gain_overrides)
-        return cls(
+        ctrl = cls(
             robot.n,
             gains,
             universes,
@@ -199,15 +212,69 @@ class AdaptiveFuzzyISMC(Controller):
             nominal=design.NominalModel(robot) if prior else None,
             name=label,
         )
+        ctrl.joint_names = list(robot.joint_names)
+        ctrl.robot_name = robot.name
+        return ctrl
 
     def reset(self) -> None:
-        """Zero ∫e, consequents back to 0, ρ back to ρ(0)."""
+        """Back to the initial state: ∫e = 0, θ = 0, ρ = ρ(0), or a loaded state."""
         super().reset()
         self.f_hat.reset()
         self.m_hat.reset()
         self.rho = np.array(self.gains.rho0, dtype=float)
         self.s = np.zeros(self.n)
         self.last_a = np.zeros(self.n)
+        if self._initial is not None:
+            theta_f, theta_m, rho, ie, s = self._initial
+            self.f_hat.load_values(theta_f)
+            self.m_hat.load_values(theta_m)
+            self.rho = rho.copy()
+            self._ie = ie.copy()
+            self.s = s.copy()
+
+    def set_initial_state(
+        self,
+        theta_f: np.ndarray,
+        theta_m: np.ndarray,
+        rho: np.ndarray,
+        ie: np.ndarray,
+        s: np.ndarray,
+    ) -> None:
+        """Start (and :meth:`reset` to) this learned state rather than from zero.
+
+        Args:
+            theta_f: Every consequent of F̂, flat, shape of ``f_hat.values``.
+            theta_m: Every consequent of M̂, flat, shape of ``m_hat.values``.
+            rho: ρ [rad/s²], shape (n,).
+            ie: ∫e [rad·s], shape (n,).
+            s: Last sliding variable [rad/s], shape (n,).
+
+        """
+        self._initial = tuple(
+            np.array(a, dtype=float) for a in (theta_f, theta_m, rho, ie, s)
+        )
+        self.reset()
+
+    def save(self, path: str | Path) -> Path:
+        """Write what this controller has learned (θ_f, θ_m, ρ, ∫e) to ``path``.
+
+        The format is documented in docs/state.md (:mod:`genfuzz.controllers.state`).
+        """
+        from . import state
+
+        return state.save(self, path)
+
+    def load(self, path: str | Path) -> None:
+        """Start from the learned state in ``path`` (written by :meth:`save`).
+
+        Raises:
+            StateFileError: Corrupt, or learned on another robot, structure,
+                universes or prior; the message names what differs.
+
+        """
+        from . import state
+
+        state.load(self, path)
 
     def _nominal_terms(self, q: np.ndarray, dq: np.ndarray) -> None:
         """F₀(q, q̇) and M₀(q) of the nominal model into the scratch arrays."""
@@ -231,7 +298,7 @@ class AdaptiveFuzzyISMC(Controller):
             self._nominal_terms(q, dq)
         status = _kernels.afismc_step(
             q, dq, ddq_des, err.e, err.de, err.ie, self._gains, self.rho, self._scalars,
-            self._m_law, dt, self._x, self.f_hat.kernel_state(), self.m_hat.kernel_state(),
+            self._rates, self._rates_m, self._m_law, dt, self._x, self.f_hat.kernel_state(), self.m_hat.kernel_state(),
             prior, self._f0, self._m0, self._fgain, self._mgain, self._fy, self._my,
             self._s, self._a, self._tau,
         )  # fmt: skip
@@ -248,8 +315,10 @@ class AdaptiveFuzzyISMC(Controller):
         g, n = self.gains, self.n
         s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
         phi = self._phi
-        if g.phi_sampling > 0.0:  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
-            phi = np.maximum(phi, (self.rho + self._eta) * dt / g.phi_sampling)
+        kappa = np.asarray(g.phi_sampling)
+        if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
+            wide = (self.rho + self._eta) * dt / np.where(kappa > 0.0, kappa, 1.0)
+            phi = np.where(kappa > 0.0, np.maximum(phi, wide), phi)
         sat = np.clip(s / phi, -1.0, 1.0)
         v = ddq_des - self._c * err.de - self._k * err.e - (self.rho + self._eta) * sat  # (39)
 
@@ -267,7 +336,7 @@ class AdaptiveFuzzyISMC(Controller):
         # Adaptive laws (26)–(28), explicit Euler over dt, then projection (46)–(49).
         self.f_hat.adapt(f_act, g.gamma_f * s, dt)
         if g.m_law == "gradient":
-            m_gain = -g.gamma_m * np.outer(s, a)
+            m_gain = -g.gamma_m * np.outer(s, a)  # γ_m,ij per entry, (n, n)
         elif g.m_law == "printed":
             m_gain = g.gamma_m * np.outer(s, a)
         else:  # "printed-tau": u_j = τ_j as in (27) read literally

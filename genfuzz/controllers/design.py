@@ -76,31 +76,74 @@ def universes_for(
     return Universes(q_lower, q_upper, -dq_half, dq_half, sets)
 
 
-def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> tuple[float, float]:
-    """(max |F_i|, max |M_ij|) of the nominal model over samples of the universes."""
+#: Learning rates per unit of bound: γ_f,i = F_RATE M_f,i, γ_m,ij = M_RATE M_m,ij [1/s].
+F_RATE = 50.0 / 40.0
+M_RATE = 0.05
+#: Floor of a bound of F̂ [rad/s²].
+F_FLOOR = 1.0
+#: Floor of the bound of m̂_ij, relative to sqrt(max M_ii · max M_jj).
+M_FLOOR = 0.05
+#: Floor of M̂'s diagonal consequents, relative to the nominal min M_ii (D12).
+M_FLOOR_DIAG = 0.5
+
+
+#: Payload the bounds must cover: this fraction of the arm's moving mass at the tip.
+DESIGN_PAYLOAD = 0.25
+
+
+def design_models(robot: Robot) -> list[Robot]:
+    """The nominal model, and the same arm carrying :data:`DESIGN_PAYLOAD` at its tip.
+
+    A payload changes F and M most on the last joints, whose own inertia is
+    small: bounds sized on the nominal model alone would forbid the
+    consequents the loaded arm needs (docs/design.md).
+    """
+    loaded = robot.copy()
+    loaded.add_point_mass(robot.n - 1, DESIGN_PAYLOAD * robot.total_mass(), robot.tip_point())
+    return [robot, loaded]
+
+
+def model_bounds(
+    robot: Robot, universes: Universes, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Extremes of the nominal (and loaded) model over samples of the universes.
+
+    Returns:
+        Per joint max |F_i| (n,) and per entry max |M_ij| (n, n) over
+        :func:`design_models`, and per joint min M_ii (n,) of the nominal
+        model, over :data:`BOUND_SAMPLES` uniform samples of the universes.
+
+    """
     rng = np.random.default_rng(seed)
-    f_max = m_max = 0.0
+    n = robot.n
+    f_max, m_max, m_min = np.zeros(n), np.zeros((n, n)), np.full(n, np.inf)
+    models = design_models(robot)
     for _ in range(BOUND_SAMPLES):
         q = rng.uniform(universes.q_lower, universes.q_upper)
         dq = rng.uniform(universes.dq_lower, universes.dq_upper)
-        f_max = max(f_max, float(np.max(np.abs(robot.drift(q, dq)))))
-        m_max = max(m_max, float(np.max(np.abs(robot.mass_matrix(q)))))
-    return f_max, m_max
+        for model in models:
+            f_max = np.maximum(f_max, np.abs(model.drift(q, dq)))
+            m = model.mass_matrix(q)
+            m_max = np.maximum(m_max, np.abs(m))
+            if model is robot:
+                m_min = np.minimum(m_min, np.diag(m))
+    return f_max, m_max, m_min
 
 
 def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
     """Default gains for ``robot`` (see the module docstring)."""
-    f_max, m_max = model_bounds(robot, universes)
+    f_max, m_max, m_min = model_bounds(robot, universes)
     phi = 0.05
-    bound_f = max(2.0 * f_max, 1.0)
-    bound_m = max(2.0 * m_max, 1e-3)
+    bound_f = np.maximum(2.0 * f_max, F_FLOOR)  # (n,)
+    diag = np.diag(m_max)
+    bound_m = np.maximum(2.0 * m_max, M_FLOOR * np.sqrt(np.outer(diag, diag)))  # (n, n)
     return AFISMCGains(
         c=8.0,
         k=8.0,
         phi=phi,
         eta=0.1,
-        gamma_f=50.0 * bound_f / 40.0,
-        gamma_m=0.5 * bound_m / 80.0,
+        gamma_f=F_RATE * bound_f,
+        gamma_m=M_RATE * bound_m,
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
@@ -108,6 +151,7 @@ def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
         rho_max=bound_f,
         bound_f=bound_f,
         bound_m=bound_m,
+        m_floor=M_FLOOR_DIAG * m_min,
         projection="rule",
         m_law="gradient",
     )

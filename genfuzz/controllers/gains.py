@@ -20,27 +20,32 @@ class AFISMCGains:
     r"""Gains of :class:`AdaptiveFuzzyISMC`, validated at construction.
 
     Per-joint entries accept a scalar (broadcast to every joint) or an array
-    of shape (n,); :meth:`for_joints` broadcasts them.
+    of shape (n,), the entries of M̂ (``gamma_m``, ``bound_m``) a scalar or
+    an array of shape (n, n); :meth:`for_joints` broadcasts them.
 
     Attributes:
         c: Sliding-surface slope c_i > 0 [1/s] (13).
         k: Sliding-surface integral gain k_i > 0 [1/s²] (13).
         phi: Boundary-layer width Φ_i > 0 [rad/s] (39).
         eta: Reaching margin η_i >= 0 [rad/s²] (15).
-        gamma_f: Learning rate γ_f > 0 of F̂ (26).
-        gamma_m: Learning rate γ_m > 0 of M̂ (27).
+        gamma_f: Learning rate γ_f,i > 0 of f̂_i (26), per joint.
+        gamma_m: Learning rate γ_m,ij > 0 of m̂_ij (27), per entry.
         gamma_rho: Learning rate γ_ρ > 0 of the bound ρ (28).
         rho0: Initial bound ρ_i(0) >= 0 [rad/s²].
         rho_deadzone: Dead zone δ >= 0 of the ρ law [rad/s]: ρ̇_i = γ_ρ
             max(|s_i| − δ, 0) (0: the paper's (28); docs/deviations.md D8).
-        phi_sampling: κ >= 0: widen the boundary layer at each step to
+        phi_sampling: κ_i >= 0, per joint: widen the boundary layer at each step to
             Φ_i' = max(Φ_i, (ρ_i + η_i) dt / κ), so that the sampled robust
             gain inside it stays at most κ/dt (0: the paper's fixed Φ;
             docs/deviations.md D10).
-        rho_max: Upper bound on ρ_i [rad/s²] (projection; inf for the
-            paper's unbounded law, docs/deviations.md D6).
-        bound_f: Consequent bound M_f > 0 of F̂ [rad/s²] (46).
-        bound_m: Consequent bound M_m > 0 of M̂ [kg·m²] (47).
+        rho_max: Upper bound on ρ_i [rad/s²], per joint (projection; inf for
+            the paper's unbounded law, docs/deviations.md D6).
+        bound_f: Consequent bound M_f,i > 0 of f̂_i [rad/s²] (46), per joint.
+        bound_m: Consequent bound M_m,ij > 0 of m̂_ij [kg·m²] (47), per entry.
+        m_floor: Floor L_i >= 0 of the diagonal consequents of m̂_ii [kg·m²],
+            per joint (box projection only; 0: the paper's symmetric bound).
+            M̂'s diagonal then starts at L_i and never falls below it: the
+            sign of the input gain is kept (docs/deviations.md D12).
         projection: ``"rule"`` (|θ| ≤ M per consequent) or ``"ball"``
             (the paper's ‖θ‖ ≤ M per system), docs/deviations.md D5.
         m_law: ``"gradient"`` (genfuzz's, converges), ``"printed"`` or
@@ -53,44 +58,63 @@ class AFISMCGains:
     k: Any = 0.5
     phi: Any = 0.1
     eta: Any = 0.01
-    gamma_f: float = 50.0
-    gamma_m: float = 0.5
+    gamma_f: Any = 50.0
+    gamma_m: Any = 0.5
     gamma_rho: float = 0.1
     rho0: Any = 0.2
     rho_deadzone: float = 0.0
-    rho_max: float = float("inf")
-    phi_sampling: float = 0.0
-    bound_f: float = 40.0
-    bound_m: float = 80.0
+    rho_max: Any = float("inf")
+    phi_sampling: Any = 0.0
+    bound_f: Any = 40.0
+    bound_m: Any = 80.0
+    m_floor: Any = 0.0
     projection: str = "rule"
     m_law: str = "gradient"
 
     def __post_init__(self) -> None:
         for name in ("c", "k", "phi"):
             object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
-        for name in ("eta", "rho0"):
+        for name in ("eta", "rho0", "m_floor"):
             object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
-        for name in ("gamma_f", "gamma_m", "gamma_rho", "bound_f", "bound_m"):
-            object.__setattr__(self, name, _checks.positive(name, getattr(self, name)))
+        for name in ("gamma_f", "gamma_m", "bound_f", "bound_m"):
+            object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
+        object.__setattr__(self, "gamma_rho", _checks.positive("gamma_rho", self.gamma_rho))
         object.__setattr__(
             self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
         )
         object.__setattr__(
-            self, "phi_sampling", _checks.nonnegative("phi_sampling", self.phi_sampling)
+            self, "phi_sampling", _nonnegative_entries("phi_sampling", self.phi_sampling)
         )
-        rho_max = float(self.rho_max)
-        if not rho_max > 0 or np.isnan(rho_max):
+        try:
+            rho_max = np.array(self.rho_max, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError("rho_max", self.rho_max, "must be numeric") from None
+        if rho_max.ndim > 1 or not np.all(rho_max > 0):  # NaN fails too
             raise ConfigError("rho_max", self.rho_max, "must be > 0 (inf for no bound)")
-        object.__setattr__(self, "rho_max", rho_max)
+        object.__setattr__(self, "rho_max", float(rho_max) if rho_max.ndim == 0 else rho_max)
         _checks.choice("projection", self.projection, ("rule", "ball"))
         _checks.choice("m_law", self.m_law, M_LAWS)
 
     def for_joints(self, n: int) -> AFISMCGains:
-        """These gains with every per-joint entry an array of shape (n,)."""
+        """These gains with per-joint entries of shape (n,) and M̂'s of shape (n, n)."""
         per_joint: dict[str, Any] = {
             name: _checks.vector(name, getattr(self, name), n)
-            for name in ("c", "k", "phi", "eta", "rho0")
+            for name in ("c", "k", "phi", "eta", "rho0", "gamma_f", "bound_f", "m_floor",
+                         "phi_sampling")
         }
+        rho_max = np.broadcast_to(np.asarray(self.rho_max, dtype=float), (n,)) if np.ndim(
+            self.rho_max
+        ) == 0 else np.asarray(self.rho_max, dtype=float)
+        if rho_max.shape != (n,):
+            raise ConfigError("rho_max", self.rho_max, f"must be a scalar or have {n} entries")
+        per_joint["rho_max"] = rho_max.copy()
+        for name in ("gamma_m", "bound_m"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.ndim == 0:
+                value = np.full((n, n), float(value))
+            if value.shape != (n, n):
+                raise ConfigError(name, getattr(self, name), f"must be a scalar or shape ({n}, {n})")
+            per_joint[name] = value
         return replace(self, **per_joint)
 
     def replace(self, **changes: Any) -> AFISMCGains:
@@ -174,8 +198,12 @@ class Universes:
 
 
 def _positive_entries(name: str, value: Any) -> Any:
-    arr = _checks.positive_vector(name, np.atleast_1d(value))
-    return float(arr[0]) if np.ndim(value) == 0 else arr
+    if np.ndim(value) == 0:
+        return _checks.positive(name, value)
+    if np.ndim(value) == 2:  # an (n, n) array of M̂'s entries
+        rows = [_checks.positive_vector(name, row) for row in np.asarray(value)]
+        return np.array(rows)
+    return _checks.positive_vector(name, value)
 
 
 def _nonnegative_entries(name: str, value: Any) -> Any:

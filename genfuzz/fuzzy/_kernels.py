@@ -40,7 +40,7 @@ RULE, BALL = 0, 1
 PACK_FIELDS = (
     "gin", "gd", "gout", "gk", "glo", "ghi", "gw", "gsets", "gstride", "goff",
     "gvstart", "gsstart", "values", "sumsq", "cbase", "cxi", "t", "params", "cached", "buf",
-    "ck", "cached_k",
+    "ck", "cached_k", "obound", "ofloor",
 )  # fmt: skip
 
 
@@ -196,18 +196,19 @@ def adapt(
     update of M̂ after its output (gain −γ_m s aᵀ).
     """
     gd, gout, gk, gsstart = pack[1], pack[2], pack[3], pack[11]
-    sumsq, cxi, params, buf = pack[13], pack[15], pack[17], pack[19]
-    bound = params[0]
+    sumsq, cxi, params, buf, obound = pack[13], pack[15], pack[17], pack[19], pack[22]
+    ofloor = pack[23]
     rule = params[1] == RULE
     if with_output:
         for j in range(y.shape[0]):
             y[j] = 0.0
     over = False
-    b2 = bound * bound
     for g in range(gd.shape[0]):
         nc = 1 << gd[g]
         for o in range(gk[g]):
             out = gout[g, o]
+            bound = obound[out]
+            floor = ofloor[out]
             wg = gain[out] * dt
             ya = 0.0
             aa = 0.0
@@ -216,7 +217,7 @@ def adapt(
                     w = cxi[g, c]
                     old = buf[g, o, c]
                     ya += w * old
-                    new = min(max(old + w * wg, -bound), bound)
+                    new = min(max(old + w * wg, floor), bound)
                     buf[g, o, c] = new
                     aa += (new - old) * (new + old)
             else:
@@ -231,7 +232,7 @@ def adapt(
                 y[out] += ya
             s = sumsq[gsstart[g] + o] + aa
             sumsq[gsstart[g] + o] = s
-            if s > b2:
+            if s > bound * bound:
                 over = True
     if over and not rule:
         project_ball(pack)
@@ -240,9 +241,8 @@ def adapt(
 @_jit
 def project_ball(pack: tuple) -> None:  # type: ignore[type-arg]
     """Scale every group output with ‖θ_g,o‖ > bound back onto the ball (all its rules)."""
-    gd, gk, gsets, gvstart, gsstart = pack[1], pack[3], pack[7], pack[10], pack[11]
-    values, sumsq, params, cached = pack[12], pack[13], pack[17], pack[18]
-    bound = params[0]
+    gd, gout, gk, gsets, gvstart, gsstart = pack[1], pack[2], pack[3], pack[7], pack[10], pack[11]
+    values, sumsq, cached, obound = pack[12], pack[13], pack[18], pack[22]
     for g in range(gd.shape[0]):
         base = cached[g]
         leave(pack, g)
@@ -252,6 +252,7 @@ def project_ball(pack: tuple) -> None:  # type: ignore[type-arg]
             rules *= gsets[g, i]
         start = gvstart[g]
         for o in range(k):
+            bound = obound[gout[g, o]]
             s = 0.0
             for r in range(rules):
                 v = values[start + r * k + o]

@@ -36,9 +36,12 @@ class FuzzyApproximator:
         approximation: The groups (inputs → outputs) and the sets per input.
         lower: Lower end of each input's universe, shape (n_inputs,).
         upper: Upper end of each input's universe, shape (n_inputs,).
-        bound: Consequent bound M > 0 (per consequent, or per group output
-            for the ball).
+        bound: Consequent bound M > 0 of each output, a scalar or shape
+            (n_outputs,) (per consequent, or per group output for the ball).
         projection: ``"rule"`` (box) or ``"ball"`` (the paper's).
+        floor: Lower end of each output's box, shape (n_outputs,) (``"rule"``
+            only); −bound if None. Consequents start at the admissible value
+            nearest 0.
 
     """
 
@@ -47,16 +50,22 @@ class FuzzyApproximator:
         approximation: Approximation,
         lower: Sequence[float] | np.ndarray,
         upper: Sequence[float] | np.ndarray,
-        bound: float,
+        bound: float | np.ndarray,
         projection: str = "rule",
+        floor: np.ndarray | None = None,
     ) -> None:
         self.approximation = approximation
         self.n_inputs = approximation.n_inputs
         self.n_outputs = approximation.n_outputs
         lo = _checks.vector("lower", lower, self.n_inputs)
         hi = _checks.vector("upper", upper, self.n_inputs)
-        self.bound = _checks.positive("bound", bound)
+        self.bound = _checks.positive_vector("bound", bound, self.n_outputs)  # (n_outputs,)
         self.projection = _checks.choice("projection", projection, PROJECTIONS)
+        if floor is not None and self.projection != "rule":
+            raise ConfigError("floor", floor, "needs the 'rule' (box) projection")
+        self.floor = -self.bound if floor is None else _checks.vector(
+            "floor", floor, self.n_outputs
+        )
         groups = approximation.groups  # an output no group feeds stays 0
         if not groups or any(
             min(g.inputs + g.outputs) < 0
@@ -81,8 +90,9 @@ class FuzzyApproximator:
                 FuzzySystem(
                     RuleBase(tuple(parts[i] for i in g.inputs)),
                     k,
-                    self.bound,
+                    self.bound[list(g.outputs)],
                     self.projection,
+                    lower=self.floor[list(g.outputs)],
                     values=self._values[v : v + rules * k].reshape(rules, k),
                     sumsq=self._sumsq[s : s + k],
                 )
@@ -182,10 +192,10 @@ class FuzzyApproximator:
         return float(np.max(np.abs(self.values), initial=0.0))
 
     def reset(self) -> None:
-        """Every consequent back to zero."""
+        """Every consequent back to its start (0, or its floor where that is above 0)."""
         self._pack[18][...] = -1
-        self._values.fill(0.0)
-        self._sumsq.fill(0.0)
+        for system in self._systems:
+            system.table.reset()
 
     def kernel_state(self) -> tuple:  # type: ignore[type-arg]
         """The packed arrays of ``_kernels`` (fields :data:`_kernels.PACK_FIELDS`)."""
@@ -219,7 +229,7 @@ class FuzzyApproximator:
             gvstart[i], gsstart[i] = v, s
             v += rb.n_rules * len(g.outputs)
             s += len(g.outputs)
-        params = np.array([self.bound, float(PROJECTIONS.index(self.projection))])
+        params = np.array([0.0, float(PROJECTIONS.index(self.projection))])
         return (
             gin, np.array([len(g.inputs) for g in groups], dtype=np.int64), gout,
             np.array([len(g.outputs) for g in groups], dtype=np.int64), glo, ghi, gw, gsets,
@@ -227,6 +237,7 @@ class FuzzyApproximator:
             np.zeros(count, dtype=np.int64), np.zeros((count, 1 << dmax)), np.zeros(dmax),
             params, np.full(count, -1, dtype=np.int64), np.zeros((count, kmax, 1 << dmax)),
             np.zeros((count, dmax), dtype=np.int64), np.zeros((count, dmax), dtype=np.int64),
+            self.bound, self.floor,
         )  # fmt: skip
 
     # ------------------------------------------------------------- compiled

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _checks
-from ..exceptions import DimensionError
+from ..exceptions import ConfigError, DimensionError
 
 #: How the bound on the consequents is enforced: per consequent or per system.
 PROJECTIONS = ("rule", "ball")
@@ -26,7 +26,9 @@ class ConsequentTable:
     The bound of the projection (46)–(49) is applied in discrete time as the
     Euclidean projection of θ + Δθ onto the admissible set:
 
-    - ``"rule"``: a box, |θ_l,j| ≤ M for every rule l and output j (clip);
+    - ``"rule"``: a box, L_j ≤ θ_l,j ≤ M_j for every rule l and output j
+      (clip; L_j = −M_j unless a floor is given, e.g. the diagonal of M̂,
+      docs/deviations.md D12);
     - ``"ball"``: the paper's ball, ‖θ_j‖ ≤ M over all rules of output j
       (radial scaling when it would be left).
 
@@ -35,7 +37,8 @@ class ConsequentTable:
     Args:
         n_rules: Number of rules of the rule base.
         n_out: Number of outputs (systems) sharing the rule base.
-        bound: M > 0.
+        bound: M > 0, one for all outputs or one per output, shape (n_out,).
+        lower: L < M per output, shape (n_out,) (box only); −M if None.
         projection: ``"rule"`` or ``"ball"``.
         values: Storage of shape (n_rules, n_out), zero; allocated if None.
         sumsq: Storage of Σ_l θ_l,j², shape (n_out,); allocated if None.
@@ -49,12 +52,16 @@ class ConsequentTable:
         bound: float,
         projection: str = "rule",
         *,
+        lower: np.ndarray | None = None,
         values: np.ndarray | None = None,
         sumsq: np.ndarray | None = None,
     ) -> None:
         self.n_rules = int(n_rules)
         self.n_out = int(n_out)
-        self.bound = _checks.positive("bound", bound)
+        self.bound = _checks.positive_vector("bound", bound, self.n_out)  # (n_out,)
+        self.lower = -self.bound if lower is None else _checks.vector("lower", lower, self.n_out)
+        if not np.all(self.lower < self.bound):
+            raise ConfigError("lower", lower, "must be below the bound")
         self.projection = _checks.choice("projection", projection, PROJECTIONS)
         if values is None:
             values = np.zeros((self.n_rules, self.n_out))
@@ -65,9 +72,14 @@ class ConsequentTable:
         self.reset()
 
     def reset(self) -> None:
-        """Every consequent back to zero."""
-        self._values[...] = 0.0
-        self._sumsq[...] = 0.0
+        """Every consequent back to its start: 0, or the floor where it is above 0."""
+        self._values[...] = self.start
+        self.recount()
+
+    @property
+    def start(self) -> np.ndarray:
+        """The initial consequent of each output: the admissible value nearest 0, (n_out,)."""
+        return np.maximum(self.lower, 0.0) if self.projection == "rule" else np.zeros(self.n_out)
 
     @property
     def values_view(self) -> np.ndarray:
@@ -107,7 +119,7 @@ class ConsequentTable:
         old = view[rows]
         new = old + delta
         if self.projection == "rule":
-            np.clip(new, -self.bound, self.bound, out=new)
+            np.clip(new, self.lower, self.bound, out=new)
         view[rows] = new
         self._sumsq += np.einsum("ij,ij->j", new, new) - np.einsum("ij,ij->j", old, old)
         if self.projection == "ball" and np.any(self._sumsq > self.bound**2):

@@ -41,6 +41,7 @@ class FuzzySystem:
         n_out: Number of outputs.
         bound: Consequent bound M (see :class:`ConsequentTable`).
         projection: ``"rule"`` (box) or ``"ball"`` (the paper's).
+        lower: Floor of each output's consequents (box projection); −bound if None.
         values: Storage of the consequents, shape (n_rules, n_out); allocated if None.
         sumsq: Storage of Σθ² per output, shape (n_out,); allocated if None.
 
@@ -53,14 +54,16 @@ class FuzzySystem:
         bound: float,
         projection: str = "rule",
         *,
+        lower: np.ndarray | None = None,
         values: np.ndarray | None = None,
         sumsq: np.ndarray | None = None,
     ) -> None:
         self.rule_base = rule_base
         self.n_out = int(n_out)
         self.table = ConsequentTable(
-            rule_base.n_rules, self.n_out, bound, projection, values=values, sumsq=sumsq
-        )
+            rule_base.n_rules, self.n_out, bound, projection, lower=lower, values=values,
+            sumsq=sumsq,
+        )  # fmt: skip
 
     def activate(self, x: np.ndarray) -> Activation:
         """The firing rules at ``x`` (shape (d,)) and their ξ."""
