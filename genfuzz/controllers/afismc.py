@@ -250,9 +250,7 @@ class AdaptiveFuzzyISMC(Controller):
             s: Last sliding variable [rad/s], shape (n,).
 
         """
-        self._initial = tuple(
-            np.array(a, dtype=float) for a in (theta_f, theta_m, rho, ie, s)
-        )
+        self._initial = tuple(np.array(a, dtype=float) for a in (theta_f, theta_m, rho, ie, s))
         self.reset()
 
     def save(self, path: str | Path) -> Path:
@@ -298,7 +296,8 @@ class AdaptiveFuzzyISMC(Controller):
             self._nominal_terms(q, dq)
         status = _kernels.afismc_step(
             q, dq, ddq_des, err.e, err.de, err.ie, self._gains, self.rho, self._scalars,
-            self._rates, self._rates_m, self._m_law, dt, self._x, self.f_hat.kernel_state(), self.m_hat.kernel_state(),
+            self._rates, self._rates_m, self._m_law, dt, self._x, self.f_hat.kernel_state(),
+            self.m_hat.kernel_state(),
             prior, self._f0, self._m0, self._fgain, self._mgain, self._fy, self._my,
             self._s, self._a, self._tau,
         )  # fmt: skip

@@ -99,12 +99,23 @@ class AFISMCGains:
         """These gains with per-joint entries of shape (n,) and M̂'s of shape (n, n)."""
         per_joint: dict[str, Any] = {
             name: _checks.vector(name, getattr(self, name), n)
-            for name in ("c", "k", "phi", "eta", "rho0", "gamma_f", "bound_f", "m_floor",
-                         "phi_sampling")
+            for name in (
+                "c",
+                "k",
+                "phi",
+                "eta",
+                "rho0",
+                "gamma_f",
+                "bound_f",
+                "m_floor",
+                "phi_sampling",
+            )
         }
-        rho_max = np.broadcast_to(np.asarray(self.rho_max, dtype=float), (n,)) if np.ndim(
-            self.rho_max
-        ) == 0 else np.asarray(self.rho_max, dtype=float)
+        rho_max = (
+            np.broadcast_to(np.asarray(self.rho_max, dtype=float), (n,))
+            if np.ndim(self.rho_max) == 0
+            else np.asarray(self.rho_max, dtype=float)
+        )
         if rho_max.shape != (n,):
             raise ConfigError("rho_max", self.rho_max, f"must be a scalar or have {n} entries")
         per_joint["rho_max"] = rho_max.copy()
@@ -113,7 +124,9 @@ class AFISMCGains:
             if value.ndim == 0:
                 value = np.full((n, n), float(value))
             if value.shape != (n, n):
-                raise ConfigError(name, getattr(self, name), f"must be a scalar or shape ({n}, {n})")
+                raise ConfigError(
+                    name, getattr(self, name), f"must be a scalar or shape ({n}, {n})"
+                )
             per_joint[name] = value
         return replace(self, **per_joint)
 

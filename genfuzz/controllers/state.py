@@ -121,7 +121,8 @@ def save(ctrl: AdaptiveFuzzyISMC, path: str | Path) -> Path:
     }
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "wb") as fh:
-        np.savez(fh, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+        blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+        np.savez(fh, meta=blob, **arrays)  # type: ignore[arg-type]
     tmp.replace(path)
     return path
 
@@ -150,7 +151,9 @@ def read(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     try:
         meta = json.loads(bytes(data.pop("meta")).decode())
     except (KeyError, UnicodeDecodeError, json.JSONDecodeError, TypeError, ValueError):
-        raise StateFileError(f"{where}: not a genfuzz controller state file (no metadata)") from None
+        raise StateFileError(
+            f"{where}: not a genfuzz controller state file (no metadata)"
+        ) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise StateFileError(f"{where}: not a genfuzz controller state file")
     if meta.get("version") != VERSION:

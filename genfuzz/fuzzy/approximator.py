@@ -63,8 +63,8 @@ class FuzzyApproximator:
         self.projection = _checks.choice("projection", projection, PROJECTIONS)
         if floor is not None and self.projection != "rule":
             raise ConfigError("floor", floor, "needs the 'rule' (box) projection")
-        self.floor = -self.bound if floor is None else _checks.vector(
-            "floor", floor, self.n_outputs
+        self.floor = (
+            -self.bound if floor is None else _checks.vector("floor", floor, self.n_outputs)
         )
         groups = approximation.groups  # an output no group feeds stays 0
         if not groups or any(

@@ -49,7 +49,7 @@ class ConsequentTable:
         self,
         n_rules: int,
         n_out: int,
-        bound: float,
+        bound: float | np.ndarray,
         projection: str = "rule",
         *,
         lower: np.ndarray | None = None,

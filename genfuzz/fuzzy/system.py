@@ -51,7 +51,7 @@ class FuzzySystem:
         self,
         rule_base: RuleBase,
         n_out: int,
-        bound: float,
+        bound: float | np.ndarray,
         projection: str = "rule",
         *,
         lower: np.ndarray | None = None,
