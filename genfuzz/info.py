@@ -55,7 +55,7 @@ def describe(robot: Robot) -> str:
         "auto", design.joint_parents(robot), source=f"{robot.name}: afismc"
     )
     universes = design.universes_for(robot, scenario.reference, scenario.duration)
-    gains = design.gains_for(robot, universes).for_joints(robot.n)
+    gains = design.gains_for(robot, universes).for_joints(robot.n)  # afismc's
     lines.append("")
     lines.append("fuzzy systems (three triangular sets per input: NEGATIVE, ZERO, POSITIVE):")
     lines.extend("  " + line for line in structure.describe())

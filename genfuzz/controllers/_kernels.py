@@ -48,6 +48,8 @@ def afismc_step(
     mgain: np.ndarray,
     f_hat: np.ndarray,
     m_hat: np.ndarray,
+    limit: np.ndarray,
+    hold: np.ndarray,
     s: np.ndarray,
     a: np.ndarray,
     tau: np.ndarray,
@@ -78,6 +80,9 @@ def afismc_step(
         mgain: Scratch, shape (n·n,).
         f_hat: Output: F̂(q, q̇), shape (n,).
         m_hat: Output: M̂(q) row-major, shape (n·n,).
+        limit: Torque limits [N·m], shape (n,) (inf: none).
+        hold: In: 1 where joint i adapts this step, 0 where its last torque
+            was clipped; out: the same for the next step, shape (n,).
         s: Output: the sliding variable (13), shape (n,).
         a: Output: a = −F̂ + v' [rad/s²], shape (n,).
         tau: Output: τ (23) [N·m], shape (n,).
@@ -104,7 +109,7 @@ def afismc_step(
         sat = min(max(si / phi, -1.0), 1.0)
         v[i] = ddq_des[i] - c * de[i] - k * e[i] - (rho[i] + eta) * sat  # (39)
         s[i] = si
-        fgain[i] = rates[0, i] * si  # (26): θ̇_fi = γ_f s_i ξ
+        fgain[i] = rates[0, i] * si * hold[i]  # (26): θ̇_fi = γ_f s_i ξ
     # F̂(q, q̇) at the current θ_f, and its update (26) in the same pass.
     fk.adapt(fp, fgain, dt, f_hat, True)
     fk.output(mp, m_hat)  # M̂(q), (n·n,)
@@ -122,7 +127,7 @@ def afismc_step(
         tau[i] = acc  # (23): τ = M̂ (−F̂ + v')
     for i in range(n):
         for j in range(n):
-            gamma_m = rates_m[i * n + j]
+            gamma_m = rates_m[i * n + j] * hold[i]
             if m_law == GRADIENT:  # θ̇_mij = −γ_m s_i a_j ξ (docs/deviations.md D1)
                 mgain[i * n + j] = -gamma_m * (s[i] * a[j])
             elif m_law == PRINTED:
@@ -131,6 +136,15 @@ def afismc_step(
                 mgain[i * n + j] = gamma_m * (s[i] * tau[j])
     fk.adapt(mp, mgain, dt, m_hat, False)
     for i in range(n):
-        growth = max(abs(s[i]) - rho_deadzone, 0.0)  # (28), with the optional dead zone
-        rho[i] = min(rho[i] + dt * gamma_rho * growth, rates[1, i])
+        zone = rho_deadzone
+        if zone > 0.0 and rates[2, i] > 0.0:  # the dead zone is the layer, however wide (D8)
+            zone = max(zone, (rho[i] + gains[3, i]) * dt / rates[2, i])
+        growth = max(abs(s[i]) - zone, 0.0)  # (28), with the optional dead zone
+        rho[i] = min(rho[i] + dt * gamma_rho * growth * hold[i], rates[1, i])
+        lim = limit[i]  # anti-windup (D15): clip, and hold joint i's laws next step
+        if tau[i] > lim or tau[i] < -lim:
+            tau[i] = min(max(tau[i], -lim), lim)
+            hold[i] = 0.0
+        else:
+            hold[i] = 1.0
     return OK

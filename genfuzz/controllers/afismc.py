@@ -72,6 +72,10 @@ class AdaptiveFuzzyISMC(Controller):
         nominal: Nominal model whose F₀ and M₀ the fuzzy systems correct
             (anything with ``drift(q, dq)`` and ``mass_matrix(q)``, such as
             a :class:`~genfuzz.robot.Robot`); None for the paper's zero start.
+        torque_limit: The actuators' limits [N·m], scalar or shape (n,) (inf:
+            none); None for none (the paper's). τ is clipped to them, and a
+            joint whose torque was clipped holds its adaptation, ρ and ∫e on
+            the next step (anti-windup, docs/deviations.md D15).
         name: Name in tables and files.
         fast: Step with the compiled kernel (numba); False for the plain
             numpy reference :meth:`compute_reference` (same numbers to 1e-12).
@@ -94,6 +98,7 @@ class AdaptiveFuzzyISMC(Controller):
         parents: Sequence[int] | None = None,
         memory_budget: int | None = None,
         nominal: Any = None,
+        torque_limit: Any = None,
         name: str | None = None,
         fast: bool = True,
     ) -> None:
@@ -147,6 +152,14 @@ class AdaptiveFuzzyISMC(Controller):
         self._fgain, self._mgain = np.empty(n), np.empty(n * n)
         self._fy, self._my = np.empty(n), np.empty(n * n)
         self._f0, self._m0 = np.zeros(n), np.zeros((n, n))
+        if torque_limit is None:
+            self.torque_limit = np.full(n, np.inf)
+        else:
+            self.torque_limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
+            if not np.all(self.torque_limit > 0):  # NaN fails too
+                raise ConfigError("torque_limit", torque_limit, "must be > 0 (inf for none)")
+        self._hold = np.ones(n)  # 1: adapt this step; 0: the last torque was clipped
+        self._ie_gate = self._hold
         #: Joints and robot this controller was built for (None if not from a robot).
         self.joint_names: list[str] | None = None
         self.robot_name: str | None = None
@@ -201,7 +214,7 @@ class AdaptiveFuzzyISMC(Controller):
             source=f"{robot.name}: {label}",
         )
         universes = universes or design.universes_for(robot, reference, duration, sets)
-        gains = design.gains_for(robot, universes)
+        gains = design.gains_for(robot, universes, prior)
         if gain_overrides:
             gains = gains.replace(**gain_overrides)
         ctrl = cls(
@@ -210,6 +223,7 @@ class AdaptiveFuzzyISMC(Controller):
             universes,
             structure=chosen,
             nominal=design.NominalModel(robot) if prior else None,
+            torque_limit=robot.effort_limit,
             name=label,
         )
         ctrl.joint_names = list(robot.joint_names)
@@ -224,6 +238,7 @@ class AdaptiveFuzzyISMC(Controller):
         self.rho = np.array(self.gains.rho0, dtype=float)
         self.s = np.zeros(self.n)
         self.last_a = np.zeros(self.n)
+        self._hold[:] = 1.0
         if self._initial is not None:
             theta_f, theta_m, rho, ie, s = self._initial
             self.f_hat.load_values(theta_f)
@@ -299,7 +314,7 @@ class AdaptiveFuzzyISMC(Controller):
             self._rates, self._rates_m, self._m_law, dt, self._x, self.f_hat.kernel_state(),
             self.m_hat.kernel_state(),
             prior, self._f0, self._m0, self._fgain, self._mgain, self._fy, self._my,
-            self._s, self._a, self._tau,
+            self.torque_limit, self._hold, self._s, self._a, self._tau,
         )  # fmt: skip
         if status != _kernels.OK:  # not finite: the reference path raises what it raises
             return self.compute_reference(q, dq, ddq_des, err, dt)
@@ -315,9 +330,9 @@ class AdaptiveFuzzyISMC(Controller):
         s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
         phi = self._phi
         kappa = np.asarray(g.phi_sampling)
+        wide = np.where(kappa > 0.0, (self.rho + self._eta) * dt / np.where(kappa > 0, kappa, 1), 0)
         if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
-            wide = (self.rho + self._eta) * dt / np.where(kappa > 0.0, kappa, 1.0)
-            phi = np.where(kappa > 0.0, np.maximum(phi, wide), phi)
+            phi = np.maximum(phi, wide)
         sat = np.clip(s / phi, -1.0, 1.0)
         v = ddq_des - self._c * err.de - self._k * err.e - (self.rho + self._eta) * sat  # (39)
 
@@ -331,18 +346,23 @@ class AdaptiveFuzzyISMC(Controller):
             m_hat = m_hat + self.nominal.mass_matrix(q)
         a = v - f_hat  # (n,) [rad/s²]
         tau = m_hat @ a  # (23), (n,) [N·m]
+        hold = self._hold.copy()  # 0 where the last torque was clipped (D15)
 
         # Adaptive laws (26)–(28), explicit Euler over dt, then projection (46)–(49).
-        self.f_hat.adapt(f_act, g.gamma_f * s, dt)
+        self.f_hat.adapt(f_act, g.gamma_f * s * hold, dt)
         if g.m_law == "gradient":
             m_gain = -g.gamma_m * np.outer(s, a)  # γ_m,ij per entry, (n, n)
         elif g.m_law == "printed":
             m_gain = g.gamma_m * np.outer(s, a)
         else:  # "printed-tau": u_j = τ_j as in (27) read literally
             m_gain = g.gamma_m * np.outer(s, tau)
-        self.m_hat.adapt(m_act, m_gain.ravel(), dt)
-        growth = np.abs(s) if g.rho_deadzone == 0.0 else np.maximum(np.abs(s) - g.rho_deadzone, 0.0)
-        self.rho = np.minimum(self.rho + dt * g.gamma_rho * growth, g.rho_max)  # (28)
+        self.m_hat.adapt(m_act, (m_gain * hold[:, None]).ravel(), dt)
+        zone = np.maximum(g.rho_deadzone, wide)  # the dead zone is the layer, however wide (D8)
+        growth = np.maximum(np.abs(s) - zone, 0.0) if g.rho_deadzone > 0.0 else np.abs(s)
+        self.rho = np.minimum(self.rho + dt * g.gamma_rho * growth * hold, g.rho_max)  # (28)
+        clipped = np.abs(tau) > self.torque_limit
+        tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        self._hold[:] = np.where(clipped, 0.0, 1.0)
         self.s = s
         self.last_a = a
         return tau

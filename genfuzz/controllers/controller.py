@@ -69,6 +69,8 @@ class Controller(abc.ABC):
             raise ConfigError("n", n, "must be a positive integer")
         self.n = int(n)
         self._ie = np.zeros(self.n)
+        #: 1 where ∫e integrates this step, 0 where a subclass holds it (anti-windup).
+        self._ie_gate: np.ndarray | None = None
 
     def step(
         self,
@@ -117,7 +119,10 @@ class Controller(abc.ABC):
         e = q - q_des
         err = TrackingError(e, dq - dq_des, self._ie.copy())
         tau = self.compute(q, dq, ddq_des, err, float(dt))
-        self._ie += e * dt
+        if self._ie_gate is None:
+            self._ie += e * dt
+        else:
+            self._ie += e * (dt * self._ie_gate)
         return tau
 
     @abc.abstractmethod

@@ -51,6 +51,10 @@ DQ_FACTOR = 1.5
 DQ_MIN = 0.3
 #: κ of the sampled boundary layer: its gain (ρ + η)/Φ stays at most κ/dt.
 PHI_SAMPLING = 0.4
+#: Without the prior, κ_i also ≤ KAPPA_BOX min M_ii / M_m,ii (:func:`sampled_layer`).
+KAPPA_BOX = 0.8
+#: ... and ≤ COUPLING / coupling_i.
+COUPLING = 1.0
 #: Samples of the nominal model used to size the bounds.
 BOUND_SAMPLES = 512
 
@@ -105,18 +109,21 @@ def design_models(robot: Robot) -> list[Robot]:
 
 def model_bounds(
     robot: Robot, universes: Universes, seed: int = 0
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Extremes of the nominal (and loaded) model over samples of the universes.
 
     Returns:
         Per joint max |F_i| (n,) and per entry max |M_ij| (n, n) over
-        :func:`design_models`, and per joint min M_ii (n,) of the nominal
-        model, over :data:`BOUND_SAMPLES` uniform samples of the universes.
+        :func:`design_models`; per joint min M_ii (n,) and the coupling
+        max (M⁻¹)_ii M_ii (n,) (1 for a joint decoupled from the others) of
+        the nominal model; over :data:`BOUND_SAMPLES` uniform samples of the
+        universes.
 
     """
     rng = np.random.default_rng(seed)
     n = robot.n
     f_max, m_max, m_min = np.zeros(n), np.zeros((n, n)), np.full(n, np.inf)
+    coupling = np.ones(n)
     models = design_models(robot)
     for _ in range(BOUND_SAMPLES):
         q = rng.uniform(universes.q_lower, universes.q_upper)
@@ -127,12 +134,13 @@ def model_bounds(
             m_max = np.maximum(m_max, np.abs(m))
             if model is robot:
                 m_min = np.minimum(m_min, np.diag(m))
-    return f_max, m_max, m_min
+                coupling = np.maximum(coupling, np.diag(np.linalg.inv(m)) * np.diag(m))
+    return f_max, m_max, m_min, coupling
 
 
-def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
-    """Default gains for ``robot`` (see the module docstring)."""
-    f_max, m_max, m_min = model_bounds(robot, universes)
+def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMCGains:
+    """Default gains for ``robot`` (see the module docstring); ``prior`` for afismc-prior."""
+    f_max, m_max, m_min, coupling = model_bounds(robot, universes)
     phi = 0.05
     bound_f = np.maximum(2.0 * f_max, F_FLOOR)  # (n,)
     diag = np.diag(m_max)
@@ -147,13 +155,26 @@ def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
-        phi_sampling=PHI_SAMPLING,
+        phi_sampling=PHI_SAMPLING if prior else sampled_layer(m_min, np.diag(bound_m), coupling),
         rho_max=bound_f,
         bound_f=bound_f,
         bound_m=bound_m,
         m_floor=M_FLOOR_DIAG * m_min,
         projection="rule",
         m_law="gradient",
+    )
+
+
+def sampled_layer(m_min: np.ndarray, m_bound: np.ndarray, coupling: np.ndarray) -> np.ndarray:
+    """κ_i of the sampled boundary layer without the prior (docs/deviations.md D15).
+
+    The layer's loop gain is κ (M⁻¹M̂)_ii: M̂'s box lets m̂_ii reach M_m,ii, up
+    to M_m,ii / min M_ii times the inertia, and a coupled joint's inverse
+    inertia exceeds 1/M_ii by up to the coupling factor. κ_i =
+    min(0.4, 0.8 min M_ii / M_m,ii, 1 / coupling_i), shape (n,).
+    """
+    return np.minimum(
+        PHI_SAMPLING, np.minimum(KAPPA_BOX * m_min / m_bound, COUPLING / np.maximum(coupling, 1.0))
     )
 
 
