@@ -128,12 +128,50 @@ class DivergenceError(SimulationError):
         super().__init__(f"diverged at t = {time:.3f} s on joint {joint!r}: {what}", result)
 
 
+class ControllerError(SimulationError):
+    """A controller returned something that is not a torque vector.
+
+    Attributes:
+        controller: The controller's name.
+        time: Simulated time of the step [s].
+        result: The samples before that step.
+
+    """
+
+    def __init__(self, controller: str, time: float, what: str, result: SimResult | None) -> None:
+        self.controller = controller
+        self.time = time
+        super().__init__(f"controller {controller!r} at t = {time:.3f} s: {what}", result)
+
+
 class InterruptedRun(SimulationError):
     """The user interrupted a simulation (Ctrl-C); ``result`` holds what was done."""
 
     def __init__(self, time: float, result: SimResult | None) -> None:
         self.time = time
         super().__init__(f"interrupted at t = {time:.3f} s", result)
+
+
+class PlantError(GenfuzzError):
+    """A plant (simulation engine) cannot be built for a robot.
+
+    Attributes:
+        name: The robot or engine concerned.
+        reason: What is wrong.
+
+    """
+
+    def __init__(self, name: str, reason: str) -> None:
+        self.name = name
+        self.reason = reason
+        super().__init__(f"{name}: {reason}")
+
+
+class MuJoCoNotFound(PlantError):
+    """mujoco, the optional second engine, is not installed."""
+
+    def __init__(self) -> None:
+        super().__init__("mujoco", "not found, try: pip install 'genfuzz[mujoco]'")
 
 
 class VizError(GenfuzzError):
