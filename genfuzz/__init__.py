@@ -18,12 +18,14 @@ from .controllers import (  # noqa: E402
 )
 from .exceptions import (  # noqa: E402
     ConfigError,
+    ControllerError,
     DimensionError,
     DivergenceError,
     FileProblem,
     GenfuzzError,
     InterruptedRun,
     OutputError,
+    PlantError,
     RobotError,
     SimulationError,
     UnknownRobotError,
@@ -37,21 +39,25 @@ from .paper import (  # noqa: E402
     paper_reference,
     paper_scenario,
 )
+from .plants import MuJoCoPlant, PinocchioPlant, Plant  # noqa: E402
 from .reference import Reference, ReferenceSample, Sinusoid  # noqa: E402
 from .result import SimResult  # noqa: E402
 from .robot import JointInfo, Robot  # noqa: E402
 from .robots import available_robots, load_robot  # noqa: E402
 from .scenario import Scenario  # noqa: E402
-from .sim import Plant, simulate, simulate_scenario  # noqa: E402
+from .sensing import Actuation, Sensing  # noqa: E402
+from .sim import simulate, simulate_scenario  # noqa: E402
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402
 
 __all__ = [
     "PAPER_GAINS",
     "PAPER_UNIVERSES",
     "AFISMCGains",
+    "Actuation",
     "AdaptiveFuzzyISMC",
     "ComputedTorque",
     "ConfigError",
+    "ControllerError",
     "Controller",
     "DimensionError",
     "Disturbance",
@@ -62,15 +68,19 @@ __all__ = [
     "InterruptedRun",
     "JointInfo",
     "Metrics",
+    "MuJoCoPlant",
     "OutputError",
     "Payload",
+    "PinocchioPlant",
     "Plant",
+    "PlantError",
     "Reference",
     "ReferenceSample",
     "Robot",
     "RobotError",
     "Scenario",
     "SimResult",
+    "Sensing",
     "SimulationError",
     "Sinusoid",
     "StepController",

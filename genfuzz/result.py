@@ -35,6 +35,10 @@ class SimResult:
         message: Why it stopped early, or "".
         wall_s: Wall-clock time of the run [s].
         saturated_steps: Steps where some torque hit its limit.
+        q_meas: Positions the controller was given [rad], shape (T, n), when
+            sensing is not ideal (else None: it got ``q``).
+        dq_meas: Velocities the controller was given [rad/s], shape (T, n),
+            when sensing is not ideal (else None: it got ``dq``).
 
     """
 
@@ -55,6 +59,8 @@ class SimResult:
     message: str = ""
     wall_s: float = 0.0
     saturated_steps: int = 0
+    q_meas: np.ndarray | None = None
+    dq_meas: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -88,6 +94,8 @@ class SimResult:
             ("tau", self.tau),
             ("tau_cmd", self.tau_cmd),
         ]
+        if self.q_meas is not None and self.dq_meas is not None:
+            series += [("q_meas", self.q_meas), ("dq_meas", self.dq_meas)]
         for prefix, arr in series:
             for j, name in enumerate(self.joint_names):
                 cols[f"{prefix}[{name}]"] = arr[:, j]

@@ -273,45 +273,6 @@ class Robot:
         """F(q, q̇) = −M⁻¹(C q̇ + G), the unforced acceleration, shape (n,); (11)."""
         return self.forward_dynamics(q, dq, np.zeros(self.n))
 
-    def kernel_model(self) -> dict[str, np.ndarray]:
-        """The model as plain arrays for the compiled dynamics (``genfuzz._rbd``).
-
-        Keys: ``parent`` (n,) int64 (−1 for the base), ``kind`` (n,) int64
-        (0 revolute or continuous, 1 prismatic), ``axis`` (n, 3), ``rot0``
-        (n, 3, 3) and ``pos0`` (n, 3) [m] (joint placements in the parent),
-        ``inertia`` (n, 6, 6) (spatial, joint frame, linear first),
-        ``armature`` (n,), ``gravity`` (3,) [m/s²]. Joints in Pinocchio's
-        order, which is genfuzz's velocity order.
-        """
-        model, n = self.model, self.n
-        data = model.createData()
-        q = pin.neutral(model)
-        pin.computeJointJacobians(model, data, q)
-        out = {
-            "parent": np.empty(n, dtype=np.int64),
-            "kind": np.empty(n, dtype=np.int64),
-            "axis": np.empty((n, 3)),
-            "rot0": np.empty((n, 3, 3)),
-            "pos0": np.empty((n, 3)),
-            "inertia": np.empty((n, 6, 6)),
-            "armature": np.array(model.armature, dtype=float).reshape(n),
-            "gravity": np.array(model.gravity.linear, dtype=float),
-        }
-        for j in self.joints:
-            i, iv = j.index, model.joints[j.index].idx_v
-            if iv != i - 1:
-                raise RobotError(self.name, "joints are not in velocity order")
-            jac = np.asarray(pin.getJointJacobian(model, data, i, pin.ReferenceFrame.LOCAL))
-            s = jac.reshape(6, n)[:, iv]  # (6,) when n = 1
-            prismatic = j.kind == "prismatic"
-            out["kind"][iv] = 1 if prismatic else 0
-            out["axis"][iv] = s[:3] if prismatic else s[3:]
-            out["parent"][iv] = model.parents[i] - 1
-            out["rot0"][iv] = model.jointPlacements[i].rotation
-            out["pos0"][iv] = model.jointPlacements[i].translation
-            out["inertia"][iv] = model.inertias[i].matrix()
-        return out
-
     def torque_regressor(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """Y(q, q̇, q̈) with RNEA(q, q̇, q̈) = Y π, shape (n, 10·n_bodies).
 

@@ -1,4 +1,4 @@
-"""A scenario: what to track, from where, for how long, under what uncertainty."""
+"""A scenario: what to track, from where, for how long, under what uncertainty and sensing."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import numpy as np
 
 from . import _checks
 from .reference import Reference
+from .sensing import Actuation, Sensing
 from .uncertainty import Uncertainty
 
 
@@ -28,6 +29,8 @@ class Scenario:
         gravity: |g| [m/s²] for the plant and the nominal model, or None to
             keep the robot's.
         torque_limit: ``None``, ``"urdf"`` or per-joint limits [N·m].
+        sensing: What the controllers see of the arm (ideal by default).
+        actuation: What the drives do with the commands (ideal by default).
 
     """
 
@@ -41,6 +44,8 @@ class Scenario:
     tail_fraction: float = 1.0 / 3.0
     gravity: float | None = None
     torque_limit: Any = None
+    sensing: Sensing = field(default_factory=Sensing)
+    actuation: Actuation = field(default_factory=Actuation)
 
     def __post_init__(self) -> None:
         n = self.reference.n
@@ -51,6 +56,10 @@ class Scenario:
         tail = _checks.positive("tail_fraction", self.tail_fraction)
         if tail > 1.0:
             raise _checks.ConfigError("tail_fraction", tail, "must be in (0, 1]")
+        if not isinstance(self.sensing, Sensing):
+            raise _checks.ConfigError("sensing", self.sensing, "must be a genfuzz.Sensing")
+        if not isinstance(self.actuation, Actuation):
+            raise _checks.ConfigError("actuation", self.actuation, "must be a genfuzz.Actuation")
         if self.gravity is not None:
             object.__setattr__(self, "gravity", _checks.nonnegative("gravity", self.gravity))
 
