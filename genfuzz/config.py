@@ -30,6 +30,17 @@ except a robot (here or on the command line)::
     friction = { viscous = 0.5, coulomb = 0.2 }
     disturbance = { amplitude = 1.0, omega = 2.0, phase = 0.0 }
 
+    [sensing]                          # what the controllers see (genfuzz.Sensing; default ideal)
+    counts_per_rev = 524288            # encoder counts per revolution (19 bits)
+    velocity = "tracker"               # measured | difference | tracker
+    cutoff_hz = 50.0
+    delay = 1                          # [samples]; also q_noise_std, q_bias, dq_noise_std, seed,
+                                       # linear_resolution
+    [actuation]                        # what the drives do (genfuzz.Actuation; default ideal)
+    delay = 1                          # [samples]
+    time_constant = 0.0005             # [s]
+    rate_limit = 5000.0                # [N·m/s], a number or a list
+
     [controllers.ctc]                  # controllers to run, in order, with gain overrides
     kp = 50
     kv = 20
@@ -43,7 +54,7 @@ and the key.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +67,7 @@ from .reference import Sinusoid
 from .robot import Robot
 from .scenario import Scenario
 from .scenarios import parse_scenarios, scenario_variant
+from .sensing import Actuation, Sensing
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 
 _TOP = (
@@ -71,6 +83,8 @@ _TOP = (
     "tolerance",
     "reference",
     "uncertainty",
+    "sensing",
+    "actuation",
     "controllers",
 )
 _REFERENCE = ("amplitude", "omega", "phase", "offset", "ramp")
@@ -79,6 +93,8 @@ _PAYLOAD = ("joint", "times", "masses", "point")
 _FRICTION = ("viscous", "coulomb")
 _DISTURBANCE = ("amplitude", "omega", "phase")
 _ROBOT = ("source", "lock")
+_SENSING = tuple(f.name for f in fields(Sensing))
+_ACTUATION = tuple(f.name for f in fields(Actuation))
 
 
 @dataclass(frozen=True)
@@ -148,7 +164,11 @@ class Study:
                 base = replace(base, **self.settings)
             except (ConfigError, DimensionError) as exc:
                 raise _error(self.source, exc) from None
-        return scenario_variant(robot, base, name) if name else base
+        if not name:
+            return base
+        variant = scenario_variant(robot, base, name)
+        loop = {k: self.settings[k] for k in ("sensing", "actuation") if k in self.settings}
+        return replace(variant, **loop) if loop else variant  # the file's tables win
 
     def build_controllers(
         self, robot: Robot, scenario: Scenario, names: list[str]
@@ -250,6 +270,15 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> S
             )
         settings["uncertainty"] = _uncertainty(_table("uncertainty", data["uncertainty"]))
         settings["name"] = "custom"
+    for key, cls, keys in (("sensing", Sensing, _SENSING), ("actuation", Actuation, _ACTUATION)):
+        if key in data:
+            table = _table(key, data[key])
+            _keys(f"{key}.", table, keys)
+            try:
+                settings[key] = cls(**table)
+            except (ConfigError, DimensionError) as exc:
+                name = getattr(exc, "name", key)
+                raise ConfigError(f"{key}.{name}", table, "", message=f"{key}.{exc}") from None
     tolerance = None
     if "tolerance" in data:
         tolerance = _checks.positive("tolerance", data["tolerance"])

@@ -8,7 +8,7 @@ from .controllers import AdaptiveFuzzyISMC
 from .fuzzy.consequents import DENSE_LIMIT
 from .robot import Robot
 from .runner import default_controllers
-from .scenarios import default_scenario
+from .scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING, default_scenario
 
 
 def _limit(x: float, unit: str) -> str:
@@ -91,4 +91,7 @@ def describe(robot: Robot) -> str:
         )
     lines.append(f"  torque limit: {scenario.torque_limit or 'none'}")
     lines.append(f"  controllers: {', '.join(default_controllers(robot))}")
+    lines.append("scenario 'realistic' (--scenario realistic): the default, seen and driven as")
+    lines.append(f"  on a real arm: sensing {REALISTIC_SENSING.describe()};")
+    lines.append(f"  actuation {REALISTIC_ACTUATION.describe()}")
     return "\n".join(lines)

@@ -24,10 +24,25 @@ gravity and torque limits) with one kind of uncertainty (PAPER.md (8)–(9)):
 | ``payload`` | the default scenario's payload (Section 5's pick and place) |
 | ``friction`` | F_v q̇ + F_c sgn(q̇): F_c and F_v · (peak reference speed) each 5 % of τ̄ |
 | ``disturbance`` | τ_d,i = 10 % of τ̄_i · sin(π t + 2π i / n) |
+| ``realistic`` | the default scenario's uncertainty, seen and driven as on a real arm (below) |
 
 The paper gives no friction or disturbance magnitudes (docs/deviations.md
 D3), so they scale with the arm and the motion: τ̄_i is the peak nominal
 torque |RNEA(q_d, q̇_d, q̈_d)|_i along the reference.
+
+``realistic`` keeps the base scenario's uncertainty (the pick and place) and
+gives every controller what an industrial arm's 1 kHz loop gives it
+(:data:`REALISTIC_SENSING`, :data:`REALISTIC_ACTUATION`):
+
+- 19-bit absolute encoders (2^19 counts per revolution: 1.2e-5 rad), no
+  other noise or bias on q;
+- q̇ estimated from the encoders by an α-β tracker at 50 Hz (the same lag
+  as a 50 Hz low-pass of the finite difference, less noise:
+  docs/architecture.md);
+- one sample of measurement delay and one of command delay (2 ms in all at
+  1 kHz, as a fieldbus master that latches at one sync and writes at the
+  next);
+- a drive (current loop) lag of 0.5 ms, saturation at the effort limits.
 """
 
 from __future__ import annotations
@@ -41,6 +56,7 @@ from .paper import paper_scenario
 from .reference import Reference, Sinusoid
 from .robot import Robot
 from .scenario import Scenario
+from .sensing import Actuation, Sensing
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 
 #: Default duration of an arm scenario [s].
@@ -134,7 +150,14 @@ def default_scenario(robot: Robot) -> Scenario:
 
 
 #: Scenario names, as ``--scenario`` takes them (``all`` runs every one).
-SCENARIOS = ("nominal", "payload", "friction", "disturbance")
+SCENARIOS = ("nominal", "payload", "friction", "disturbance", "realistic")
+
+#: Sensing of the ``realistic`` scenario: 19-bit encoders, q̇ by a 50 Hz
+#: α-β tracker, one sample of measurement delay.
+REALISTIC_SENSING = Sensing(counts_per_rev=2**19, velocity="tracker", cutoff_hz=50.0, delay=1)
+
+#: Actuation of the ``realistic`` scenario: one sample of command delay, 0.5 ms drive lag.
+REALISTIC_ACTUATION = Actuation(delay=1, time_constant=0.5e-3)
 
 #: Coulomb friction as a fraction of τ̄, and viscous friction's share of τ̄ at
 #: the peak reference speed.
@@ -193,6 +216,8 @@ def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
     parse_scenarios([name])
     if name == "nominal":
         return base.with_(name=name, uncertainty=Uncertainty())
+    if name == "realistic":
+        return base.with_(name=name, sensing=REALISTIC_SENSING, actuation=REALISTIC_ACTUATION)
     if name == "payload":
         if not base.uncertainty.payloads:
             raise ConfigError("scenario", name, "needs a base scenario with a payload")
@@ -218,6 +243,8 @@ def is_paper_scenario(robot: Robot, scenario: Scenario) -> bool:
 
 
 __all__ = [
+    "REALISTIC_ACTUATION",
+    "REALISTIC_SENSING",
     "SCENARIOS",
     "arm_reference",
     "arm_scenario",

@@ -71,14 +71,14 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
             "durration = 3",
             "unknown key 'durration'; keys: robot, scenario, duration, dt, "
             "tail_fraction, gravity, torque_limit, q0, dq0, tolerance, reference, uncertainty, "
-            "controllers",
+            "sensing, actuation, controllers",
         ),
         ("duration = -1", "duration must be > 0, got -1"),
         ('dt = "fast"', "dt must be a number, got 'fast'"),
         (
             'scenario = "wind"',
             "scenario: unknown scenario 'wind'; scenarios: nominal, payload, "
-            "friction, disturbance (or all)",
+            "friction, disturbance, realistic (or all)",
         ),
         (
             'torque_limit = "max"',
@@ -160,3 +160,57 @@ def test_example_study_parses_and_builds(twolink: Robot) -> None:
         "smc",
         "slotine-li",
     }
+
+
+def test_sensing_and_actuation_tables(twolink: Robot) -> None:
+    from genfuzz import Actuation, Sensing
+
+    text = """
+scenario = "payload"
+[sensing]
+counts_per_rev = 131072
+velocity = "difference"
+cutoff_hz = 20.0
+delay = 2
+seed = 7
+[actuation]
+delay = 1
+time_constant = 0.001
+rate_limit = [5000.0, 2000.0]
+"""
+    study = parse_study(tomllib.loads(text), source="study.toml")
+    sc = study.scenario(twolink, "payload")
+    assert sc.sensing == Sensing(
+        counts_per_rev=2**17, velocity="difference", cutoff_hz=20.0, delay=2, seed=7
+    )
+    assert sc.actuation.delay == 1 and sc.actuation.time_constant == 1e-3
+    np.testing.assert_array_equal(sc.actuation.rate_limit, [5000.0, 2000.0])
+    assert isinstance(sc.actuation, Actuation)
+
+
+def test_the_file_s_sensing_wins_over_the_realistic_scenario(twolink: Robot) -> None:
+    from genfuzz.scenarios import REALISTIC_ACTUATION
+
+    study = parse_study(tomllib.loads('scenario = "realistic"\n[sensing]\ndelay = 3\n'))
+    sc = study.scenario(twolink, "realistic")
+    assert sc.sensing.delay == 3 and sc.sensing.counts_per_rev is None
+    assert sc.actuation == REALISTIC_ACTUATION
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "[sensing]\nbits = 19\n",
+            "unknown key 'sensing.bits'; keys: counts_per_rev, linear_resolution, q_noise_std, "
+            "q_bias, velocity, dq_noise_std, cutoff_hz, delay, seed",
+        ),
+        ("[sensing]\ndelay = -1\n", "sensing.delay must be an integer >= 0, got -1"),
+        ("[actuation]\ntime_constant = -1.0\n", "actuation.time_constant must be >= 0, got -1.0"),
+        ("sensing = 3\n", "sensing must be a table, got 3"),
+    ],
+)
+def test_bad_sensing_tables(text, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_study(tomllib.loads(text), source="study.toml")
+    assert str(info.value) == f"study.toml: {message}"

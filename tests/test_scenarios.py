@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from genfuzz import ConfigError, Robot
+from genfuzz import ConfigError, Robot, paper_scenario
 from genfuzz.robots import load_robot
 from genfuzz.scenarios import (
     SCENARIOS,
@@ -60,7 +60,8 @@ def test_parse() -> None:
     [
         (
             "wind",
-            "unknown scenario 'wind'; scenarios: nominal, payload, friction, disturbance (or all)",
+            "unknown scenario 'wind'; scenarios: nominal, payload, friction, disturbance, "
+            "realistic (or all)",
         ),
         ("", "--scenario names no scenario, got ''"),
         ("payload,payload", "--scenario names a scenario twice, got 'payload,payload'"),
@@ -98,3 +99,16 @@ def test_payload_needs_a_payload(twolink: Robot) -> None:
     base = scenario_variant(twolink, default_scenario(twolink), "nominal")
     with pytest.raises(ConfigError, match="scenario needs a base scenario with a payload"):
         scenario_variant(twolink, base, "payload")
+
+
+def test_realistic_scenario(twolink) -> None:
+    from genfuzz.scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING
+
+    base = paper_scenario()
+    sc = scenario_variant(twolink, base, "realistic")
+    assert sc.name == "realistic" and sc.uncertainty == base.uncertainty
+    assert sc.sensing == REALISTIC_SENSING and sc.actuation == REALISTIC_ACTUATION
+    assert REALISTIC_SENSING.counts_per_rev == 2**19 and REALISTIC_SENSING.velocity == "tracker"
+    # 1 kHz: one sample measured late, one sample commanded late, 0.5 ms drive lag.
+    assert (REALISTIC_SENSING.delay, REALISTIC_ACTUATION.delay) == (1, 1)
+    assert REALISTIC_ACTUATION.time_constant == 0.5e-3
