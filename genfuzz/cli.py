@@ -107,6 +107,17 @@ def _add_lock(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_plant(parser: argparse.ArgumentParser) -> None:
+    from .plants import PLANTS
+
+    parser.add_argument(
+        "--plant",
+        choices=PLANTS,
+        default="pinocchio",
+        help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco])",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``genfuzz``."""
     parser = _Parser(
@@ -134,9 +145,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--scenario",
         default=None,
-        help="nominal, payload, friction, disturbance, comma-separated, or all "
+        help="nominal, payload, friction, disturbance, realistic, comma-separated, or all "
         "(default: the robot's default scenario)",
     )
+    _add_plant(run)
     run.add_argument("--config", type=Path, default=None, help="study file (TOML)")
     run.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     run.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
@@ -333,6 +345,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
         base = arm_scenario(robot, args.duration or max(reference.t_end, 1.0), reference=reference)
     scenario_names = _scenario_names(args, study)
+    if args.plant != "pinocchio":
+        from .plants import make_plant
+
+        make_plant(args.plant, robot)  # mujoco installed, the URDF compiles: before any run
     out = args.out or Path("genfuzz-out") / robot.name
     progress = None if args.quiet else ProgressBar(sys.stderr)
     if args.speed is not None and not args.viz:
@@ -370,6 +386,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 figures=not args.no_figures,
                 progress=progress,
                 observer=viewer.observer if viewer else None,
+                plant=args.plant,
             )
             print(format_table(report.summary))
             print(f"wrote {len(report.files)} files to {where}")
@@ -552,12 +569,16 @@ def format_table(summary: dict) -> str:
     jw = max([len("joint"), *(len(j) for j in joints)]) + 2
     head = (
         f"{'controller':<{cw}}{'joint':<{jw}}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
-        f"{'max|τ|':>10}{'wall':>8}"
+        f"{'max|τ|':>10}{'chatter':>10}{'peak rate':>11}{'wall':>8}"
     )
-    units = f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}{'[s]':>8}"
+    units = (
+        f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}"
+        f"{'[N·m/s]':>10}{'[N·m/s]':>11}{'[s]':>8}"
+    )
     lines = [
         f"{summary['robot']['name']}: {summary['duration_s']:g} s at dt = "
         f"{summary['dt_s']:g} s, tail = last {tail:.3g} s",
+        *_loop_lines(summary),
         head,
         units,
     ]
@@ -567,13 +588,34 @@ def format_table(summary: dict) -> str:
             lines.append(
                 f"{name if j == 0 else '':<{cw}}{joint:<{jw}}{_num(m['rms_error'][j]):>10}"
                 f"{_num(m['rms_error_tail'][j]):>12}{_num(m['max_abs_error_tail'][j]):>13}"
-                f"{_num(m['max_abs_tau'][j], 1):>10}{wall}"
+                f"{_num(m['max_abs_tau'][j], 1):>10}{_rate(m.get('chattering'), j):>10}"
+                f"{_rate(m.get('peak_torque_rate'), j):>11}{wall}"
             )
         if m.get("saturated_steps"):
             lines.append(f"{'':<{cw}}torque saturated on {m['saturated_steps']} steps")
         if m["diverged"]:
             lines.append(f"{'':<{cw}}DIVERGED: {m['message']}")
     return "\n".join(lines)
+
+
+def _loop_lines(summary: dict) -> list[str]:
+    """The plant, sensing and actuation of a run, where they are not the defaults."""
+    lines = []
+    if summary.get("plant", "pinocchio") != "pinocchio":
+        lines.append(f"plant: {summary['plant']}")
+    for key in ("sensing", "actuation"):
+        text = summary.get(key, "")
+        if text and not text.startswith("ideal"):
+            lines.append(f"{key}: {text}")
+    return lines
+
+
+def _rate(values: list[float] | None, j: int) -> str:
+    """A rate [N·m/s] of joint ``j`` with three significant figures (— if absent)."""
+    if not values or values[j] is None or values[j] != values[j]:
+        return "—"
+    x = float(values[j])
+    return f"{x:.3g}" if x < 1e4 else f"{x:.2e}"
 
 
 def _num(x: float | None, digits: int = 4) -> str:

@@ -26,7 +26,11 @@ class Metrics:
         max_abs_tau: max |τ| applied [N·m].
         rms_tau: RMS of τ [N·m].
         effort: Control effort ∫ τ² dt [N²·m²·s].
-        chattering: Total variation of τ per second, Σ|Δτ| / T [N·m/s].
+        chattering: Total variation of the applied τ per second, Σ_k |τ_{k+1} − τ_k| / T
+            [N·m/s] (T the span of the samples): what shakes the arm.
+        peak_torque_rate: max_k |τ_{k+1} − τ_k| / dt [N·m/s], the largest torque
+            slew between two samples (with ``record_every`` > 1 the samples
+            kept: a lower bound).
         settling_time: First time after which |e| stays within the tolerance
             [s] (None if it never does).
         tolerance: The band of ``settling_time`` [rad].
@@ -44,6 +48,7 @@ class Metrics:
     rms_tau: list[float]
     effort: list[float]
     chattering: list[float]
+    peak_torque_rate: list[float]
     settling_time: list[float | None]
     tolerance: float
     tail_s: float
@@ -71,9 +76,11 @@ def compute_metrics(
     tail = result.t >= end - tail_s - 1e-9 * max(end, 1.0)
     span = result.t.size * dt
     if result.t.size >= 2:
-        chattering = np.abs(np.diff(tau, axis=0)).sum(axis=0) / span
+        steps = np.abs(np.diff(tau, axis=0))  # (T − 1, n) [N·m]
+        chattering = steps.sum(axis=0) / span
+        peak_rate = steps.max(axis=0) / dt
     else:
-        chattering = np.zeros(n)
+        chattering = peak_rate = np.zeros(n)
     return Metrics(
         rms_error=_rms(e),
         rms_error_tail=_rms(e[tail]),
@@ -83,6 +90,7 @@ def compute_metrics(
         rms_tau=_rms(tau),
         effort=[float(x) for x in (tau**2).sum(axis=0) * dt] if tau.size else [0.0] * n,
         chattering=[float(x) for x in chattering],
+        peak_torque_rate=[float(x) for x in peak_rate],
         settling_time=settling_time(result, tolerance),
         tolerance=tolerance,
         tail_s=tail_s,

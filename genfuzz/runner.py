@@ -155,6 +155,7 @@ def run(
     figures: bool = True,
     progress: Callable[[str], Progress | None] | None = None,
     observer: Callable[[str], Observer | None] | None = None,
+    plant: str = "pinocchio",
 ) -> RunReport:
     """Run ``scenario`` on ``robot`` with each controller and write the files.
 
@@ -167,6 +168,8 @@ def run(
         progress: Given a controller name, returns a progress callback.
         observer: Given a controller name, returns an observer of its samples
             (``simulate``'s ``observer``), e.g. a live viewer's.
+        plant: The engine, one of :data:`genfuzz.plants.PLANTS` (a fresh
+            plant per controller).
 
     Returns:
         The results, the summary and the files written.
@@ -194,6 +197,7 @@ def run(
                 name,
                 progress=progress(name) if progress else None,
                 observer=observer(name) if observer else None,
+                plant=plant,
             )
         except InterruptedRun as exc:  # Ctrl-C: keep what was simulated, run no more
             assert exc.result is not None
@@ -206,6 +210,7 @@ def run(
         if interrupted:
             break
     summary = make_summary(robot, scenario, results)
+    summary["plant"] = plant
     summary["interrupted"] = interrupted
     report = RunReport(
         out=out, results=results, summary=summary, errors=errors, interrupted=interrupted
@@ -278,8 +283,9 @@ def run_one(
     *,
     progress: Progress | None = None,
     observer: Observer | None = None,
+    plant: str = "pinocchio",
 ) -> SimResult:
-    """One closed-loop run of ``scenario``; a divergence is kept in the result.
+    """One closed-loop run of ``scenario`` on ``plant``; a divergence is kept in the result.
 
     ``robot`` should carry the scenario's gravity (:func:`with_gravity`) when
     ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
@@ -292,7 +298,13 @@ def run_one(
     start = time.perf_counter()
     try:
         result = simulate_scenario(
-            robot, controller, scenario, progress=progress, observer=observer, name=name
+            robot,
+            controller,
+            scenario,
+            plant=plant,
+            progress=progress,
+            observer=observer,
+            name=name,
         )
     except DivergenceError as exc:
         assert exc.result is not None
@@ -371,6 +383,8 @@ def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult])
             "gravity": robot.gravity_magnitude,
         },
         "scenario": scenario.name,
+        "sensing": scenario.sensing.describe(),
+        "actuation": scenario.actuation.describe(),
         "duration_s": scenario.duration,
         "dt_s": scenario.dt,
         "tail_s": scenario.tail_s,

@@ -256,7 +256,7 @@ def test_compare_end_to_end(tmp_path, capsys) -> None:
         (
             ["run", str(TWOLINK), "--scenario", "wind"],
             "genfuzz: error: unknown scenario 'wind'; scenarios: nominal, payload, friction, "
-            "disturbance (or all)",
+            "disturbance, realistic (or all)",
         ),
         (["run"], "genfuzz: error: run needs one robot: give ROBOT or robot in --config"),
         (["compare"], "genfuzz: error: compare needs a robot: ROBOT... or --config"),
@@ -299,3 +299,41 @@ def test_compare_from_config_with_a_diverging_controller(tmp_path, capsys) -> No
     assert rows[0]["settling_time"] == [None, None] and rows[0]["vs_ctc"] is None
     assert (out / "study.toml").read_text() == study.read_text()
     assert "(diverged)" in (out / "compare.md").read_text()
+
+
+def test_run_realistic_prints_the_loop_and_the_rates(tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    code = main(
+        ["run", str(TWOLINK), "--scenario", "realistic", "--duration", "0.3", "--controller",
+         "ctc", "--out", str(out), "--quiet", "--no-figures"]
+    )  # fmt: skip
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "sensing: encoders 19-bit, 524288 counts/rev" in text
+    assert "actuation: command delay 1 sample, drive lag 0.5 ms" in text
+    assert "chatter" in text and "peak rate" in text and "[N·m/s]" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["plant"] == "pinocchio"
+    assert summary["sensing"].startswith("encoders 19-bit")
+    m = summary["controllers"]["ctc"]
+    assert len(m["chattering"]) == 2 and len(m["peak_torque_rate"]) == 2
+    header = (out / "ctc.csv").read_text().splitlines()[0]
+    assert "dq_meas[joint1]" in header
+
+
+def test_run_on_mujoco(tmp_path, capsys) -> None:
+    pytest.importorskip("mujoco")
+    code = main(
+        ["run", "ur5", "--plant", "mujoco", "--duration", "0.2", "--controller", "ctc",
+         "--out", str(tmp_path / "o"), "--quiet", "--no-figures"]
+    )  # fmt: skip
+    assert code == 0
+    assert "plant: mujoco" in capsys.readouterr().out
+
+
+def test_unknown_plant_is_a_usage_error(capsys) -> None:
+    assert run_cli(["run", str(TWOLINK), "--plant", "bullet"]) == 2
+    assert capsys.readouterr().err == (
+        "genfuzz: error: argument --plant: invalid choice: 'bullet' "
+        "(choose from 'pinocchio', 'mujoco')\n"
+    )

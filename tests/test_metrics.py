@@ -83,3 +83,11 @@ def test_arguments_are_checked(kw, message) -> None:
     with pytest.raises(ConfigError) as info:
         compute_metrics(result(E, TAU), **args)
     assert str(info.value) == message
+
+
+def test_chattering_and_peak_torque_rate() -> None:
+    """TV(τ)/T and max |Δτ|/dt per joint (TAU's steps: |Δτ| = [2, 1, 0], [2, 4, 2])."""
+    m = compute_metrics(result(E, TAU), tail_s=1.0)
+    assert m.chattering == pytest.approx([3.0 / 2.0, 8.0 / 2.0])  # T = 4 samples · 0.5 s
+    assert m.peak_torque_rate == pytest.approx([2.0 / 0.5, 4.0 / 0.5])
+    assert m.to_dict()["peak_torque_rate"] == m.peak_torque_rate
