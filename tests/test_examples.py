@@ -12,6 +12,7 @@ from tests.conftest import ROOT
 EXAMPLES = {
     "paper_section5.py": ["--duration", "2"],
     "custom_controller.py": ["--duration", "2"],
+    "custom_plant.py": ["--duration", "2"],
     "see_it.py": ["--duration", "1", "--html", "replay.html"],  # headless: the replay only
 }
 

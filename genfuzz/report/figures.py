@@ -36,22 +36,36 @@ def _save(fig: Any, path: Path) -> Path:
 
 
 def tracking_figure(result: SimResult, path: str | Path) -> Path:
-    """Per joint: q with q_d, q̇ with q̇_d, and τ (the paper's Figs. 6–7)."""
+    """Per joint: q with q_d, q̇ with q̇_d, and τ (the paper's Figs. 6–7).
+
+    Where the controller saw another q̇ than the true one (sensing not
+    ideal), the q̇ panel shows the measured q̇ too; where the drives applied
+    another τ than commanded, the τ panel shows the command too.
+    """
     plt = _pyplot()
     n, k = result.n, _every(result)
     t = result.t[::k]
     fig, axes = plt.subplots(n, 3, figsize=(13, 1.9 * n + 1.0), sharex=True, squeeze=False)
+    commanded = bool(np.any(result.tau_cmd != result.tau))
     for j, name in enumerate(result.joint_names):
         ax = axes[j]
         ax[0].plot(t, result.q_des[::k, j], "k-", lw=1.2, label="desired")
         ax[0].plot(t, result.q[::k, j], "C3--", lw=1.0, label="actual")
         ax[1].plot(t, result.dq_des[::k, j], "k-", lw=1.2, label="desired")
+        if result.dq_meas is not None:
+            ax[1].plot(t, result.dq_meas[::k, j], "C2-", lw=0.6, alpha=0.8, label="measured")
         ax[1].plot(t, result.dq[::k, j], "C3--", lw=1.0, label="actual")
-        ax[2].plot(t, result.tau[::k, j], "C0-", lw=0.8)
+        if commanded:
+            ax[2].plot(t, result.tau_cmd[::k, j], "C1-", lw=0.6, alpha=0.8, label="commanded")
+        ax[2].plot(t, result.tau[::k, j], "C0-", lw=0.8, label="applied")
         ax[0].set_ylabel(f"{name}\nq [rad]")
         ax[1].set_ylabel("q̇ [rad/s]")
         ax[2].set_ylabel("τ [N·m]")
     axes[0, 0].legend(loc="upper right", fontsize=8)
+    if result.dq_meas is not None:
+        axes[0, 1].legend(loc="upper right", fontsize=8)
+    if commanded:
+        axes[0, 2].legend(loc="upper right", fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     for ax in axes.ravel():
