@@ -118,9 +118,13 @@ def test_reset_restarts_the_noise(twolink) -> None:
         ({"counts_per_rev": 0}, "counts_per_rev must be an integer >= 1, got 0"),
         ({"delay": -1}, "delay must be an integer >= 0, got -1"),
         ({"delay": 1.5}, "delay must be an integer >= 0, got 1.5"),
-        ({"velocity": "kalman"}, "velocity must be one of 'measured', 'difference', 'tracker', got 'kalman'"),
+        (
+            {"velocity": "kalman"},
+            "velocity must be one of 'measured', 'difference', 'tracker', got 'kalman'",
+        ),
         ({"cutoff_hz": 0.0}, "cutoff_hz must be > 0, got 0.0"),
-        ({"q_noise_std": -1.0}, "q_noise_std must be >= 0, got array([-1.])"),
+        ({"q_bias": [0.1, float("nan")]}, "q_bias must be finite, got [0.1, nan]"),
+        ({"q_noise_std": -1.0}, "q_noise_std must be >= 0, got -1.0"),
     ],
 )
 def test_bad_sensing(kwargs, message) -> None:
@@ -134,7 +138,7 @@ def test_bad_sensing(kwargs, message) -> None:
     [
         ({"delay": -2}, "delay must be an integer >= 0, got -2"),
         ({"time_constant": -1e-3}, "time_constant must be >= 0, got -0.001"),
-        ({"rate_limit": 0.0}, "rate_limit must be > 0, got array([0.])"),
+        ({"rate_limit": 0.0}, "rate_limit must be > 0, got 0.0"),
     ],
 )
 def test_bad_actuation(kwargs, message) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import _checks
 from . import _kernels
-from .sensing import _fmt, _integer
+from .sensing import _fmt, _integer, _samples, per_joint_value
 
 
 @dataclass(frozen=True)
@@ -39,8 +39,9 @@ class Actuation:
             self, "time_constant", _checks.nonnegative("time_constant", self.time_constant)
         )
         if self.rate_limit is not None:
-            arr = _checks.positive_vector("rate_limit", np.atleast_1d(self.rate_limit))
-            object.__setattr__(self, "rate_limit", arr if arr.size > 1 else float(arr[0]))
+            object.__setattr__(
+                self, "rate_limit", per_joint_value("rate_limit", self.rate_limit, "> 0")
+            )
 
     @property
     def ideal(self) -> bool:
@@ -55,7 +56,7 @@ class Actuation:
         """One line: what happens to a command."""
         if self.ideal:
             return "ideal (torque applied as commanded)"
-        parts = [f"command delay {self.delay} samples"]
+        parts = [f"command delay {_samples(self.delay)}"]
         if self.time_constant:
             parts.append(f"drive lag {1e3 * self.time_constant:g} ms")
         if self.rate_limit is not None:

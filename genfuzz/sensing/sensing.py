@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, DimensionError
 from ..robot import Robot
 from . import _kernels
 
@@ -77,13 +77,8 @@ class Sensing:
                 _checks.positive("linear_resolution", self.linear_resolution),
             )
         for key in ("q_noise_std", "q_bias", "dq_noise_std"):
-            value = np.atleast_1d(np.asarray(getattr(self, key), dtype=float))
-            arr = (
-                _checks.vector(key, value)
-                if key == "q_bias"
-                else _checks.nonnegative_vector(key, value)
-            )
-            object.__setattr__(self, key, arr if arr.size > 1 else float(arr[0]))
+            lowest = None if key == "q_bias" else ">= 0"
+            object.__setattr__(self, key, per_joint_value(key, getattr(self, key), lowest))
         _checks.choice("velocity", self.velocity, VELOCITY)
         object.__setattr__(self, "cutoff_hz", _checks.positive("cutoff_hz", self.cutoff_hz))
         object.__setattr__(self, "delay", _integer("delay", self.delay, 0))
@@ -138,7 +133,7 @@ class Sensing:
             parts.append(f"q̇ by finite difference, low-pass {self.cutoff_hz:g} Hz")
         else:
             parts.append(f"q̇ by an α-β tracker, {self.cutoff_hz:g} Hz")
-        parts.append(f"measurement delay {self.delay} samples")
+        parts.append(f"measurement delay {_samples(self.delay)}")
         return ", ".join(parts)
 
 
@@ -216,6 +211,32 @@ class Sensor:
         return q_m, dq_m
 
 
+def per_joint_value(name: str, value: Any, bound: str | None) -> float | np.ndarray:
+    """A finite scalar or (n,) vector as a float or a read-only array, ``bound`` ">= 0" or "> 0".
+
+    Raises:
+        ConfigError: Not numeric, not finite, or out of bound (naming the value given).
+        DimensionError: Not a scalar or a vector.
+
+    """
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise ConfigError(name, value, "must be a number or a list of numbers") from None
+    if arr.ndim != 1 or arr.size == 0:
+        raise DimensionError(name, (-1,), arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(name, value, "must be finite")
+    if bound == ">= 0" and not np.all(arr >= 0):
+        raise ConfigError(name, value, "must be >= 0")
+    if bound == "> 0" and not np.all(arr > 0):
+        raise ConfigError(name, value, "must be > 0")
+    if arr.size == 1:
+        return float(arr[0])
+    arr.setflags(write=False)
+    return arr
+
+
 def _per_joint(name: str, value: Any, n: int) -> np.ndarray:
     return np.ascontiguousarray(_checks.vector(name, value, n), dtype=float)
 
@@ -224,6 +245,10 @@ def _integer(name: str, value: Any, lowest: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lowest:
         raise ConfigError(name, value, f"must be an integer >= {lowest}")
     return int(value)
+
+
+def _samples(k: int) -> str:
+    return f"{k} sample" if k == 1 else f"{k} samples"
 
 
 def _fmt(value: Any) -> str:
