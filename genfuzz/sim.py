@@ -415,6 +415,7 @@ class _Recorder:
         self.q, self.dq, self.q_des, self.dq_des, self.tau, self.tau_cmd = self.data
         self.measured = np.zeros((2, *shape)) if measured else None  # q, q̇ the controller got
         self.telemetry: dict[str, np.ndarray] = {}
+        self._views: dict[str, np.ndarray] = {}
         self.steps = steps
         self.joint_names = robot.joint_names
         self.label = label
@@ -424,11 +425,17 @@ class _Recorder:
         self.start = _time.perf_counter()
 
     def store_telemetry(self, row: int, telemetry: dict[str, np.ndarray]) -> None:
-        for key, value in telemetry.items():
-            arr = self.telemetry.get(key)
-            if arr is None:
-                arr = self.telemetry[key] = np.full((self.steps, np.size(value)), np.nan)
-            arr[row] = np.ravel(value)
+        views = self._views
+        try:  # the same keys and shapes as before: one assignment each
+            for key, value in telemetry.items():
+                views[key][row] = value
+        except (KeyError, ValueError):
+            for key, value in telemetry.items():
+                arr = self.telemetry.get(key)
+                if arr is None:
+                    arr = self.telemetry[key] = np.full((self.steps, np.size(value)), np.nan)
+                arr[row] = np.ravel(value)
+                views[key] = arr.reshape(self.steps, *np.shape(value))  # a view: (T, *shape)
 
     def result(self, steps_done: int) -> SimResult:
         count = -(-steps_done // self.every)

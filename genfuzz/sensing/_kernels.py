@@ -1,4 +1,8 @@
-"""Compiled per-sample passes of the sensor and the actuator (one call each per step)."""
+"""Compiled per-sample passes of the sensor and the actuator (one call each per step).
+
+Few arguments: numba's call overhead grows with each, so the state and the
+parameters of each live in one 2-D array (rows of shape (n,)).
+"""
 
 from __future__ import annotations
 
@@ -8,90 +12,95 @@ from numba import njit
 #: Velocity modes of the sensor kernel.
 MEASURED, DIFFERENCE, TRACKER = 0, 1, 2
 
+#: Rows of the sensor's array: bias, σ_q, σ_q̇, quantum, estimator state x and v, then the
+#: delay line of q_m (``depth`` rows) and of q̇_m (``depth`` rows).
+BIAS, Q_STD, DQ_STD, QUANTUM, X, V, RING = 0, 1, 2, 3, 4, 5, 6
+
+#: Rows of the actuator's array: the lag's output y, the largest change per sample, the
+#: output, then the delay line (``depth`` rows).
+Y, MAX_CHANGE, OUT, A_RING = 0, 1, 2, 3
+
 
 @njit(cache=True)
 def measure(
+    P: np.ndarray,
+    gains: np.ndarray,
     q: np.ndarray,
     dq: np.ndarray,
-    bias: np.ndarray,
-    q_std: np.ndarray,
-    dq_std: np.ndarray,
-    step: np.ndarray,
     noise: np.ndarray,
+    k: int,
     mode: int,
-    dt: float,
-    a: float,
-    b: float,
-    x: np.ndarray,
-    v: np.ndarray,
-    ring_q: np.ndarray,
-    ring_dq: np.ndarray,
     head: int,
-) -> tuple[np.ndarray, np.ndarray, int]:  # pragma: no cover - compiled
+    out: np.ndarray,
+) -> int:  # pragma: no cover - compiled
     """One sample: encoder q, estimated or measured q̇, through the delay line.
 
-    q_m = step · round((q + bias + σ_q ν) / step) (no rounding where step is 0);
-    q̇ per ``mode``: measured (q̇ + σ_q̇ ν'), finite difference low-passed
-    (x: last q_m, v: filtered q̇, a = 1 − exp(−2π f_c dt)), or an α-β tracker
-    (x, v: its state; a = α, b = β). The new sample enters the ring at
-    ``head``; the output is the oldest (``len(ring) − 1`` samples ago).
-    Returns new arrays (q_out, q̇_out) and the next head.
+    q_m = δ · round((q + b + σ_q ν) / δ) (no rounding where δ is 0), ν =
+    ``noise[k, :n]`` (``noise`` may have no rows when σ = 0); q̇ per
+    ``mode``: measured (q̇ + σ_q̇ ν', ν' = ``noise[k, n:]``), the finite
+    difference through a first-order low-pass (x: last q_m, v: filtered q̇,
+    gains a = 1 − exp(−2π f_c dt)), or an α-β tracker (x, v its state; a = α,
+    b = β). ``gains`` = (dt, a, b). The new sample enters the delay line at
+    ``head``; ``out`` gets the oldest (q_m, q̇_m); returns the next head.
     """
     n = q.shape[0]
-    depth = ring_q.shape[0]
+    depth = (P.shape[0] - RING) // 2
+    dt, a, b = gains[0], gains[1], gains[2]
+    noisy = noise.shape[0] > 0
     for i in range(n):
-        qm = q[i] + bias[i] + q_std[i] * noise[i]
-        if step[i] > 0.0:
-            qm = step[i] * np.round(qm / step[i])
+        qm = q[i] + P[BIAS, i]
+        if noisy:
+            qm += P[Q_STD, i] * noise[k, i]
+        step = P[QUANTUM, i]
+        if step > 0.0:
+            qm = step * np.round(qm / step)
         if mode == MEASURED:
-            vm = dq[i] + dq_std[i] * noise[n + i]
+            vm = dq[i]
+            if noisy:
+                vm += P[DQ_STD, i] * noise[k, n + i]
         elif mode == DIFFERENCE:
-            raw = (qm - x[i]) / dt
-            x[i] = qm
-            v[i] += a * (raw - v[i])
-            vm = v[i]
+            raw = (qm - P[X, i]) / dt
+            P[X, i] = qm
+            P[V, i] += a * (raw - P[V, i])
+            vm = P[V, i]
         else:
-            predicted = x[i] + dt * v[i]
+            predicted = P[X, i] + dt * P[V, i]
             r = qm - predicted
-            x[i] = predicted + a * r
-            v[i] += (b / dt) * r
-            vm = v[i]
-        ring_q[head, i] = qm
-        ring_dq[head, i] = vm
+            P[X, i] = predicted + a * r
+            P[V, i] += (b / dt) * r
+            vm = P[V, i]
+        P[RING + head, i] = qm
+        P[RING + depth + head, i] = vm
     head = (head + 1) % depth
-    return ring_q[head].copy(), ring_dq[head].copy(), head
+    for i in range(n):
+        out[0, i] = P[RING + head, i]
+        out[1, i] = P[RING + depth + head, i]
+    return head
 
 
 @njit(cache=True)
 def actuate(
-    u: np.ndarray,
-    ring: np.ndarray,
-    head: int,
-    y: np.ndarray,
-    beta: float,
-    max_change: np.ndarray,
-    limited: bool,
-    out: np.ndarray,
-) -> int:  # pragma: no cover - compiled
+    A: np.ndarray, u: np.ndarray, beta: float, head: int, limited: bool
+) -> int:  # pragma: no cover
     """One sample of the drive: delay line, rate limit, first-order lag; returns the next head.
 
-    The command ``u`` enters the ring at ``head``; the oldest leaves it; its
-    change is clipped to ±``max_change`` (rate limit · dt) when ``limited``;
-    the lag y ← y + β (u' − y) (β = 1 − exp(−dt/T), 1 for no lag) gives
-    ``out`` (= y).
+    The command ``u`` enters the delay line at ``head``; the oldest leaves
+    it; its change is clipped to ±``A[MAX_CHANGE]`` (rate limit · dt) when
+    ``limited``; the lag y ← y + β (u' − y) (β = 1 − exp(−dt/T), 1 for no
+    lag) gives ``A[OUT]`` (= y).
     """
-    depth = ring.shape[0]
+    depth = A.shape[0] - A_RING
     for i in range(u.shape[0]):
-        ring[head, i] = u[i]
+        A[A_RING + head, i] = u[i]
     head = (head + 1) % depth
     for i in range(u.shape[0]):
-        target = ring[head, i]
+        target = A[A_RING + head, i]
         if limited:
-            d = target - y[i]
-            if d > max_change[i]:
-                target = y[i] + max_change[i]
-            elif d < -max_change[i]:
-                target = y[i] - max_change[i]
-        y[i] += beta * (target - y[i])
-        out[i] = y[i]
+            d = target - A[Y, i]
+            if d > A[MAX_CHANGE, i]:
+                target = A[Y, i] + A[MAX_CHANGE, i]
+            elif d < -A[MAX_CHANGE, i]:
+                target = A[Y, i] - A[MAX_CHANGE, i]
+        A[Y, i] += beta * (target - A[Y, i])
+        A[OUT, i] = A[Y, i]
     return head

@@ -84,11 +84,10 @@ class Actuator:
         tc = actuation.time_constant
         self._beta = 1.0 if tc == 0.0 else 1.0 - float(np.exp(-dt / tc))
         self._limited = actuation.rate_limit is not None
-        rate = actuation.rate_limit if self._limited else 0.0
-        self._max_change = np.ascontiguousarray(np.broadcast_to(rate, (n,)), dtype=float) * dt
-        self._ring = np.zeros((actuation.delay + 1, n))
-        self._y = np.zeros(n)
-        self._out = np.zeros(n)
+        self._A = np.zeros((_kernels.A_RING + actuation.delay + 1, n))
+        if self._limited:
+            self._A[_kernels.MAX_CHANGE] = np.broadcast_to(actuation.rate_limit, (n,)) * dt
+        self._out = self._A[_kernels.OUT]
         self._head = 0
         self._started = False
 
@@ -103,11 +102,8 @@ class Actuator:
         The returned array is the actuator's own, overwritten at the next call.
         """
         if not self._started:
-            self._ring[:] = u
-            self._y[:] = u
+            self._A[_kernels.A_RING :] = u
+            self._A[_kernels.Y] = u
             self._started = True
-        self._head = _kernels.actuate(
-            u, self._ring, self._head, self._y, self._beta, self._max_change, self._limited,
-            self._out,
-        )  # fmt: skip
+        self._head = _kernels.actuate(self._A, u, self._beta, self._head, self._limited)
         return self._out

@@ -152,23 +152,22 @@ class Sensor:
         self.sensing = sensing
         self.n = n
         self.dt = _checks.positive("dt", dt)
-        self._bias = _per_joint("q_bias", sensing.q_bias, n)
-        self._q_std = _per_joint("q_noise_std", sensing.q_noise_std, n)
-        self._dq_std = _per_joint("dq_noise_std", sensing.dq_noise_std, n)
-        self._step = sensing.quantum(robot)
+        depth = sensing.delay + 1
+        P = np.zeros((_kernels.RING + 2 * depth, n))
+        P[_kernels.BIAS] = _per_joint("q_bias", sensing.q_bias, n)
+        P[_kernels.Q_STD] = _per_joint("q_noise_std", sensing.q_noise_std, n)
+        P[_kernels.DQ_STD] = _per_joint("dq_noise_std", sensing.dq_noise_std, n)
+        P[_kernels.QUANTUM] = sensing.quantum(robot)
+        self._P = P
+        self._depth = depth
         self._mode = VELOCITY.index(sensing.velocity)
         if sensing.velocity == "difference":
-            self._a = 1.0 - float(np.exp(-2.0 * np.pi * sensing.cutoff_hz * dt))
-            self._b = 0.0
+            a, b = 1.0 - float(np.exp(-2.0 * np.pi * sensing.cutoff_hz * dt)), 0.0
         else:  # tracker: z² − (2 − α − β) z + (1 − α) = (z − p)², ω_n = 2 · 2π f_c
             p = float(np.exp(-4.0 * np.pi * sensing.cutoff_hz * dt))
-            self._a, self._b = 1.0 - p * p, (1.0 - p) ** 2
-        self._noisy = bool(np.any(self._q_std) or np.any(self._dq_std))
-        self._zeros = np.zeros(2 * n)
-        self._ring_q = np.zeros((sensing.delay + 1, n))
-        self._ring_dq = np.zeros((sensing.delay + 1, n))
-        self._x = np.zeros(n)
-        self._v = np.zeros(n)
+            a, b = 1.0 - p * p, (1.0 - p) ** 2
+        self._gains = np.array([self.dt, a, b])
+        self._noisy = bool(np.any(P[_kernels.Q_STD]) or np.any(P[_kernels.DQ_STD]))
         self._head = 0
         self.reset(np.zeros(n), np.zeros(n))
 
@@ -180,13 +179,15 @@ class Sensor:
         self._rng = np.random.default_rng(self.sensing.seed)
         self._noise = np.zeros((0, 2 * self.n))
         self._k = 0
-        q0 = np.asarray(q0, dtype=float) + self._bias
-        step = self._step
+        P, depth = self._P, self._depth
+        step = P[_kernels.QUANTUM]
+        q0 = np.asarray(q0, dtype=float) + P[_kernels.BIAS]
         qm = np.where(step > 0, step * np.round(q0 / np.where(step > 0, step, 1.0)), q0)
-        self._ring_q[:] = qm
-        self._ring_dq[:] = dq0
-        self._x[:] = qm
-        self._v[:] = dq0
+        ring = _kernels.RING
+        P[ring : ring + depth] = qm
+        P[ring + depth : ring + 2 * depth] = dq0
+        P[_kernels.X] = qm
+        P[_kernels.V] = dq0
         self._head = 0
 
     def measure(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -196,19 +197,17 @@ class Sensor:
             (q_m, q̇_m), new arrays of shape (n,): ``delay`` samples old.
 
         """
+        k = self._k
         if self._noisy:
-            if self._k == self._noise.shape[0]:
+            if k == self._noise.shape[0]:
                 self._noise = self._rng.standard_normal((_CHUNK, 2 * self.n))
-                self._k = 0
-            noise = self._noise[self._k]
-            self._k += 1
-        else:
-            noise = self._zeros
-        q_m, dq_m, self._head = _kernels.measure(
-            q, dq, self._bias, self._q_std, self._dq_std, self._step, noise, self._mode,
-            self.dt, self._a, self._b, self._x, self._v, self._ring_q, self._ring_dq, self._head,
-        )  # fmt: skip
-        return q_m, dq_m
+                k = 0
+            self._k = k + 1
+        out = np.empty((2, self.n))
+        self._head = _kernels.measure(
+            self._P, self._gains, q, dq, self._noise, k, self._mode, self._head, out
+        )
+        return out[0], out[1]
 
 
 def per_joint_value(name: str, value: Any, bound: str | None) -> float | np.ndarray:
