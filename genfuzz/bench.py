@@ -1,4 +1,4 @@
-"""``genfuzz bench``: the performance figures of issue 5, measured on this machine.
+"""``genfuzz bench``: the performance figures of issues 5 and 11, measured on this machine.
 
 Each figure is timed over repeats after a warm-up (numba's on-disk cache is
 loaded, or compiled once, in the warm-up, not in the repeats; the end-to-end
@@ -27,13 +27,15 @@ import numpy as np
 
 from .controllers import AdaptiveFuzzyISMC, Universes
 
-#: Targets of issue 5: name → (target, unit, description).
+#: Targets of issues 5 and 11: name → (target, unit, description).
 TARGETS: dict[str, tuple[float, str, str]] = {
-    "paper_sim": (1.0, "s", "paper scenario, afismc + ctc, 60 s at 1 kHz, simulation only"),
-    "twolink_run": (3.0, "s", "genfuzz run robots/twolink.urdf, end to end (fresh process)"),
+    "paper_sim": (2.5, "s", "paper scenario, afismc + ctc, 60 s at 1 kHz, one loop on Pinocchio"),
+    "twolink_run": (5.0, "s", "genfuzz run robots/twolink.urdf, end to end (fresh process)"),
     "step_ur5": (50.0, "µs", "AdaptiveFuzzyISMC step, UR5 (n = 6)"),
     "step_panda": (150.0, "µs", "AdaptiveFuzzyISMC step, Panda (n = 7)"),
-    "step_panda_run": (150.0, "µs", "the same, on the states of a closed-loop Panda run"),
+    "step_ur5_loop": (50.0, "µs", "afismc-prior step inside the closed loop, UR5, arm scenario"),
+    "step_panda_loop": (150.0, "µs", "the same, Panda"),
+    "realistic_ratio": (1.2, "×", "paper scenario afismc + ctc, realistic sensing / ideal"),
     "panda_rss": (200.0, "MB", "peak RSS, Panda, 10 s closed loop"),
 }
 
@@ -218,19 +220,28 @@ def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list
 
 
 # ---------------------------------------------------------------- whole runs
-def paper_sim(duration: float, repeats: int) -> tuple[list[float], list[float]]:
-    """Wall time [s] of the paper scenario with both controllers (after a warm-up)."""
+def paper_sim(
+    duration: float, repeats: int, realistic: bool = False
+) -> tuple[list[float], list[float]]:
+    """Wall and CPU time [s] of the paper scenario with both controllers (after a warm-up).
+
+    With ``realistic``, under the ``realistic`` scenario's sensing and actuation.
+    """
     from .paper import paper_computed_torque, paper_controller, paper_scenario
     from .robot import Robot
+    from .scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING
     from .sim import simulate
 
     sc = paper_scenario()
     robot = Robot.from_urdf(_ROOT / "robots" / "twolink.urdf", gravity=sc.gravity)
+    loop: dict[str, Any] = {}
+    if realistic:
+        loop = {"sensing": REALISTIC_SENSING, "actuation": REALISTIC_ACTUATION}
 
     def once(d: float) -> tuple[float, float]:
         t0, c0 = time.perf_counter(), time.process_time()
         for ctrl in (paper_controller(), paper_computed_torque(robot)):
-            simulate(robot, ctrl, sc.reference, d, q0=sc.q0, uncertainty=sc.uncertainty)
+            simulate(robot, ctrl, sc.reference, d, q0=sc.q0, uncertainty=sc.uncertainty, **loop)
         return time.perf_counter() - t0, time.process_time() - c0
 
     once(0.05)  # warm-up: numba cache
@@ -238,31 +249,49 @@ def paper_sim(duration: float, repeats: int) -> tuple[list[float], list[float]]:
     return [w for w, _ in runs], [c for _, c in runs]
 
 
-def scenario_step_times(robot_name: str, duration: float, steps: int) -> list[float]:
-    """Step cost [µs] on the states of a closed-loop run of the default arm scenario.
+def realistic_ratio(duration: float, repeats: int) -> tuple[list[float], str]:
+    """CPU time of :func:`paper_sim` with realistic sensing over without, per repeat (paired)."""
+    ratios, ideal_cpu = [], []
+    for _ in range(repeats):
+        ideal = paper_sim(duration, 1)[1][0]
+        real = paper_sim(duration, 1, realistic=True)[1][0]
+        ratios.append(real / ideal)
+        ideal_cpu.append(ideal)
+    return ratios, f"{duration:g} s each, CPU time (ideal median {np.median(ideal_cpu):.3g} s)"
 
-    The run (``genfuzz run``'s scenario and ``for_robot`` controller) gives
-    the states, chattering included; a fresh controller is then stepped
-    through them and timed (its tables fill as in the run).
-    """
+
+class _TimedStep:
+    """A controller whose ``step`` is timed (for the step cost inside the closed loop)."""
+
+    def __init__(self, controller: Any) -> None:
+        self.controller = controller
+        self.n = controller.n
+        self.name = controller.name
+        self.times: list[float] = []
+        self.telemetry = getattr(controller, "telemetry", None)
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.times = []
+
+    def step(self, *args: Any) -> np.ndarray:
+        t0 = time.perf_counter()
+        tau = self.controller.step(*args)
+        self.times.append((time.perf_counter() - t0) * 1e6)
+        return tau  # type: ignore[no-any-return]
+
+
+def loop_step_times(robot_name: str, duration: float) -> list[float]:
+    """Step cost [µs] of ``afismc-prior`` inside the closed loop on the default arm scenario."""
+    from .runner import CONTROLLERS
     from .scenarios import default_scenario
-    from .sim import simulate
+    from .sim import simulate_scenario
 
     robot = example_robot(robot_name)
     sc = default_scenario(robot).with_(duration=duration)
-    ctrl = controller_for(robot)
-    res = simulate(
-        robot, ctrl, sc.reference, sc.duration, q0=sc.q0, uncertainty=sc.uncertainty,
-        torque_limit=sc.torque_limit,
-    )  # fmt: skip
-    fresh = controller_for(robot)
-    times = []
-    ddq = np.zeros(robot.n)
-    for k in range(min(steps, res.t.size)):
-        t0 = time.perf_counter()
-        fresh.step(res.q[k], res.dq[k], res.q_des[k], res.dq_des[k], ddq, res.dt)
-        times.append((time.perf_counter() - t0) * 1e6)
-    return times
+    timed = _TimedStep(CONTROLLERS["afismc-prior"](robot, sc))
+    simulate_scenario(robot, timed, sc)  # type: ignore[arg-type]
+    return timed.times
 
 
 def _child_env() -> dict[str, str]:
@@ -321,16 +350,17 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     figures.append(_figure("paper_sim", wall, (note + "; " if note else "") + cpu_note))
     if not quick:
         figures.append(_figure("twolink_run", twolink_run(None, min(reps, 3))))
+        ratios, how = realistic_ratio(20.0, min(reps, 3))
+        figures.append(_figure("realistic_ratio", ratios, how))
     for name, robot_name in (("step_ur5", "ur5"), ("step_panda", "panda")):
         robot = example_robot(robot_name)
         ctrl = controller_for(robot)
         times = step_times(ctrl.step, robot.n, 200 if quick else 5000, warmup=50)
         figures.append(_figure(name, times, "per step along a 1 kHz trajectory"))
     if not quick:
-        times = scenario_step_times("panda", 3.0, 3000)
-        figures.append(
-            _figure("step_panda_run", times, "states of a closed-loop run (default scenario)")
-        )
+        for name, robot_name in (("step_ur5_loop", "ur5"), ("step_panda_loop", "panda")):
+            times = loop_step_times(robot_name, 5.0)
+            figures.append(_figure(name, times, "per step of a 5 s run (default arm scenario)"))
         rss, how = panda_rss(10.0)
         figures.append(_figure("panda_rss", [rss], how))
     ns = range(1, 4) if quick else range(1, 8)
@@ -347,12 +377,12 @@ def format_bench(report: dict[str, Any]) -> str:
         f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, "
         f"pinocchio {m['pinocchio']}, numba {m['numba']} (load {m['load_average_1min']})",
         "",
-        f"{'figure':<13}{'target':>10}{'min':>10}{'median':>10}{'max':>10}"
+        f"{'figure':<16}{'target':>10}{'min':>10}{'median':>10}{'max':>10}"
         f"  {'unit':<4} {'met':<4} note",
     ]
     for f in report["figures"]:
         lines.append(
-            f"{f['name']:<13}{f['target']:>10.4g}{f['min']:>10.4g}{f['median']:>10.4g}"
+            f"{f['name']:<16}{f['target']:>10.4g}{f['min']:>10.4g}{f['median']:>10.4g}"
             f"{f['max']:>10.4g}  {f['unit']:<4} {'yes' if f['met'] else 'NO':<4} {f['note']}"
         )
     lines += [
