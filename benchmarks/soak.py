@@ -1,9 +1,15 @@
 """Soak: the paper's Section 5 for one simulated hour, checking it stays sane.
 
 Prints and writes (JSON) the figures docs/soak.md quotes: parameters within
-their bounds, no NaN, resident memory flat, the error over the run.
+their bounds, no NaN, ρ flat over the last 30 minutes (the last half of a
+shorter run), resident memory flat, the error over the run. Exits 1 if a
+check fails.
 
-    python benchmarks/soak.py [--hours 1.0] [--out soak.json]
+    python benchmarks/soak.py [--hours 1.0] [--scenario realistic] [--out soak.json]
+
+``--scenario realistic`` runs it as a real arm's loop would see it: the
+``realistic`` scenario's encoders, velocity estimate, delays and drive lag
+(genfuzz.scenarios.REALISTIC_SENSING, REALISTIC_ACTUATION).
 """
 
 from __future__ import annotations
@@ -28,35 +34,48 @@ def rss_mib() -> float:
     return pages * resource.getpagesize() / 2**20
 
 
-def soak(hours: float, record_every: int = 1000) -> dict:
-    """Run Section 5 for ``hours`` simulated hours; return the figures."""
+#: ρ is flat when no ρ_i moved by more than this share of its value over the last 30 minutes.
+RHO_DRIFT = 0.01
+
+#: Resident memory is flat when it grew by less than this after the first 10 % [MiB].
+RSS_GROWTH = 20.0
+
+
+def soak(hours: float, record_every: int = 1000, scenario_name: str | None = None) -> dict:
+    """Run Section 5 (or its variant ``scenario_name``) for ``hours`` hours; return the figures."""
+    from genfuzz.scenarios import scenario_variant
+
     scenario = genfuzz.paper_scenario().with_(duration=3600.0 * hours)
     robot = genfuzz.Robot.from_urdf(ROBOT, gravity=scenario.gravity)
+    if scenario_name:
+        scenario = scenario_variant(robot, scenario, scenario_name)
     controller = genfuzz.paper_controller()
     memory: list[tuple[float, float]] = []
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
 
     def progress(fraction: float) -> None:
         memory.append((fraction * scenario.duration, rss_mib()))
 
-    result = genfuzz.simulate(
-        robot,
-        controller,
-        scenario.reference,
-        scenario.duration,
-        q0=scenario.q0,
-        uncertainty=scenario.uncertainty,
-        progress=progress,
-        record_every=record_every,
+    result = genfuzz.simulate_scenario(
+        robot, controller, scenario, progress=progress, record_every=record_every
     )
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     tel = result.telemetry
     e = np.abs(result.e)
     minutes = result.t // 600.0  # per 10 minutes
     rss = np.array([m for _, m in memory])
     after_warmup = rss[len(rss) // 10 :]
+    rho = tel["rho"]
+    window = min(1800.0, scenario.duration / 2.0)  # [s]
+    start = int(np.searchsorted(result.t, result.t[-1] - window))
+    rho_change = np.abs(rho[-1] - rho[start])
     figures = {
+        "scenario": scenario.name,
+        "sensing": scenario.sensing.describe(),
+        "actuation": scenario.actuation.describe(),
         "simulated_s": scenario.duration,
+        "wall_s_per_simulated_minute": wall / (scenario.duration / 60.0),
+        "cpu_s_per_simulated_minute": cpu / (scenario.duration / 60.0),
         "wall_s": wall,
         "steps": int(round(scenario.duration / scenario.dt)),
         "finite": bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau))),
@@ -64,7 +83,10 @@ def soak(hours: float, record_every: int = 1000) -> dict:
         "bound_f": controller.gains.bound_f,
         "max_theta_m_norm": float(np.max(tel["theta_m_norm"])),
         "bound_m": controller.gains.bound_m,
-        "final_rho": tel["rho"][-1].tolist(),
+        "final_rho": rho[-1].tolist(),
+        "rho_window_s": window,
+        "rho_change_in_window": rho_change.tolist(),
+        "rho_relative_change_in_window": (rho_change / np.maximum(rho[-1], 1e-12)).tolist(),
         "max_abs_error_per_10_min": [
             np.max(e[minutes == m], axis=0).tolist() for m in np.unique(minutes)
         ],
@@ -79,18 +101,22 @@ def main() -> None:
     """Command line: print the figures, write them as JSON, exit 1 if a check fails."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hours", type=float, default=1.0)
+    parser.add_argument("--scenario", default=None, help="a variant of Section 5, e.g. realistic")
     parser.add_argument("--out", type=Path, default=Path("soak.json"))
     args = parser.parse_args()
-    figures = soak(args.hours)
+    figures = soak(args.hours, scenario_name=args.scenario)
+    checks = {
+        "finite": figures["finite"],
+        "theta within bounds": figures["max_theta_f_norm"] <= figures["bound_f"] + 1e-9
+        and figures["max_theta_m_norm"] <= figures["bound_m"] + 1e-9,
+        "rho flat": max(figures["rho_relative_change_in_window"]) <= RHO_DRIFT,
+        "rss flat": figures["rss_mib_growth_after_10_percent"] < RSS_GROWTH,
+    }
+    figures["checks"] = checks
     for key, value in figures.items():
         print(f"{key:>34}: {value}")
     args.out.write_text(json.dumps(figures, indent=2) + "\n")
-    ok = (
-        figures["finite"]
-        and figures["max_theta_f_norm"] <= figures["bound_f"] + 1e-9
-        and figures["max_theta_m_norm"] <= figures["bound_m"] + 1e-9
-    )
-    raise SystemExit(0 if ok else 1)
+    raise SystemExit(0 if all(checks.values()) else 1)
 
 
 if __name__ == "__main__":

@@ -24,10 +24,14 @@ def test_one_hour_of_the_paper_scenario() -> None:
     assert max(figures["max_abs_error_per_10_min"][-1]) < 0.1
 
 
-def test_soak_script_runs_briefly(tmp_path) -> None:
+@pytest.mark.parametrize("scenario", [None, "realistic"])
+def test_soak_script_runs_briefly(tmp_path, scenario) -> None:
     spec = importlib.util.spec_from_file_location("soak", ROOT / "benchmarks" / "soak.py")
     assert spec and spec.loader
     soak = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(soak)
-    figures = soak.soak(hours=2.0 / 3600.0, record_every=10)
+    figures = soak.soak(hours=2.0 / 3600.0, record_every=10, scenario_name=scenario)
     assert figures["finite"] and figures["steps"] == 2000
+    assert figures["scenario"] == (scenario or "paper")
+    assert figures["rho_window_s"] == 1.0 and len(figures["rho_change_in_window"]) == 2
+    assert figures["sensing"].startswith("encoders" if scenario else "ideal")
