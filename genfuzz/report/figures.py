@@ -52,9 +52,9 @@ def tracking_figure(result: SimResult, path: str | Path) -> Path:
         ax[0].plot(t, result.q_des[::k, j], "k-", lw=1.2, label="desired")
         ax[0].plot(t, result.q[::k, j], "C3--", lw=1.0, label="actual")
         ax[1].plot(t, result.dq_des[::k, j], "k-", lw=1.2, label="desired")
-        if result.dq_meas is not None:
-            ax[1].plot(t, result.dq_meas[::k, j], "C2-", lw=0.6, alpha=0.8, label="measured")
         ax[1].plot(t, result.dq[::k, j], "C3--", lw=1.0, label="actual")
+        if result.dq_meas is not None:  # on top: where it leaves the true q̇, it shows
+            ax[1].plot(t, result.dq_meas[::k, j], "C2-", lw=0.6, alpha=0.9, label="measured")
         if commanded:
             ax[2].plot(t, result.tau_cmd[::k, j], "C1-", lw=0.6, alpha=0.8, label="commanded")
         ax[2].plot(t, result.tau[::k, j], "C0-", lw=0.8, label="applied")
