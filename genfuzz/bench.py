@@ -309,6 +309,40 @@ def loop_step_times(robot_name: str, duration: float) -> list[float]:
     return timed.times
 
 
+def loop_latency(
+    robot_name: str, controller: str, duration: float, scenario: str | None = None
+) -> dict[str, Any]:
+    """Set-up time and step latency of ``controller`` inside the closed loop.
+
+    The robot's default scenario over ``duration`` (or the named variant,
+    e.g. ``"realistic"``), single process; the latency is the loop's own
+    timing of each ``step`` (:func:`genfuzz.metrics.step_latency`).
+    """
+    from .metrics import step_latency
+    from .runner import CONTROLLERS
+    from .scenarios import default_scenario, scenario_variant
+    from .sim import simulate_scenario
+
+    robot = example_robot(robot_name)
+    sc = default_scenario(robot).with_(duration=duration)
+    if scenario is not None:
+        sc = scenario_variant(robot, sc, scenario)
+    t0 = time.perf_counter()
+    ctrl = CONTROLLERS[controller](robot, sc)
+    setup = time.perf_counter() - t0
+    result = simulate_scenario(robot, ctrl, sc)
+    lat = step_latency(result, sc.dt)
+    assert lat is not None
+    return {
+        "robot": robot_name,
+        "controller": controller,
+        "scenario": scenario or sc.name,
+        "duration_s": duration,
+        "setup_s": setup,
+        **lat.to_dict(),
+    }
+
+
 def _child_env() -> dict[str, str]:
     env = dict(os.environ)
     root = str(Path(__file__).resolve().parents[1])
@@ -382,7 +416,22 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     scaling = step_vs_n(
         ns, 100 if quick else 2000, dense_max=2 if quick else 3, reference_max=3 if quick else 7
     )
-    return {"machine": machine(), "quick": quick, "figures": figures, "step_vs_n": scaling}
+    latency = []
+    cases = [("ur5", "afismc", None)] if quick else [
+        (r, c, sc)
+        for sc in (None, "realistic")
+        for r in ("ur5", "panda")
+        for c in ("afismc", "afismc-prior")
+    ]
+    for robot_name, controller, scenario in cases:
+        latency.append(loop_latency(robot_name, controller, 1.0 if quick else 20.0, scenario))
+    return {
+        "machine": machine(),
+        "quick": quick,
+        "figures": figures,
+        "step_vs_n": scaling,
+        "latency": latency,
+    }
 
 
 def format_bench(report: dict[str, Any]) -> str:
@@ -423,7 +472,25 @@ def format_bench(report: dict[str, Any]) -> str:
             )
             + (f"{dense:>12.1f}{row['ratio_dense']:>9.1f}" if dense is not None else f"{'—':>12}")
         )
+    if report.get("latency"):
+        lines += ["", *format_latency(report["latency"])]
     return "\n".join(lines)
+
+
+def format_latency(rows: list[dict[str, Any]]) -> list[str]:
+    """The step-latency table: one line per robot × controller × scenario."""
+    lines = [
+        "step latency inside the closed loop [µs] (period 1 ms)",
+        f"{'robot':<7}{'controller':<14}{'scenario':<11}{'setup s':>8}{'median':>9}{'p99':>9}"
+        f"{'p99.9':>9}{'max':>9}{'over':>6}{'steps':>8}",
+    ]
+    for r in rows:
+        lines.append(
+            f"{r['robot']:<7}{r['controller']:<14}{r['scenario']:<11}{r['setup_s']:>8.2f}"
+            f"{r['median_us']:>9.1f}{r['p99_us']:>9.1f}{r['p999_us']:>9.1f}{r['max_us']:>9.0f}"
+            f"{r['over_period']:>6}{r['steps']:>8}"
+        )
+    return lines
 
 
 def write_bench(path: str | Path, report: dict[str, Any]) -> Path:

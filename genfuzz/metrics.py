@@ -132,3 +132,59 @@ def _max_abs(x: np.ndarray) -> list[float]:
     if x.shape[0] == 0:
         return [float("nan")] * x.shape[1]
     return [float(v) for v in np.max(np.abs(x), axis=0)]
+
+
+@dataclass(frozen=True)
+class Latency:
+    """Wall time of the controller's steps inside a closed loop, against its period.
+
+    Attributes:
+        median_us: Median step [µs].
+        p99_us: 99th percentile [µs].
+        p999_us: 99.9th percentile [µs].
+        max_us: Longest step [µs].
+        over_period: Steps that took longer than the period (a missed deadline
+            on hardware).
+        steps: Steps timed.
+        period_s: The period [s].
+
+    """
+
+    median_us: float
+    p99_us: float
+    p999_us: float
+    max_us: float
+    over_period: int
+    steps: int
+    period_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a JSON-ready dict."""
+        return asdict(self)
+
+
+def step_latency(result: SimResult, period: float | None = None) -> Latency | None:
+    """Step latency statistics of ``result`` (None if it timed no step).
+
+    Args:
+        result: A run of :func:`genfuzz.simulate`.
+        period: The deadline [s]; the controller period ``result.dt /
+            record_every`` is not known here, so the caller passes it (the
+            scenario's dt); ``result.dt`` if None.
+
+    """
+    lat = result.step_latency
+    if lat is None or lat.size == 0:
+        return None
+    period = float(result.dt if period is None else period)
+    us = lat.astype(np.float64) * 1e6
+    p50, p99, p999 = np.percentile(us, [50.0, 99.0, 99.9])
+    return Latency(
+        median_us=float(p50),
+        p99_us=float(p99),
+        p999_us=float(p999),
+        max_us=float(us.max()),
+        over_period=int(np.count_nonzero(lat > period)),
+        steps=int(lat.size),
+        period_s=period,
+    )

@@ -39,6 +39,9 @@ class SimResult:
             sensing is not ideal (else None: it got ``q``).
         dq_meas: Velocities the controller was given [rad/s], shape (T, n),
             when sensing is not ideal (else None: it got ``dq``).
+        step_latency: Wall time of each ``controller.step`` inside the loop
+            [s], shape (steps,), float32 (every step, whatever
+            ``record_every``); see :func:`genfuzz.metrics.step_latency`.
 
     """
 
@@ -61,6 +64,7 @@ class SimResult:
     saturated_steps: int = 0
     q_meas: np.ndarray | None = None
     dq_meas: np.ndarray | None = None
+    step_latency: np.ndarray | None = None
 
     @property
     def n(self) -> int:

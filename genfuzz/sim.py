@@ -15,6 +15,7 @@ then skipped.
 
 from __future__ import annotations
 
+import gc
 import time as _time
 from collections.abc import Callable
 from typing import Any
@@ -171,8 +172,12 @@ def simulate(
     tau_sat = work[1]
     shape = (n,)
     f64 = np.dtype(np.float64)
+    latency = rec.latency
+    clock = _time.perf_counter
     k = 0
     t = 0.0
+    collecting = gc.isenabled()
+    gc.disable()  # no collection pause inside a step: the loop allocates no cycles
     try:
         for k in range(steps):
             t = k * dt
@@ -182,7 +187,9 @@ def simulate(
                 yq, ydq = q, dq
             else:
                 yq, ydq = sensor.measure(q, dq)
+            t0 = clock()
             tau_cmd = step(yq, ydq, ref.q, ref.dq, ref.ddq, dt)
+            latency[k] = clock() - t0
             if type(tau_cmd) is not np.ndarray or tau_cmd.dtype != f64 or tau_cmd.shape != shape:
                 tau_cmd = _torque(tau_cmd, n, label, t, rec, k)
             row = k // every if k % every == 0 else -1
@@ -223,6 +230,9 @@ def simulate(
         result.stopped_at = t
         result.message = f"interrupted at t = {t:.3f} s"
         raise InterruptedRun(t, result) from None
+    finally:
+        if collecting:
+            gc.enable()
     return rec.result(steps)
 
 
@@ -422,6 +432,7 @@ class _Recorder:
         self.dt = dt
         self.duration = duration
         self.saturated = 0
+        self.latency = np.zeros(steps * every, dtype=np.float32)  # [s] per controller step
         self.start = _time.perf_counter()
 
     def store_telemetry(self, row: int, telemetry: dict[str, np.ndarray]) -> None:
@@ -456,4 +467,5 @@ class _Recorder:
             saturated_steps=self.saturated,
             q_meas=None if self.measured is None else self.measured[0, :count].copy(),
             dq_meas=None if self.measured is None else self.measured[1, :count].copy(),
+            step_latency=self.latency[:steps_done].copy(),
         )

@@ -10,7 +10,7 @@ from genfuzz.cli import main
 
 def test_quick_bench_report_shape() -> None:
     report = run_bench(quick=True)
-    assert set(report) == {"machine", "quick", "figures", "step_vs_n"}
+    assert set(report) == {"machine", "quick", "figures", "step_vs_n", "latency"}
     assert {"cpu", "cores", "python", "numpy", "pinocchio", "numba"} <= set(report["machine"])
     names = [f["name"] for f in report["figures"]]
     assert names == ["paper_sim", "step_ur5", "step_panda"]
@@ -22,7 +22,13 @@ def test_quick_bench_report_shape() -> None:
     assert [r["n"] for r in rows] == [1, 2, 3]
     assert all("dense_us" in r and r["ratio_dense"] > 0 for r in rows[:2])
     assert "growth" in rows[1]
-    assert "step cost against n" in format_bench(report)
+    assert [r["structure"] for r in rows] == ["full"] * 3
+    text = format_bench(report)
+    assert "step cost and memory against n" in text and "step latency" in text
+    (lat,) = report["latency"]
+    assert lat["robot"] == "ur5" and lat["steps"] == 1000
+    assert lat["median_us"] <= lat["p99_us"] <= lat["p999_us"] <= lat["max_us"]
+    assert 0 <= lat["over_period"] <= lat["steps"]
 
 
 def test_cli_bench_writes_json(tmp_path, capsys) -> None:
