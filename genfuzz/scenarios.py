@@ -192,6 +192,40 @@ def reference_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np
     return np.maximum(peak, max(1e-2 * float(peak.max()), 1e-6))
 
 
+def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> str | None:
+    """One line saying where the reference needs more than the effort limits, or None.
+
+    The nominal inverse dynamics along the reference, with the scenario's
+    payloads at their largest, against the URDF effort limits (when the
+    scenario saturates at them): a reference that needs more cannot be
+    tracked, whatever the controller.
+    """
+    if scenario.torque_limit != "urdf" or not np.any(np.isfinite(robot.effort_limit)):
+        return None
+    model = robot.copy()
+    if scenario.gravity is not None:
+        model.set_gravity(scenario.gravity)
+    for p in scenario.uncertainty.payloads:
+        j = p.joint if isinstance(p.joint, int) else robot.joint_names.index(p.joint)
+        heaviest = float(np.max(p.masses))
+        if heaviest > 0.0:
+            model.add_point_mass(j, heaviest, p.point)
+    peak = np.zeros(robot.n)
+    for t in np.linspace(0.0, scenario.duration, samples):
+        ref = scenario.reference(float(t))
+        peak = np.maximum(peak, np.abs(model.inverse_dynamics(ref.q, ref.dq, ref.ddq)))
+    over = peak / robot.effort_limit
+    worst = int(np.argmax(over))
+    if not over[worst] > 1.0:
+        return None
+    unit = robot.joint_units[worst][2] if hasattr(robot, "joint_units") else "N·m"
+    return (
+        f"{robot.name}: the reference needs up to {peak[worst]:.3g} {unit} on joint "
+        f"{robot.joint_names[worst]!r} (limit {robot.effort_limit[worst]:.3g} {unit}): it cannot "
+        "be tracked within the effort limits; choose another home or reference"
+    )
+
+
 def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
     """The scenario ``name`` (one of :data:`SCENARIOS`) built on ``base``.
 

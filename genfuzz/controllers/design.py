@@ -120,31 +120,55 @@ def model_bounds(
         universes.
 
     """
+    bounds = _extremes(robot, universes, seed)
+    return bounds[0], bounds[1], bounds[2], bounds[3]
+
+
+def residual_bounds(
+    robot: Robot, universes: Universes, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint max |F_i − F₀,i| (n,) and per entry max |M_ij − M₀,ij| (n, n).
+
+    What the loaded arm of :func:`design_models` differs from the nominal
+    model by: what the residual systems of ``afismc-prior`` must cover.
+    """
+    bounds = _extremes(robot, universes, seed)
+    return bounds[4], bounds[5]
+
+
+def _extremes(robot: Robot, universes: Universes, seed: int) -> tuple[np.ndarray, ...]:
     rng = np.random.default_rng(seed)
     n = robot.n
     f_max, m_max, m_min = np.zeros(n), np.zeros((n, n)), np.full(n, np.inf)
     coupling = np.ones(n)
-    models = design_models(robot)
+    f_res, m_res = np.zeros(n), np.zeros((n, n))
+    nominal, loaded = design_models(robot)
     for _ in range(BOUND_SAMPLES):
         q = rng.uniform(universes.q_lower, universes.q_upper)
         dq = rng.uniform(universes.dq_lower, universes.dq_upper)
-        for model in models:
-            f_max = np.maximum(f_max, np.abs(model.drift(q, dq)))
-            m = model.mass_matrix(q)
-            m_max = np.maximum(m_max, np.abs(m))
-            if model is robot:
-                m_min = np.minimum(m_min, np.diag(m))
-                coupling = np.maximum(coupling, np.diag(np.linalg.inv(m)) * np.diag(m))
-    return f_max, m_max, m_min, coupling
+        f0, m0 = nominal.drift(q, dq), nominal.mass_matrix(q)
+        f1, m1 = loaded.drift(q, dq), loaded.mass_matrix(q)
+        f_max = np.maximum(f_max, np.maximum(np.abs(f0), np.abs(f1)))
+        m_max = np.maximum(m_max, np.maximum(np.abs(m0), np.abs(m1)))
+        m_min = np.minimum(m_min, np.diag(m0))
+        coupling = np.maximum(coupling, np.diag(np.linalg.inv(m0)) * np.diag(m0))
+        f_res = np.maximum(f_res, np.abs(f1 - f0))
+        m_res = np.maximum(m_res, np.abs(m1 - m0))
+    return f_max, m_max, m_min, coupling, f_res, m_res
 
 
 def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMCGains:
     """Default gains for ``robot`` (see the module docstring); ``prior`` for afismc-prior."""
-    f_max, m_max, m_min, coupling = model_bounds(robot, universes)
+    f_max, m_max, m_min, coupling, f_res, m_res = _extremes(robot, universes, 0)
     phi = 0.05
-    bound_f = np.maximum(2.0 * f_max, F_FLOOR)  # (n,)
     diag = np.diag(m_max)
-    bound_m = np.maximum(2.0 * m_max, M_FLOOR * np.sqrt(np.outer(diag, diag)))  # (n, n)
+    m_floor = M_FLOOR * np.sqrt(np.outer(diag, diag))
+    if prior:  # the residual over the nominal model covers what the loaded arm differs by
+        bound_f = np.maximum(2.0 * f_res, F_FLOOR)  # (n,)
+        bound_m = np.maximum(2.0 * m_res, m_floor)  # (n, n)
+    else:
+        bound_f = np.maximum(2.0 * f_max, F_FLOOR)
+        bound_m = np.maximum(2.0 * m_max, m_floor)
     return AFISMCGains(
         c=8.0,
         k=8.0,
@@ -156,7 +180,7 @@ def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMC
         rho0=0.2,
         rho_deadzone=phi,
         phi_sampling=PHI_SAMPLING if prior else sampled_layer(m_min, np.diag(bound_m), coupling),
-        rho_max=bound_f,
+        rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,
         m_floor=M_FLOOR_DIAG * m_min,

@@ -12,12 +12,18 @@ from ..exceptions import ConfigError
 from ..report.files import atomic_open
 
 
+#: Gravity the default effort limits are sized for [m/s²].
+GRAVITY = 9.81
+#: Default effort limit over the horizontal arm's gravity torque.
+EFFORT_MARGIN = 2.0
+
+
 def planar_urdf(
     n: int,
     lengths: float | Sequence[float] = 0.5,
     masses: float | Sequence[float] = 1.0,
     *,
-    effort: float | Sequence[float] = 200.0,
+    effort: float | Sequence[float] | None = None,
     velocity: float | Sequence[float] = 5.0,
     radius: float = 0.02,
     name: str | None = None,
@@ -33,7 +39,9 @@ def planar_urdf(
         n: Number of links/joints, >= 1.
         lengths: Link lengths [m], scalar or shape (n,).
         masses: Tip masses [kg], scalar or shape (n,).
-        effort: Effort limits [N·m], scalar or shape (n,).
+        effort: Effort limits [N·m], scalar or shape (n,); if None, twice the
+            gravity torque of the arm held horizontal (its worst case), rounded
+            up to 1 N·m, so that any reference is trackable at rest.
         velocity: Velocity limits [rad/s], scalar or shape (n,).
         radius: Radius of the drawn rods [m].
         name: Robot name (``planar<n>`` by default).
@@ -48,6 +56,11 @@ def planar_urdf(
         raise ConfigError("n", n, "must be an integer >= 1")
     ls = _checks.positive_vector("lengths", lengths, n)
     ms = _checks.positive_vector("masses", masses, n)
+    if effort is None:
+        tips = np.cumsum(ls)  # x of each tip when horizontal [m]
+        base = np.concatenate(([0.0], tips[:-1]))  # x of each joint [m]
+        gravity = [float(np.sum(ms[i:] * (tips[i:] - base[i]))) * GRAVITY for i in range(n)]
+        effort = np.ceil(EFFORT_MARGIN * np.array(gravity))
     efforts = _checks.positive_vector("effort", effort, n)
     velocities = _checks.positive_vector("velocity", velocity, n)
     radius = _checks.positive("radius", radius)
