@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from lxml import etree
 
 from . import _checks
 from .exceptions import ConfigError, RobotError
-from .urdf import read_urdf
+from .urdf import captured_stderr, read_checked_urdf, urdfdom_error
 
 #: Joint kinds genfuzz controls.
 JOINT_KINDS = ("revolute", "continuous", "prismatic")
@@ -151,11 +152,8 @@ class Robot:
                 lock names an unknown joint.
 
         """
-        text = read_urdf(path)
-        try:
-            model = pin.buildModelFromXML(text)
-        except (RuntimeError, ValueError) as exc:
-            raise RobotError(path, f"Pinocchio cannot load it: {str(exc).strip()}") from None
+        text, root = read_checked_urdf(path)
+        model = _build_model(text, root, path)
         locked: dict[str, float] = {}
         if lock:
             model, locked = _lock_joints(model, lock, path)
@@ -352,6 +350,41 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot(name={self.name!r}, n={self.n}, joints={self.joint_names})"
+
+
+def _build_model(text: str, root: etree._Element, source: str | Path) -> pin.Model:
+    """Pinocchio's model of checked URDF text; any note of urdfdom's is a refusal.
+
+    urdfdom writes its notes to stderr and goes on with part of the robot
+    (a link without its ``<inertial>``); they are captured, never shown, and
+    the first becomes the one line of the error. The loaded mass is then
+    compared with the URDF's.
+    """
+    failure: Exception | None = None
+    with captured_stderr() as captured:
+        try:
+            model = pin.buildModelFromXML(text)
+        except (RuntimeError, ValueError) as exc:
+            failure = exc
+    note = urdfdom_error("".join(captured))
+    if note is not None:
+        raise RobotError(source, f"Pinocchio's URDF parser (urdfdom) refused part of it: {note}")
+    if failure is not None:
+        reason = str(failure).strip().splitlines()[0] if str(failure).strip() else "unknown"
+        raise RobotError(source, f"Pinocchio cannot load it: {reason}")
+    expected = 0.0
+    for link in root.findall("link"):
+        mass = link.find("inertial/mass")
+        if mass is not None:
+            expected += float(mass.get("value", "0"))
+    loaded = float(sum(model.inertias[j].mass for j in range(model.njoints)))
+    if abs(loaded - expected) > 1e-9 * max(abs(expected), 1.0):
+        raise RobotError(
+            source,
+            f"Pinocchio loaded {loaded:g} kg of the URDF's {expected:g} kg (a link's "
+            "<inertial> was dropped)",
+        )
+    return model
 
 
 def _joint_infos(model: pin.Model, source: str | Path) -> list[JointInfo]:

@@ -1,0 +1,129 @@
+"""Resource guards: every size genfuzz checks before it allocates or reads.
+
+Each guard has a default and an environment variable that changes it
+(docs/limits.md lists them). A refusal is one line that gives the limit and
+the variable, e.g. ``… exceeds the limit of 128 joints (set GENFUZZ_MAX_JOINTS
+to raise it)``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+from .exceptions import ConfigError
+
+
+@dataclass(frozen=True)
+class Limit:
+    """One resource guard.
+
+    Attributes:
+        env: Environment variable that sets it.
+        default: Value when the variable is not set.
+        unit: Unit of the value, as the messages print it.
+        what: What it bounds (one line, for docs/limits.md).
+
+    """
+
+    env: str
+    default: float
+    unit: str
+    what: str
+
+    def value(self) -> float:
+        """The limit in force: the environment variable's value, else the default.
+
+        Raises:
+            ConfigError: The variable is set to something that is not a number > 0.
+
+        """
+        raw = os.environ.get(self.env)
+        if raw is None or not raw.strip():
+            return self.default
+        try:
+            value = float(raw)
+        except ValueError:
+            value = math.nan
+        if not (value > 0 and math.isfinite(value)):
+            raise ConfigError(
+                self.env, raw, "", message=f"{self.env}={raw!r} must be a finite number > 0"
+            )
+        return value
+
+    def hint(self) -> str:
+        """``limit of N UNIT (set ENV to raise it)``."""
+        return f"limit of {self.value():g} {self.unit} (set {self.env} to raise it)"
+
+
+#: URDF file size.
+URDF_MB = Limit("GENFUZZ_MAX_URDF_MB", 64, "MB", "size of a URDF file, checked before reading")
+#: Movable joints of a URDF (Pinocchio's data grows as nv³: 128 joints ≈ 0.2 GB).
+JOINTS = Limit(
+    "GENFUZZ_MAX_JOINTS",
+    128,
+    "joints",
+    "movable joints of a URDF (checked before Pinocchio) and of `make-arm N`",
+)
+#: Joints of every kind; Pinocchio's recursive parser overflows its stack near 10 000.
+ALL_JOINTS = Limit(
+    "GENFUZZ_MAX_URDF_JOINTS",
+    2000,
+    "joints",
+    "joints of any kind (fixed included) in a URDF; above ~5000 Pinocchio's "
+    "recursive parser crashes, so raise with care",
+)
+#: Reference CSV file size.
+CSV_MB = Limit("GENFUZZ_MAX_CSV_MB", 256, "MB", "size of a reference CSV, checked before reading")
+#: Reference CSV rows.
+CSV_ROWS = Limit("GENFUZZ_MAX_CSV_ROWS", 1_000_000, "rows", "sample rows of a reference CSV")
+#: Memory for the samples a run records.
+RUN_MB = Limit(
+    "GENFUZZ_MAX_RUN_MB",
+    1024,
+    "MB",
+    "memory of the time series one run records (samples × joints × 8 bytes × 6 "
+    "series), checked before simulating",
+)
+#: Controller steps of one run.
+STEPS = Limit(
+    "GENFUZZ_MAX_STEPS", 100_000_000, "steps", "controller steps of one run (duration / dt)"
+)
+#: Robots of a study file.
+STUDY_ROBOTS = Limit("GENFUZZ_MAX_STUDY_ROBOTS", 1000, "robots", "robots of a study file")
+#: Study file (TOML) size.
+STUDY_MB = Limit("GENFUZZ_MAX_STUDY_MB", 4, "MB", "size of a study file (TOML)")
+#: Runs of one comparison.
+COMPARE_JOBS = Limit(
+    "GENFUZZ_MAX_JOBS", 10_000, "runs", "runs of one comparison (robots × scenarios × controllers)"
+)
+#: Mesh file size (the viewer and the HTML replay embed meshes).
+MESH_MB = Limit(
+    "GENFUZZ_MAX_MESH_MB", 32, "MB", "size of one mesh file the viewer or an HTML replay loads"
+)
+#: Run-folder files read back by ``replay`` (summary.json, CSV).
+RUN_FILE_MB = Limit(
+    "GENFUZZ_MAX_RUN_FILE_MB", 1024, "MB", "size of a run's summary.json or CSV read by replay"
+)
+
+#: Every guard, in the order of docs/limits.md.
+LIMITS: tuple[Limit, ...] = (
+    URDF_MB,
+    JOINTS,
+    ALL_JOINTS,
+    CSV_MB,
+    CSV_ROWS,
+    RUN_MB,
+    STEPS,
+    STUDY_ROBOTS,
+    STUDY_MB,
+    COMPARE_JOBS,
+    MESH_MB,
+    RUN_FILE_MB,
+)
+
+
+def file_size_limit(limit: Limit) -> int:
+    """A ``…_MB`` limit in bytes."""
+    return int(limit.value() * 1e6)
