@@ -1,14 +1,14 @@
 """The ``genfuzz`` command line.
 
-Errors are one line on stderr, no traceback (``--debug`` shows it): exit code
-2 for bad usage, 1 for failures, 130 when interrupted.
+Errors are one line on stderr, no traceback (``genfuzz --debug …`` shows it):
+exit code 2 for bad usage, 1 for failures, 128 + the signal's number when
+interrupted (130 for Ctrl-C, 143 for SIGTERM), after writing what was simulated.
 """
 
 from __future__ import annotations
 
 import argparse
 import shlex
-import shutil
 import sys
 import time
 import warnings
@@ -154,7 +154,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--speed", type=_positive_float, default=None, help="--viz playback speed (default 1)"
     )
     run.add_argument("--html", type=Path, default=None, help="write an HTML replay to this file")
-    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
@@ -169,13 +168,11 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
     cmp.add_argument("--quiet", action="store_true", help="no progress display")
-    cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     cmp.set_defaults(func=cmd_compare)
 
     replay = sub.add_parser("replay", help="write the HTML replay of a finished run")
     replay.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="output folder of a run")
     replay.add_argument("--html", type=Path, required=True, help="HTML file to write")
-    replay.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     replay.set_defaults(func=cmd_replay)
 
     robots = sub.add_parser("robots", help="list the robots known by name")
@@ -207,15 +204,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
+    from ._process import interrupted_exit_code, sigterm_interrupts
+
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        with _one_line_warnings():
+        with sigterm_interrupts(), _one_line_warnings():
             return int(args.func(args))
     except KeyboardInterrupt:
         print("genfuzz: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return interrupted_exit_code()
     except (ConfigError, DimensionError) as exc:
         if args.debug:
             raise
@@ -293,15 +292,25 @@ def _scenario_names(args: argparse.Namespace, study: Study) -> list[str | None]:
 
 
 def _copy_config(args: argparse.Namespace, out: Path) -> None:
-    if args.config:
-        out.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(args.config, out / args.config.name)
+    """The study file into ``out`` (never over a user's file of that name)."""
+    from .report.folder import copy_into
+
+    if args.config and copy_into(args.config, out) is None and not _same(args.config, out):
+        print(f"note: {out / args.config.name} is not genfuzz's, left as it is", file=sys.stderr)
+
+
+def _same(config: Path, out: Path) -> bool:
+    try:
+        return (out / config.name).samefile(config)
+    except OSError:
+        return False
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
+    from ._process import interrupted_exit_code
     from .reference import CsvReference
-    from .runner import default_controllers, parse_controllers, run
+    from .runner import check_run_size, default_controllers, default_out, parse_controllers, run
     from .scenario import Scenario
     from .scenarios import arm_scenario
 
@@ -333,7 +342,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
         base = arm_scenario(robot, args.duration or max(reference.t_end, 1.0), reference=reference)
     scenario_names = _scenario_names(args, study)
-    out = args.out or Path("genfuzz-out") / robot.name
+    out = args.out or default_out(robot)
     progress = None if args.quiet else ProgressBar(sys.stderr)
     if args.speed is not None and not args.viz:
         raise ConfigError("--speed", args.speed, "needs --viz", message="--speed needs --viz")
@@ -351,6 +360,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         for k, scenario_name in enumerate(scenario_names):
             scenario = study.scenario(robot, scenario_name, base)
+            check_run_size(robot.n, scenario)
             if k == 0:
                 for joint in robot.joints:
                     if joint.effort == float("inf") and scenario.torque_limit == "urdf":
@@ -394,7 +404,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                     file=sys.stderr,
                 )
                 _copy_config(args, out)
-                return EXIT_INTERRUPTED
+                return interrupted_exit_code()
         _copy_config(args, out)
         if viewer is not None:
             print("meshcat: playing (Ctrl-C to stop)", flush=True)
@@ -425,13 +435,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_jobs(jobs)
     if args.jobs is not None and args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "must be >= 1")
+    from .report.folder import check_output_folder, output_lock, record_written
+
+    check_compare_size(len(jobs))
+    check_output_folder(args.out, marker="compare.json")
     executor = SerialExecutor() if args.jobs == 1 else LocalProcessExecutor(args.jobs)
     display = None if args.quiet else JobProgress(sys.stderr, len(jobs))
     rows = compare(jobs, executor, display)
     command = "genfuzz " + " ".join(shlex.quote(a) for a in (args.argv or []))
-    files = write_outputs(
-        rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
-    )
+    with output_lock(args.out):
+        files = write_outputs(
+            rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
+        )
+        record_written(args.out, [f.name for f in files if Path(f).parent == args.out])
     _copy_config(args, args.out)
     from .compare import markdown_table
 
@@ -444,6 +460,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return EXIT_FAILURE if diverged else EXIT_OK
+
+
+def check_compare_size(jobs: int) -> None:
+    """Refuse a comparison of more runs than :data:`genfuzz.limits.COMPARE_JOBS`."""
+    from . import limits
+
+    if jobs > limits.COMPARE_JOBS.value():
+        raise ConfigError(
+            "compare",
+            jobs,
+            "",
+            message=f"a comparison of {jobs} runs exceeds the {limits.COMPARE_JOBS.hint()}",
+        )
 
 
 class JobProgress:

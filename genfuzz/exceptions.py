@@ -99,6 +99,10 @@ class OutputError(FileProblem):
     """An output location cannot be used."""
 
 
+class RunFolderError(FileProblem):
+    """A run folder's files (``summary.json``, a CSV) cannot be read back."""
+
+
 class SimulationError(GenfuzzError):
     """A simulation could not be completed.
 
@@ -129,7 +133,7 @@ class DivergenceError(SimulationError):
 
 
 class InterruptedRun(SimulationError):
-    """The user interrupted a simulation (Ctrl-C); ``result`` holds what was done."""
+    """The user interrupted a simulation (Ctrl-C or SIGTERM); ``result`` holds what was done."""
 
     def __init__(self, time: float, result: SimResult | None) -> None:
         self.time = time

@@ -8,11 +8,9 @@ figures in the output folder. A controller that diverges is recorded as such
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
-import shutil
-import signal
-import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -21,7 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import __version__, _checks
+from . import __version__, _checks, limits
+from ._process import die_with_parent
 from .controllers import (
     AdaptiveFuzzyISMC,
     ComputedTorque,
@@ -30,7 +29,7 @@ from .controllers import (
     SlidingMode,
     SlotineLi,
 )
-from .exceptions import ConfigError, DivergenceError, InterruptedRun, OutputError
+from .exceptions import ConfigError, DivergenceError, InterruptedRun
 from .metrics import compute_metrics
 from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
 from .report import (
@@ -38,8 +37,9 @@ from .report import (
     error_comparison_figure,
     tracking_figure,
     write_csv,
-    write_json,
 )
+from .report.folder import check_output_folder, output_lock, safe_folder_name, staged_folder
+from .report.summary import RobotSummary, Summary
 from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
@@ -134,7 +134,8 @@ class RunReport:
         summary: The content of ``summary.json``.
         files: Paths written.
         errors: Messages of controllers that diverged.
-        interrupted: Whether Ctrl-C stopped the run (what was simulated is written).
+        interrupted: Whether Ctrl-C or SIGTERM stopped the run (what was simulated is
+            written).
 
     """
 
@@ -173,6 +174,7 @@ def run(
 
     """
     robot = with_gravity(robot, scenario)
+    check_run_size(robot.n, scenario)
     if isinstance(controllers, Mapping):
         built = dict(controllers)
     else:
@@ -180,7 +182,20 @@ def run(
             name: CONTROLLERS[name](robot, scenario) for name in parse_controllers(controllers)
         }
     out = Path(out)
-    check_output_folder(out)
+    check_output_folder(out, names=run_file_names(list(built), figures))
+    with output_lock(out):
+        return _run_locked(robot, scenario, built, out, figures, progress, observer)
+
+
+def _run_locked(
+    robot: Robot,
+    scenario: Scenario,
+    built: dict[str, Controller],
+    out: Path,
+    figures: bool,
+    progress: Callable[[str], Progress | None] | None,
+    observer: Callable[[str], Observer | None] | None,
+) -> RunReport:
     results: list[SimResult] = []
     errors: list[str] = []
     interrupted = False
@@ -195,7 +210,7 @@ def run(
                 progress=progress(name) if progress else None,
                 observer=observer(name) if observer else None,
             )
-        except InterruptedRun as exc:  # Ctrl-C: keep what was simulated, run no more
+        except InterruptedRun as exc:  # Ctrl-C or SIGTERM: keep what was simulated, run no more
             assert exc.result is not None
             result = exc.result
             interrupted = True
@@ -205,10 +220,13 @@ def run(
         del controller
         if interrupted:
             break
-    summary = make_summary(robot, scenario, results)
-    summary["interrupted"] = interrupted
+    summary = build_summary(robot, scenario, results, interrupted=interrupted)
     report = RunReport(
-        out=out, results=results, summary=summary, errors=errors, interrupted=interrupted
+        out=out,
+        results=results,
+        summary=summary.to_json(),
+        errors=errors,
+        interrupted=interrupted,
     )
     with staged_folder(out) as staging:
         jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
@@ -227,7 +245,7 @@ def run(
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
             for result in results:
                 write_csv(staging / f"{result.controller}.csv", result)
-            write_json(staging / "summary.json", summary)
+            summary.write(staging / "summary.json")
             for future in pending:
                 future.result()
             if pool is None:
@@ -236,6 +254,60 @@ def run(
         names = sorted(p.name for p in staging.iterdir())
     report.files = [out / name for name in names]
     return report
+
+
+def run_file_names(controllers: Sequence[str], figures: bool = True) -> list[str]:
+    """The files a run of ``controllers`` writes into its folder."""
+    names = ["summary.json", *(f"{c}.csv" for c in controllers)]
+    if figures:
+        names += [f"{kind}_{c}.png" for c in controllers for kind in ("tracking", "adaptation")]
+        names.append("errors.png")
+    return names
+
+
+def default_out(robot: Robot) -> Path:
+    """The output folder of ``genfuzz run`` without ``--out``: ``genfuzz-out/<robot>``.
+
+    The robot's name comes from its URDF, so it is made a single harmless
+    folder name (:func:`genfuzz.report.folder.safe_folder_name`): the input
+    never chooses where the output goes.
+    """
+    return Path("genfuzz-out") / safe_folder_name(robot.name)
+
+
+#: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
+#: telemetry), times two for the CSV's stacked copy.
+_FLOATS_PER_SAMPLE_AND_JOINT = 2 * 12
+
+
+def check_run_size(n: int, scenario: Scenario) -> None:
+    """Refuse, before anything is allocated, a run too long for the guards.
+
+    Checks the step count ``duration / dt`` against :data:`genfuzz.limits.STEPS`
+    and the memory of the recorded samples against :data:`genfuzz.limits.RUN_MB`.
+
+    Raises:
+        ConfigError: One line with the size, the limit and its variable.
+
+    """
+    steps = math.ceil(scenario.duration / scenario.dt - 1e-9)
+    what = f"duration {scenario.duration:g} s / dt {scenario.dt:g} s"
+    if steps > limits.STEPS.value():
+        raise ConfigError(
+            "duration",
+            scenario.duration,
+            "",
+            message=f"a run of {steps:.3g} steps ({what}) exceeds the {limits.STEPS.hint()}",
+        )
+    megabytes = steps * (1 + n * _FLOATS_PER_SAMPLE_AND_JOINT) * 8 / 1e6
+    if megabytes > limits.RUN_MB.value():
+        raise ConfigError(
+            "duration",
+            scenario.duration,
+            "",
+            message=f"a run of {steps:.3g} steps × {n} joints ({what}) would record "
+            f"{megabytes:.4g} MB, over the {limits.RUN_MB.hint()}",
+        )
 
 
 @contextmanager
@@ -249,16 +321,15 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
     except ValueError:  # no fork on this platform
         yield None
         return
-    pool = ProcessPoolExecutor(max_workers=2, mp_context=context, initializer=_quiet_worker)
+    # Ctrl-C is the parent's to handle (it cancels the work and keeps the old
+    # folder); the workers die with it however it ends.
+    pool = ProcessPoolExecutor(
+        max_workers=2, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+    )
     try:
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _quiet_worker() -> None:
-    # Ctrl-C is the parent's to handle: it cancels the work and keeps the old folder.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
@@ -301,50 +372,15 @@ def run_one(
     return result
 
 
-def check_output_folder(out: Path) -> None:
-    """Refuse an existing, non-empty folder that is not a genfuzz run folder.
-
-    Raises:
-        OutputError: ``out`` is a file, or a folder with other content.
-
-    """
-    if out.exists() and not out.is_dir():
-        raise OutputError(out, "exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / "summary.json").exists():
-        raise OutputError(
-            out, "exists and is not a genfuzz run folder (no summary.json); choose another --out"
-        )
-
-
-@contextmanager
-def staged_folder(out: Path) -> Iterator[Path]:
-    """Write a run into a fresh folder beside ``out``, then swap it in whole.
-
-    A second run into the same ``out`` never leaves a mix of old and new
-    files: the old folder is replaced only once the new one is complete, and
-    a failure while writing leaves the old one untouched.
-    """
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
-    try:
-        yield staging
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.replace(out, old / out.name)
-        os.replace(staging, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(staging, out)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(out, 0o777 & ~umask)  # mkdtemp made it private
-
-
 def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:
-    """The content of ``summary.json``."""
+    """The content of ``summary.json`` as a JSON object (:func:`build_summary`'s)."""
+    return build_summary(robot, scenario, results).to_json()
+
+
+def build_summary(
+    robot: Robot, scenario: Scenario, results: Sequence[SimResult], *, interrupted: bool = False
+) -> Summary:
+    """The :class:`~genfuzz.report.summary.Summary` of a run."""
     controllers: dict[str, Any] = {}
     for result in results:
         metrics = compute_metrics(result, scenario.tail_s).to_dict()
@@ -359,20 +395,21 @@ def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult])
             metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
             metrics["final_theta_m_norm"] = result.telemetry["theta_m_norm"][-1].tolist()
         controllers[result.controller] = metrics
-    return {
-        "genfuzz_version": __version__,
-        "robot": {
-            "name": robot.name,
-            "urdf": str(robot.urdf) if robot.urdf else None,
-            "n": robot.n,
-            "joint_names": robot.joint_names,
-            "effort_limit": robot.effort_limit.tolist(),
-            "velocity_limit": robot.velocity_limit.tolist(),
-            "gravity": robot.gravity_magnitude,
-        },
-        "scenario": scenario.name,
-        "duration_s": scenario.duration,
-        "dt_s": scenario.dt,
-        "tail_s": scenario.tail_s,
-        "controllers": controllers,
-    }
+    return Summary(
+        genfuzz_version=__version__,
+        robot=RobotSummary(
+            name=robot.name,
+            urdf=str(robot.urdf) if robot.urdf else None,
+            n=robot.n,
+            joint_names=robot.joint_names,
+            effort_limit=robot.effort_limit.tolist(),
+            velocity_limit=robot.velocity_limit.tolist(),
+            gravity=robot.gravity_magnitude,
+        ),
+        scenario=scenario.name,
+        duration_s=scenario.duration,
+        dt_s=scenario.dt,
+        tail_s=scenario.tail_s,
+        controllers=controllers,
+        interrupted=interrupted,
+    )

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -67,7 +68,11 @@ def test_a_second_run_replaces_the_folder_whole(tmp_path, twolink) -> None:
     run(twolink, scenario, ["afismc", "ctc"], out, figures=True)
     assert (out / "afismc.csv").exists() and (out / "tracking_ctc.png").exists()
     report = run(twolink, scenario, ["ctc"], out, figures=False)
-    assert sorted(p.name for p in out.iterdir()) == ["ctc.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".genfuzz-files.json",
+        "ctc.csv",
+        "summary.json",
+    ]
     assert sorted(p.name for p in report.files) == ["ctc.csv", "summary.json"]
     # Nothing left beside it either.
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
@@ -80,7 +85,7 @@ def test_refuses_a_folder_that_is_not_a_run(tmp_path, twolink) -> None:
     with pytest.raises(OutputError) as info:
         run(twolink, paper_scenario().with_(duration=0.1), ["ctc"], out)
     assert str(info.value) == (
-        f"{out}: exists and is not a genfuzz run folder (no summary.json); choose another --out"
+        f"{out}: exists and is not a genfuzz output folder (no summary.json); choose another --out"
     )
     assert (out / "thesis.tex").read_text() == "precious"
 
@@ -90,7 +95,8 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> None:
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interruption_writes_what_was_simulated(tmp_path, twolink, signum, code) -> None:
     # Compile (or load) the numba kernels here first, so that the child only loads them.
     run(twolink, paper_scenario().with_(duration=0.01), ["afismc", "ctc"], tmp_path / "warm")
     out = tmp_path / "o"
@@ -109,7 +115,7 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> No
             "--controller",
             "afismc,ctc",
             "--duration",
-            "3600",  # long enough to be interrupted whatever the speed
+            "1800",  # long enough to be interrupted whatever the speed
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -121,18 +127,19 @@ def test_ctrl_c_writes_what_was_simulated_and_exits_130(tmp_path, twolink) -> No
     while _cpu_seconds(proc.pid) < 8.0 and time.monotonic() < deadline:
         assert proc.poll() is None
         time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == code, stderr
     assert "Traceback" not in stderr
     assert "genfuzz: interrupted at t = " in stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] is True
     assert list(summary["controllers"]) == ["afismc"]  # ctc never started
     afismc = summary["controllers"]["afismc"]
-    assert 0 < afismc["stopped_at"] < 3600.0
+    assert 0 < afismc["stopped_at"] < 1800.0
     data = np.loadtxt(out / "afismc.csv", delimiter=",", skiprows=1, ndmin=2)
     assert data.shape[0] == afismc["samples"] > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "warm"]  # no staging left
 
 
 def test_run_files_are_readable_by_others(tmp_path, twolink) -> None:
@@ -143,3 +150,152 @@ def test_run_files_are_readable_by_others(tmp_path, twolink) -> None:
         os.umask(old)
     for path in [tmp_path / "o", *(tmp_path / "o").iterdir()]:
         assert path.stat().st_mode & 0o044 == 0o044, path
+
+
+def test_a_rerun_keeps_the_users_files(tmp_path, twolink) -> None:
+    out = tmp_path / "out"
+    scenario = paper_scenario().with_(duration=0.05)
+    run(twolink, scenario, ["afismc", "ctc"], out, figures=False)
+    (out / "notes.txt").write_text("mine")
+    (out / "arm.urdf").write_text(TWOLINK.read_text())
+    (out / "study.toml").write_text("duration = 1\n")
+    (out / "data").mkdir()
+    (out / "data" / "x.csv").write_text("1")
+    run(twolink, scenario, ["ctc"], out, figures=False)
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".genfuzz-files.json",
+        "arm.urdf",
+        "ctc.csv",
+        "data",
+        "notes.txt",
+        "study.toml",
+        "summary.json",
+    ]
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "data" / "x.csv").read_text() == "1"
+    assert json.loads((out / ".genfuzz-files.json").read_text()) == {
+        "genfuzz_files": ["ctc.csv", "summary.json"]
+    }
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_rerun_from_a_urdf_inside_its_run_folder(tmp_path) -> None:
+    from genfuzz.cli import main
+
+    out = tmp_path / "out"
+    args = ["--out", str(out), "--quiet", "--no-figures", "--duration", "0.05"]
+    assert main(["run", str(TWOLINK), *args, "--controller", "ctc"]) == 0
+    urdf = out / "arm.urdf"
+    urdf.write_text(TWOLINK.read_text())
+    assert main(["run", str(urdf), *args, "--controller", "pdg"]) == 0
+    assert urdf.read_text() == TWOLINK.read_text()
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".genfuzz-files.json",
+        "arm.urdf",
+        "pdg.csv",
+        "summary.json",
+    ]
+
+
+def test_refuses_to_overwrite_a_users_file_of_an_output_name(tmp_path, twolink) -> None:
+    out = tmp_path / "out"
+    scenario = paper_scenario().with_(duration=0.05)
+    run(twolink, scenario, ["ctc"], out, figures=False)
+    (out / "pdg.csv").write_text("mine")
+    with pytest.raises(OutputError) as info:
+        run(twolink, scenario, ["pdg"], out, figures=False)
+    assert str(info.value) == (
+        f"{out / 'pdg.csv'}: is not a file genfuzz wrote; move it or choose another --out"
+    )
+    assert (out / "pdg.csv").read_text() == "mine"
+
+
+def test_stale_staging_of_a_dead_process_is_removed(tmp_path, twolink) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    dead = int(proc.stdout)
+    out = tmp_path / "out"
+    (tmp_path / f".out.new-{dead}-abcd1234").mkdir()
+    (tmp_path / f".out.new-{dead}-abcd1234" / "summary.json").write_text("{}")
+    alive = tmp_path / f".out.new-{os.getpid()}-abcd1234"  # this process: kept
+    alive.mkdir()
+    run(twolink, paper_scenario().with_(duration=0.05), ["ctc"], out, figures=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [alive.name, "out"]
+
+
+def test_sigkill_leaves_nothing_the_next_run_does_not_remove(tmp_path, twolink) -> None:
+    out = tmp_path / "o"
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    code = (
+        "import os, signal, sys\n"
+        "from pathlib import Path\n"
+        "from genfuzz.report.folder import staged_folder\n"
+        "with staged_folder(Path(sys.argv[1])) as s:\n"
+        "    (s / 'summary.json').write_text('{}')\n"
+        "    os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(out)], env=env)
+    assert proc.returncode == -signal.SIGKILL
+    assert [p.name.startswith(".o.new-") for p in tmp_path.iterdir()] == [True]
+    run(twolink, paper_scenario().with_(duration=0.05), ["ctc"], out, figures=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
+def test_a_busy_output_folder_is_refused_before_simulating(tmp_path, twolink) -> None:
+    from genfuzz.report.folder import output_lock
+
+    out = tmp_path / "out"
+    with output_lock(out):
+        with pytest.raises(OutputError) as info:
+            run(twolink, paper_scenario().with_(duration=600.0), ["ctc"], out)
+    assert str(info.value) == f"{out}: is busy: another genfuzz run is writing it"
+
+
+def test_an_unwritable_output_folder_is_refused_before_simulating(twolink) -> None:
+    with pytest.raises(OutputError) as info:  # not even root writes there
+        run(twolink, paper_scenario().with_(duration=600.0), ["ctc"], Path("/proc/genfuzz/out"))
+    assert str(info.value).startswith("/proc: is not writable")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes anywhere")
+def test_a_read_only_output_folder_is_refused_before_simulating(tmp_path, twolink) -> None:
+    locked = tmp_path / "ro"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        with pytest.raises(OutputError) as info:
+            run(twolink, paper_scenario().with_(duration=600.0), ["ctc"], locked / "out")
+    finally:
+        locked.chmod(0o700)
+    assert str(info.value) == f"{locked}: is not writable"
+
+
+def test_the_default_folder_is_chosen_by_genfuzz_not_the_urdf() -> None:
+    from genfuzz.report.folder import safe_folder_name
+
+    assert safe_folder_name("/abs/path") == "abs_path"
+    assert safe_folder_name("../../x") == "x"
+    assert safe_folder_name("..") == "robot"
+    assert safe_folder_name("ur5") == "ur5"
+    assert safe_folder_name("a b\\c\x00") == "a_b_c"
+    assert safe_folder_name(".hidden") == "hidden"
+    assert len(safe_folder_name("x" * 500)) == 64
+
+
+def test_a_run_too_long_for_memory_is_refused_before_allocating(twolink) -> None:
+    from genfuzz import ConfigError
+    from genfuzz.runner import check_run_size
+
+    with pytest.raises(ConfigError) as info:
+        check_run_size(2, paper_scenario().with_(duration=1e9))
+    assert str(info.value) == (
+        "a run of 1e+12 steps (duration 1e+09 s / dt 0.001 s) exceeds the limit of 1e+08 "
+        "steps (set GENFUZZ_MAX_STEPS to raise it)"
+    )
+    with pytest.raises(ConfigError) as info:
+        check_run_size(2, paper_scenario().with_(duration=1e4))
+    assert str(info.value) == (
+        "a run of 1e+07 steps × 2 joints (duration 1e+04 s / dt 0.001 s) would record "
+        "3920 MB, over the limit of 1024 MB (set GENFUZZ_MAX_RUN_MB to raise it)"
+    )

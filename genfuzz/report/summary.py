@@ -1,0 +1,234 @@
+"""``summary.json``: the one schema of a run's summary, written and read here only.
+
+The runner builds a :class:`Summary` and writes it; ``replay`` (and anyone
+else) reads it back with :meth:`Summary.read`, which checks every field it
+relies on, so a hand-edited or foreign file is one line of error naming the
+field, never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import RunFolderError
+
+#: Per-joint lists every controller entry holds (length ``robot.n``).
+PER_JOINT = ("rms_error", "rms_error_tail", "max_abs_error_tail", "max_abs_tau")
+
+
+@dataclass(frozen=True)
+class RobotSummary:
+    """The robot of a run.
+
+    Attributes:
+        name: Robot name.
+        urdf: Path of its URDF, if loaded from one.
+        n: Velocity DOF (controlled joints).
+        joint_names: Joint names, length ``n``.
+        effort_limit: Effort limits [N·m or N], length ``n``; None where unlimited.
+        velocity_limit: Velocity limits [rad/s or m/s], length ``n``; None where unlimited.
+        gravity: |g| [m/s²].
+
+    """
+
+    name: str
+    urdf: str | None
+    n: int
+    joint_names: list[str]
+    effort_limit: list[float | None]
+    velocity_limit: list[float | None]
+    gravity: float
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The content of ``summary.json``.
+
+    Attributes:
+        genfuzz_version: Version that wrote it.
+        robot: The robot.
+        scenario: Scenario name.
+        duration_s: Simulated time [s].
+        dt_s: Controller period [s].
+        tail_s: Length of the tail the tail metrics cover [s].
+        controllers: Controller name → its metrics (``genfuzz.metrics``'s
+            fields, plus ``diverged``, ``stopped_at``, ``message``, ``wall_s``).
+        interrupted: Whether the run was interrupted (Ctrl-C or SIGTERM).
+
+    """
+
+    genfuzz_version: str
+    robot: RobotSummary
+    scenario: str
+    duration_s: float
+    dt_s: float
+    tail_s: float
+    controllers: dict[str, dict[str, Any]] = field(default_factory=dict)
+    interrupted: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object (plain dicts and lists; non-finite numbers as None)."""
+        from .files import jsonable
+
+        return {
+            "genfuzz_version": self.genfuzz_version,
+            "robot": {
+                "name": self.robot.name,
+                "urdf": self.robot.urdf,
+                "n": self.robot.n,
+                "joint_names": list(self.robot.joint_names),
+                "effort_limit": jsonable(self.robot.effort_limit),
+                "velocity_limit": jsonable(self.robot.velocity_limit),
+                "gravity": self.robot.gravity,
+            },
+            "scenario": self.scenario,
+            "duration_s": self.duration_s,
+            "dt_s": self.dt_s,
+            "tail_s": self.tail_s,
+            "controllers": jsonable(self.controllers),
+            "interrupted": self.interrupted,
+        }
+
+    def write(self, path: str | Path) -> Path:
+        """Write ``summary.json`` atomically."""
+        from .files import write_json
+
+        return write_json(path, self.to_json())
+
+    @classmethod
+    def from_json(cls, data: Any, source: str | Path = "summary.json") -> Summary:
+        """Check a parsed ``summary.json`` and build the summary.
+
+        Raises:
+            RunFolderError: ``SOURCE: FIELD must be …, got …`` for the first bad field.
+
+        """
+        check = _Checker(source)
+        top = check.table("summary", data)
+        robot = check.table("robot", top.get("robot"))
+        n = check.integer("robot.n", robot.get("n"), minimum=1)
+        names = check.strings("robot.joint_names", robot.get("joint_names"), n)
+        urdf = robot.get("urdf")
+        if urdf is not None and not isinstance(urdf, str):
+            check.fail("robot.urdf", urdf, "must be a path or null")
+        info = RobotSummary(
+            name=check.string("robot.name", robot.get("name")),
+            urdf=urdf,
+            n=n,
+            joint_names=names,
+            effort_limit=check.numbers(
+                "robot.effort_limit", robot.get("effort_limit", [None] * n), n
+            ),
+            velocity_limit=check.numbers(
+                "robot.velocity_limit", robot.get("velocity_limit", [None] * n), n
+            ),
+            gravity=check.number("robot.gravity", robot.get("gravity", 9.81)),
+        )
+        controllers: dict[str, dict[str, Any]] = {}
+        for name, entry in check.table("controllers", top.get("controllers")).items():
+            key = f"controllers.{name}"
+            entry = dict(check.table(key, entry))
+            if not isinstance(entry.get("diverged"), bool):
+                check.fail(f"{key}.diverged", entry.get("diverged"), "must be true or false")
+            message = entry.get("message")
+            if message is not None and not isinstance(message, str):
+                check.fail(f"{key}.message", message, "must be text or null")
+            for opt in ("wall_s", "stopped_at"):
+                if entry.get(opt) is not None:
+                    check.number(f"{key}.{opt}", entry[opt])
+            if "samples" in entry:
+                check.integer(f"{key}.samples", entry["samples"], minimum=0)
+            for per_joint in PER_JOINT:
+                if per_joint in entry:
+                    check.numbers(f"{key}.{per_joint}", entry[per_joint], n)
+            controllers[str(name)] = entry
+        interrupted = top.get("interrupted", False)
+        if not isinstance(interrupted, bool):
+            check.fail("interrupted", interrupted, "must be true or false")
+        return cls(
+            genfuzz_version=str(top.get("genfuzz_version", "")),
+            robot=info,
+            scenario=str(top.get("scenario", "")),
+            duration_s=check.number("duration_s", top.get("duration_s"), positive=True),
+            dt_s=check.number("dt_s", top.get("dt_s"), positive=True),
+            tail_s=check.number("tail_s", top.get("tail_s", 0.0)),
+            controllers=controllers,
+            interrupted=interrupted,
+        )
+
+    @classmethod
+    def read(cls, path: str | Path) -> Summary:
+        """Read and check a ``summary.json`` (size-guarded).
+
+        Raises:
+            RunFolderError: Missing, too large, not JSON, or of the wrong shape.
+
+        """
+        from .. import limits
+        from ..urdf import read_limited
+
+        path = Path(path)
+        data = read_limited(path, limits.RUN_FILE_MB, RunFolderError)
+        try:
+            parsed = json.loads(data.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+            reason = getattr(exc, "msg", None) or type(exc).__name__
+            raise RunFolderError(path, f"not a JSON summary ({reason})") from None
+        return cls.from_json(parsed, path)
+
+
+class _Checker:
+    def __init__(self, source: str | Path) -> None:
+        self.source = source
+
+    def fail(self, key: str, value: Any, reason: str) -> None:
+        text = repr(value)
+        text = text if len(text) <= 40 else text[:37] + "..."
+        raise RunFolderError(self.source, f"{key} {reason}, got {text}")
+
+    def table(self, key: str, value: Any) -> Mapping[str, Any]:
+        if not isinstance(value, Mapping):
+            self.fail(key, value, "must be an object")
+        return value
+
+    def string(self, key: str, value: Any) -> str:
+        if not isinstance(value, str):
+            self.fail(key, value, "must be text")
+        return value
+
+    def integer(self, key: str, value: Any, minimum: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            self.fail(key, value, f"must be an integer >= {minimum}")
+        return value
+
+    def number(self, key: str, value: Any, positive: bool = False) -> float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not ok or not math.isfinite(value) or (positive and not value > 0):
+            self.fail(key, value, "must be a finite number" + (" > 0" if positive else ""))
+        return float(value)
+
+    def strings(self, key: str, value: Any, n: int) -> list[str]:
+        if not isinstance(value, list) or len(value) != n:
+            self.fail(key, value, f"must be a list of {n} names")
+        for item in value:
+            if not isinstance(item, str) or not item:
+                self.fail(key, value, f"must be a list of {n} names")
+        return list(value)
+
+    def numbers(self, key: str, value: Any, n: int) -> list[float | None]:
+        if not isinstance(value, list) or len(value) != n:
+            self.fail(key, value, f"must be a list of {n} numbers")
+        out: list[float | None] = []
+        for item in value:
+            if item is None:
+                out.append(None)
+                continue
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                self.fail(key, value, f"must be a list of {n} numbers")
+            out.append(float(item))
+        return out
