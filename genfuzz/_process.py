@@ -1,4 +1,4 @@
-"""Process lifetime: SIGTERM as an interruption, and helpers that die with their parent.
+"""Process set-up: SIGTERM as an interruption, helpers that die with their parent, numba's cache.
 
 ``genfuzz`` treats SIGTERM like Ctrl-C (SIGINT): the run stops, what was
 simulated is written, and the exit code is 128 + the signal's number (130
@@ -90,3 +90,44 @@ def _watch(parent: int, period: float = 1.0) -> None:
         time.sleep(period)
         if os.getppid() != parent:
             os._exit(1)
+
+
+def numba_cache_dir() -> None:
+    """Point numba's kernel cache at a writable folder before numba is imported.
+
+    numba caches compiled kernels beside the sources, else in ``~/.cache``;
+    with a read-only install and no writable home it has neither and fails.
+    ``NUMBA_CACHE_DIR`` set by the user wins; otherwise, when the package
+    folders are not writable, the first writable of ``$XDG_CACHE_HOME``,
+    ``~/.cache`` and the temporary folder gets a ``genfuzz-numba`` folder.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    import tempfile
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    folders = [here / sub for sub in ("fuzzy", "controllers", ".")]
+    if all(_writable(f) and _writable(f / "__pycache__", missing_ok=True) for f in folders):
+        return
+    home_cache = os.path.expanduser("~/.cache")
+    bases = [os.environ.get("XDG_CACHE_HOME"), home_cache, tempfile.gettempdir()]
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    for base in bases:
+        if not base or base.startswith("~"):
+            continue
+        candidate = Path(base) / f"genfuzz-numba-{uid}"
+        try:
+            candidate.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if _writable(candidate):
+            os.environ["NUMBA_CACHE_DIR"] = str(candidate)
+            return
+
+
+def _writable(folder: str | os.PathLike[str], missing_ok: bool = False) -> bool:
+    path = os.fspath(folder)
+    if not os.path.exists(path):
+        return missing_ok
+    return os.access(path, os.W_OK | os.X_OK)

@@ -37,7 +37,6 @@ TARGETS: dict[str, tuple[float, str, str]] = {
     "panda_rss": (200.0, "MB", "peak RSS, Panda, 10 s closed loop"),
 }
 
-_ROOT = Path(__file__).resolve().parents[1]
 
 
 def machine() -> dict[str, Any]:
@@ -225,7 +224,7 @@ def paper_sim(duration: float, repeats: int) -> tuple[list[float], list[float]]:
     from .sim import simulate
 
     sc = paper_scenario()
-    robot = Robot.from_urdf(_ROOT / "robots" / "twolink.urdf", gravity=sc.gravity)
+    robot = Robot.from_urdf(_twolink_urdf(), gravity=sc.gravity)
 
     def once(d: float) -> tuple[float, float]:
         t0, c0 = time.perf_counter(), time.process_time()
@@ -273,9 +272,16 @@ def _child_env() -> dict[str, str]:
     return env
 
 
+def _twolink_urdf() -> Path:
+    """The paper's arm, as the package ships it (a wheel has no ``robots/``)."""
+    from .robots.catalogue import OWN_ROBOTS
+
+    return OWN_ROBOTS / "twolink.urdf"
+
+
 def twolink_run(duration: float | None, repeats: int) -> list[float]:
     """Wall time [s] of ``python -m genfuzz run robots/twolink.urdf`` in a fresh process."""
-    urdf = _ROOT / "robots" / "twolink.urdf"
+    urdf = _twolink_urdf()
     times = []
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "genfuzz", "run", str(urdf), "--out", out, "--quiet"]

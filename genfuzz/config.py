@@ -114,7 +114,7 @@ class Study:
         controllers: Controller name → gain overrides, in run order (empty:
             the command line's or the defaults).
         tolerance: Settling band of the metrics [rad], or None for the default.
-        source: Where it came from (for messages).
+        source: Where it came from (for messages; empty for the command line's).
         text: The file's text.
 
     """
@@ -124,7 +124,7 @@ class Study:
     settings: Mapping[str, Any] = field(default_factory=dict)
     controllers: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     tolerance: float | None = None
-    source: str = "<study>"
+    source: str = ""
     text: str = ""
 
     def scenario(self, robot: Robot, name: str | None, base: Scenario | None = None) -> Scenario:
@@ -172,7 +172,7 @@ class Study:
                     f"controllers.{name}",
                     gains,
                     "",
-                    message=f"{self.source}: controllers.{name}: {exc}",
+                    message=f"{_prefix(self.source)}controllers.{name}: {exc}",
                 ) from None
         return built
 
@@ -180,41 +180,77 @@ class Study:
 def load_study(path: str | Path) -> Study:
     """Read and check a study file.
 
+    The file must be a regular UTF-8 file within :data:`genfuzz.limits.STUDY_MB`.
+
     Raises:
         ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
 
     """
-    import tomllib
+    from . import limits
+    from ._files import read_limited
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: the same parser, as a package
+        import tomli as tomllib  # type: ignore[no-redef]
 
     path = Path(path)
+
+    def refuse(where: Any, reason: str) -> ConfigError:
+        return ConfigError("--config", str(where), "", message=f"{where}: {reason}")
+
+    data = read_limited(path, limits.STUDY_MB, refuse)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError("--config", str(path), "", message=f"{path}: {exc.strerror}") from None
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise refuse(path, "not UTF-8 text") from None
     try:
-        data = tomllib.loads(text)
+        parsed = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(
-            "--config", str(path), "", message=f"{path}: invalid TOML: {exc}"
-        ) from None
-    return parse_study(data, source=str(path), base_dir=path.parent, text=text)
+        raise refuse(path, f"invalid TOML: {exc}") from None
+    except RecursionError:
+        raise refuse(path, "invalid TOML: nested too deeply") from None
+    return parse_study(parsed, source=str(path), base_dir=path.parent, text=text)
 
 
 def parse_study(
-    data: Mapping[str, Any], source: str = "<study>", base_dir: Path | None = None, text: str = ""
+    data: Mapping[str, Any], source: str = "", base_dir: Path | None = None, text: str = ""
 ) -> Study:
-    """Check the content of a study file (a TOML document as a dict); see the module doc."""
+    """Check the content of a study file (a TOML document as a dict); see the module doc.
+
+    ``source`` (the file) starts every message; none when empty.
+    """
     try:
         return _parse(data, source, base_dir or Path("."), text)
     except (ConfigError, DimensionError) as exc:
-        if str(exc).startswith(f"{source}: "):
+        if source and str(exc).startswith(f"{source}: "):
             raise
         raise _error(source, exc) from None
 
 
+def _prefix(source: str) -> str:
+    return f"{source}: " if source else ""
+
+
 def _error(source: str, exc: Exception) -> ConfigError:
     name = getattr(exc, "name", "config")
-    return ConfigError(name, getattr(exc, "value", None), "", message=f"{source}: {exc}")
+    message = f"{_prefix(source)}{exc}"
+    return ConfigError(name, getattr(exc, "value", None), "", message=message)
+
+
+def _number(key: str, value: Any) -> Any:
+    """``value`` if it is a TOML number or an array of them (nested), else ConfigError.
+
+    TOML has typed values: ``duration = "10"`` is text, refused here rather
+    than converted.
+    """
+    if isinstance(value, list):
+        for item in value:
+            _number(key, item)
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(key, value, "must be a number")
+    return value
 
 
 def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> Study:
@@ -233,14 +269,14 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> S
     settings: dict[str, Any] = {}
     for key in ("duration", "dt", "tail_fraction"):
         if key in data:
-            settings[key] = _checks.positive(key, data[key])
+            settings[key] = _checks.positive(key, _number(key, data[key]))
     if "gravity" in data:
-        settings["gravity"] = _checks.nonnegative("gravity", data["gravity"])
+        settings["gravity"] = _checks.nonnegative("gravity", _number("gravity", data["gravity"]))
     if "torque_limit" in data:
         settings["torque_limit"] = _torque_limit(data["torque_limit"])
     for key in ("q0", "dq0"):
         if key in data:
-            settings[key] = _checks.vector(key, data[key])
+            settings[key] = _checks.vector(key, _number(key, data[key]))
     if "reference" in data:
         settings["reference"] = _reference(_table("reference", data["reference"]))
     if "uncertainty" in data:
@@ -252,7 +288,7 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> S
         settings["name"] = "custom"
     tolerance = None
     if "tolerance" in data:
-        tolerance = _checks.positive("tolerance", data["tolerance"])
+        tolerance = _checks.positive("tolerance", _number("tolerance", data["tolerance"]))
     controllers = _controllers(data.get("controllers", {}))
     return Study(robots, scenarios, settings, controllers, tolerance, source, text)
 
@@ -276,6 +312,15 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
     if value is None:
         return ()
     items = value if isinstance(value, list) else [value]
+    from . import limits
+
+    if len(items) > limits.STUDY_ROBOTS.value():
+        raise ConfigError(
+            "robot",
+            len(items),
+            "",
+            message=f"robot: {len(items)} robots exceed the {limits.STUDY_ROBOTS.hint()}",
+        )
     specs = []
     for i, item in enumerate(items):
         key = "robot" if not isinstance(value, list) else f"robot[{i}]"
@@ -293,7 +338,10 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
         specs.append(
             RobotSpec(
                 item,
-                tuple((str(j), _checks.finite(f"{key}.lock.{j}", v)) for j, v in lock.items()),
+                tuple(
+                    (str(j), _checks.finite(f"{key}.lock.{j}", _number(f"{key}.lock.{j}", v)))
+                    for j, v in lock.items()
+                ),
             )
         )
     return tuple(specs)
@@ -307,14 +355,16 @@ def _torque_limit(value: Any) -> Any:
     if isinstance(value, str):
         raise ConfigError("torque_limit", value, "must be 'urdf', 'none', a number or a list")
     if isinstance(value, list):
-        return _checks.positive_vector("torque_limit", value)
-    return _checks.positive("torque_limit", value)
+        return _checks.positive_vector("torque_limit", _number("torque_limit", value))
+    return _checks.positive("torque_limit", _number("torque_limit", value))
 
 
 def _reference(table: Mapping[str, Any]) -> Sinusoid:
     _keys("reference.", table, _REFERENCE)
     if "amplitude" not in table:
         raise ConfigError("reference.amplitude", None, "", message="reference.amplitude is missing")
+    for key, item in table.items():
+        _number(f"reference.{key}", item)
     amplitude = _checks.vector("reference.amplitude", np.atleast_1d(table["amplitude"]))
     n = amplitude.shape[0]
     return Sinusoid(
@@ -341,6 +391,9 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
                 raise ConfigError(
                     f"{key}.{required}", None, "", message=f"{key}.{required} is missing"
                 )
+        for field_ in ("times", "masses", "point"):
+            if field_ in item:
+                _number(f"{key}.{field_}", item[field_])
         joint = item["joint"]
         if isinstance(joint, bool) or not isinstance(joint, (int, str)):
             raise ConfigError(f"{key}.joint", joint, "must be a joint index or name")
@@ -354,6 +407,8 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
     if "friction" in table:
         f = _table("uncertainty.friction", table["friction"])
         _keys("uncertainty.friction.", f, _FRICTION)
+        for k, v in f.items():
+            _number(f"uncertainty.friction.{k}", v)
         friction = Friction(
             **{
                 k: _checks.nonnegative_vector(f"uncertainty.friction.{k}", np.atleast_1d(v))
@@ -364,6 +419,8 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
     if "disturbance" in table:
         d = _table("uncertainty.disturbance", table["disturbance"])
         _keys("uncertainty.disturbance.", d, _DISTURBANCE)
+        for k, v in d.items():
+            _number(f"uncertainty.disturbance.{k}", v)
         values = {
             k: _checks.vector(f"uncertainty.disturbance.{k}", np.atleast_1d(v))
             for k, v in d.items()

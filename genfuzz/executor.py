@@ -70,7 +70,13 @@ class LocalProcessExecutor:
     ) -> list[R]:
         """Results of ``fn`` over ``jobs`` in job order; the first failure is raised."""
         results: dict[int, R] = {}
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, max(len(jobs), 1)))
+        from ._process import die_with_parent
+
+        pool = ProcessPoolExecutor(  # workers end with this process, however it ends
+            max_workers=min(self.workers, max(len(jobs), 1)),
+            initializer=die_with_parent,
+            initargs=(os.getpid(),),
+        )
         try:
             pending: dict[Future[R], int] = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
             while pending:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import abc
+import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -164,45 +166,82 @@ class CsvReference(Reference):
         )
 
 
+#: A number in a reference CSV: decimal, optional exponent, white space around
+#: allowed; ``nan``/``inf`` are read (then refused as not finite). No ``_``,
+#: hex or non-ASCII digits, which Python's ``float`` would take.
+_CSV_NUMBER = re.compile(
+    r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)\s*",
+    re.ASCII | re.IGNORECASE,
+)
+
+
 def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Header, times (m,) and positions (m, n) of a reference CSV, streamed row by row.
+
+    The file's kind and size are checked before it is opened
+    (:data:`genfuzz.limits.CSV_MB`), the row count while it is read
+    (:data:`genfuzz.limits.CSV_ROWS`). A UTF-8 byte-order mark is accepted.
+    """
     import csv
 
-    if not path.is_file():
-        raise ReferenceFileError(path, "file not found")
+    from . import limits
+    from ._files import check_input_file
+
+    check_input_file(path, limits.CSV_MB, ReferenceFileError)
+    max_rows = int(limits.CSV_ROWS.value())
+    header: list[str] | None = None
+    data: list[list[float]] = []
+    lines: list[int] = []
     try:
-        with open(path, encoding="utf-8", newline="") as fh:
-            rows = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ReferenceFileError(path, f"cannot read: {exc}") from None
-    if not rows:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            for line, row in enumerate(csv.reader(fh), start=1):
+                if not row or not any(c.strip() for c in row):
+                    continue
+                if header is None:
+                    header = [c.strip() for c in row]
+                    if len(header) < 2 or header[0] != "t":
+                        shown = ",".join(header)
+                        shown = shown if len(shown) <= 60 else shown[:57] + "..."
+                        raise ReferenceFileError(
+                            path,
+                            f"header must be 't' then one column per joint, got {shown!r}",
+                        )
+                    continue
+                if len(data) >= max_rows:
+                    raise ReferenceFileError(
+                        path, f"more than {max_rows} rows: over the {limits.CSV_ROWS.hint()}"
+                    )
+                data.append(_csv_row(path, line, row, header))
+                lines.append(line)
+    except UnicodeDecodeError:
+        raise ReferenceFileError(path, "not UTF-8 text") from None
+    except csv.Error as exc:
+        raise ReferenceFileError(path, f"not a CSV file ({exc})") from None
+    except OSError as exc:
+        raise ReferenceFileError(path, f"cannot read: {exc.strerror}") from None
+    if header is None:
         raise ReferenceFileError(path, "file is empty")
-    header = [c.strip() for c in rows[0]]
-    if len(header) < 2 or header[0] != "t":
-        raise ReferenceFileError(
-            path, f"header must be 't' then one column per joint, got {','.join(header)!r}"
-        )
-    data = []
-    for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise ReferenceFileError(
-                path, f"row {line} has {len(row)} columns, the header has {len(header)}"
-            )
-        try:
-            values = [float(c) for c in row]
-        except ValueError:
-            raise ReferenceFileError(
-                path, f"row {line} holds a value that is not a number"
-            ) from None
-        if not all(np.isfinite(values)):
-            bad = header[int(np.flatnonzero(~np.isfinite(values))[0])]
-            raise ReferenceFileError(path, f"row {line}, column {bad!r} is not finite")
-        data.append(values)
     if len(data) < 2:
         raise ReferenceFileError(path, "needs at least two rows of samples")
     arr = np.array(data)
     t = arr[:, 0]
     steps = np.diff(t)
     if np.any(steps <= 0):
-        line = int(np.flatnonzero(steps <= 0)[0]) + 3
+        line = lines[int(np.flatnonzero(steps <= 0)[0]) + 1]
         raise ReferenceFileError(path, f"time is not strictly increasing at row {line}")
     return header[1:], t, arr[:, 1:]
+
+
+def _csv_row(path: Path, line: int, row: list[str], header: list[str]) -> list[float]:
+    if len(row) != len(header):
+        raise ReferenceFileError(
+            path, f"row {line} has {len(row)} columns, the header has {len(header)}"
+        )
+    for cell in row:
+        if not _CSV_NUMBER.fullmatch(cell):
+            raise ReferenceFileError(path, f"row {line} holds a value that is not a number")
+    values = [float(c) for c in row]
+    if not all(math.isfinite(v) for v in values):
+        bad = header[next(i for i, v in enumerate(values) if not math.isfinite(v))]
+        raise ReferenceFileError(path, f"row {line}, column {bad!r} is not finite")
+    return values

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import stat
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -30,6 +29,7 @@ import numpy as np
 from lxml import etree
 
 from . import limits
+from ._files import read_limited
 from .exceptions import RobotError
 
 #: A number as urdfdom's ``strToDouble`` reads it: optional leading white
@@ -117,57 +117,6 @@ def read_checked_urdf(path: str | Path) -> tuple[str, etree._Element]:
     except UnicodeDecodeError:
         raise RobotError(path, "not UTF-8 text") from None
     return text, check_urdf_text(text, path)
-
-
-def read_limited(path: Path, limit: limits.Limit, error: type[RobotError] | type) -> bytes:
-    """The bytes of a regular file no larger than ``limit`` (a ``…_MB`` limit).
-
-    The size is checked with ``stat`` before anything is read, and the read
-    stops one byte past the limit (a file that grows meanwhile is still refused).
-
-    Raises:
-        error: ``(path, reason)``: missing, not a regular file (a folder, a
-            FIFO, a device), unreadable, or too large.
-
-    """
-    try:
-        info = path.stat()
-    except FileNotFoundError:
-        raise error(path, "file not found") from None
-    except OSError as exc:
-        raise error(path, f"cannot read file: {exc.strerror}") from None
-    kind = _file_kind(info.st_mode)
-    if kind:
-        raise error(path, kind)
-    size_limit = limits.file_size_limit(limit)
-    too_big = f"file is larger than the {limit.hint()}"
-    if info.st_size > size_limit:
-        raise error(path, too_big)
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read(size_limit + 1)
-    except OSError as exc:
-        raise error(path, f"cannot read file: {exc.strerror}") from None
-    if len(data) > size_limit:
-        raise error(path, too_big)
-    return data
-
-
-def _file_kind(mode: int) -> str:
-    """Why a file of this ``st_mode`` cannot be read as a document ('' if it can)."""
-    if stat.S_ISREG(mode):
-        return ""
-    if stat.S_ISDIR(mode):
-        return "not a file"
-    for test, name in (
-        (stat.S_ISFIFO, "a FIFO (named pipe)"),
-        (stat.S_ISSOCK, "a socket"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-    ):
-        if test(mode):
-            return f"not a regular file but {name}"
-    return "not a regular file"
 
 
 def parse_number(raw: str) -> float | None:

@@ -38,18 +38,11 @@ FLAGS = [
 
 
 def chromium_path() -> str | None:
-    """The Chromium binary, installing Debian's package when missing (None if impossible)."""
-    found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if found:
-        return found
-    if shutil.which("apt-get") is None:
-        return None
-    for cmd in (["apt-get", "update"], ["apt-get", "install", "-y", "chromium"]):
-        try:
-            subprocess.run(cmd, check=True, capture_output=True, timeout=600)
-        except (OSError, subprocess.SubprocessError):
-            return None
-    return shutil.which("chromium")
+    """The Chromium binary, or None when it is not installed (the browser tests skip).
+
+    Installing it is the set-up's job (README, ``.ci/run``), never a test's.
+    """
+    return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
 class Browser:

@@ -140,7 +140,7 @@ def test_bad_study_for_the_robot(text, message, twolink: Robot) -> None:
 def test_unreadable_and_invalid_files(tmp_path) -> None:
     with pytest.raises(ConfigError) as info:
         load_study(tmp_path / "none.toml")
-    assert str(info.value) == f"{tmp_path / 'none.toml'}: No such file or directory"
+    assert str(info.value) == f"{tmp_path / 'none.toml'}: file not found"
     bad = tmp_path / "bad.toml"
     bad.write_text("duration = \n")
     with pytest.raises(ConfigError, match=r"bad.toml: invalid TOML: Invalid value \(at line 1"):

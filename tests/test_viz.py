@@ -265,7 +265,8 @@ def test_simulation_knows_nothing_of_viz() -> None:
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
     assert proc.stdout.strip() == "[]"
-    for path in [ROOT / "genfuzz" / "sim.py", *(ROOT / "genfuzz" / "controllers").glob("*.py")]:
+    package = Path(genfuzz.__file__).parent  # the installed one when tested from a wheel
+    for path in [package / "sim.py", *(package / "controllers").glob("*.py")]:
         assert "viz" not in path.read_text(), path
 
 

@@ -170,7 +170,7 @@ class Summary:
 
         """
         from .. import limits
-        from ..urdf import read_limited
+        from .._files import read_limited
 
         path = Path(path)
         data = read_limited(path, limits.RUN_FILE_MB, RunFolderError)

@@ -19,8 +19,9 @@ import numpy as np
 from ..exceptions import RobotError, UnknownRobotError
 from ..robot import Robot
 
-#: Folder of genfuzz's own URDFs (``robots/`` of the source tree).
-OWN_ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+#: Folder of genfuzz's own URDFs (package data, so a wheel has them; the
+#: clone's ``robots/twolink.urdf`` is a link to the one here).
+OWN_ROBOTS = Path(__file__).resolve().parent / "data"
 
 
 @dataclass(frozen=True)

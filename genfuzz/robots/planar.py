@@ -39,13 +39,18 @@ def planar_urdf(
         name: Robot name (``planar<n>`` by default).
 
     Raises:
-        ConfigError: n < 1 or a non-positive length, mass or limit.
+        ConfigError: n < 1 or above :data:`genfuzz.limits.JOINTS`, or a
+            non-positive length, mass or limit.
 
     """
     import yourdfpy as y
 
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ConfigError("n", n, "must be an integer >= 1")
+    from ..limits import JOINTS
+
+    if n > JOINTS.value():
+        raise ConfigError("n", n, "", message=f"{n} links exceed the {JOINTS.hint()}")
     ls = _checks.positive_vector("lengths", lengths, n)
     ms = _checks.positive_vector("masses", masses, n)
     efforts = _checks.positive_vector("effort", effort, n)

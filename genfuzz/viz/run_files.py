@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..exceptions import VizError
+from .. import limits
+from ..exceptions import RunFolderError, VizError
 from ..report.files import read_csv
+from ..report.summary import Summary
 from ..result import SimResult
 from ..robot import Robot
 
@@ -28,31 +29,40 @@ def load_run(run_dir: str | Path) -> tuple[Robot, list[SimResult]]:
         desired positions; the other series as recorded where present).
 
     Raises:
-        VizError: The folder, its summary or a CSV is missing or unreadable,
-            or the robot cannot be found.
+        VizError: The folder is not a run folder, or the robot cannot be found.
+        RunFolderError: Its summary (wrong shape, not JSON) or a CSV is
+            missing, too large or unreadable.
 
     """
     run_dir = Path(run_dir)
     summary_path = run_dir / "summary.json"
     if not summary_path.is_file():
         raise VizError(f"{run_dir}: not a run folder (no summary.json)")
-    try:
-        summary = json.loads(summary_path.read_text(encoding="utf-8"))
-        info = summary["robot"]
-        names = list(summary["controllers"])
-        dt = float(summary["dt_s"])
-        duration = float(summary["duration_s"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise VizError(f"{summary_path}: unreadable summary ({exc})") from None
+    summary = Summary.read(summary_path)
+    info = summary.to_json()["robot"]
+    names = list(summary.controllers)
+    dt, duration = summary.dt_s, summary.duration_s
     robot = _robot(info, run_dir)
-    joints = list(info.get("joint_names") or robot.joint_names)
+    joints = list(summary.robot.joint_names)
+    unknown = [j for j in joints if j not in robot.joint_names]
+    if unknown:
+        raise RunFolderError(
+            summary_path,
+            f"robot.joint_names holds {unknown[0]!r}, not a joint of {robot.name} "
+            f"({', '.join(robot.joint_names)})",
+        )
     results = []
     for name in names:
         path = run_dir / f"{name}.csv"
+        if not path.is_file():
+            raise RunFolderError(path, "file not found")
+        if path.stat().st_size > limits.file_size_limit(limits.RUN_FILE_MB):
+            raise RunFolderError(path, f"file is larger than the {limits.RUN_FILE_MB.hint()}")
         try:
             cols = read_csv(path)
-        except (OSError, ValueError, StopIteration) as exc:
-            raise VizError(f"{path}: unreadable time series ({exc})") from None
+        except (OSError, ValueError, StopIteration, UnicodeDecodeError) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise RunFolderError(path, f"unreadable time series ({reason})") from None
         results.append(_result(name, joints, cols, dt, duration, path))
     return robot, results
 

@@ -49,7 +49,13 @@ class MeshcatServer:
             raise VizError(f"the viewer listens on loopback only, not on {host!r}")
         require()
         self._proc = subprocess.Popen(
-            [sys.executable, "-u", str(Path(__file__).resolve().parent / "_bridge.py"), host],
+            [
+                sys.executable,
+                "-u",
+                str(Path(__file__).resolve().parent / "_bridge.py"),
+                host,
+                str(os.getpid()),  # the bridge ends when this process does
+            ],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import VizWarning
+from ..limits import MESH_MB, file_size_limit
 from ..robot import Robot
 from ..urdf import check_urdf_text
 
@@ -104,6 +105,8 @@ def robot_shapes(robot: Robot) -> list[Shape]:
                 uri = element.get("filename", "")
                 mesh_scale = tuple(_floats(element.get("scale"), 3, 1.0))
                 path, why = _resolve(uri, base_dir, robot.package_dirs)
+                if path is not None and path.stat().st_size > file_size_limit(MESH_MB):
+                    path, why = None, f"is larger than the {MESH_MB.hint()}"
                 parts = _load_mesh(str(path), mesh_scale) if path is not None else None
                 if not parts:
                     why = why or "cannot be read"
