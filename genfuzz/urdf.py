@@ -492,9 +492,12 @@ def captured_stderr() -> Iterator[list[str]]:
 
 
 def urdfdom_error(captured: str) -> str | None:
-    """The first ``Error:`` note of urdfdom in captured stderr, as one line (None if none)."""
-    for line in captured.splitlines():
-        line = line.strip()
-        if line.startswith("Error:"):
-            return line.removeprefix("Error:").strip()
-    return None
+    """The first ``Error:`` note of urdfdom in captured stderr, as one line (None if none).
+
+    A note is ``Error:   TEXT`` then ``at line N in FILE`` on the next line;
+    TEXT may itself hold new lines (it quotes the attribute), which become spaces.
+    """
+    match = re.search(r"Error:\s*(.*?)\s*(?:\n\s*at line \d+ in [^\n]*|$)", captured, re.S)
+    if match is None:
+        return None
+    return " ".join(match.group(1).split()) or "unknown error"

@@ -53,3 +53,85 @@ FILES: dict[str, str | bytes] = {
     "backwards.csv": "t,joint1,joint2\n0,0,0\n2,0,0\n1,0,0\n",
     "one_joint.csv": "t,joint1\n0,0\n1,0\n",
 }
+
+LINK_B = (
+    '<link name="l2"><inertial><mass value="1"/>'
+    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+)
+
+
+def joint(name: str, parent: str, child: str) -> str:
+    return (
+        f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>'
+    )
+
+
+def chain(n: int) -> str:
+    links = "".join(
+        f'<link name="l{i}"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+        for i in range(1, n + 1)
+    )
+    joints = "".join(
+        joint(f"j{i}", "base" if i == 1 else f"l{i - 1}", f"l{i}") for i in range(1, n + 1)
+    )
+    return f'<robot name="chain"><link name="base"/>{links}{joints}</robot>'
+
+
+FILES.update(
+    {
+        # The tree, before Pinocchio (which crashes or misreads these).
+        "loop.urdf": arm(extra=LINK_B + joint("j2", "l1", "l2") + joint("j3", "base", "l2")),
+        "cycle.urdf": arm(
+            extra=LINK_B + '<link name="l3"/>' + joint("j2", "l2", "l3") + joint("j3", "l3", "l2")
+        ),
+        "two_roots.urdf": arm(extra=LINK_B),
+        "self_joint.urdf": arm(extra=joint("j2", "l1", "l1")),
+        "long_chain.urdf": chain(200),
+        # Numbers as urdfdom reads them (it would drop the <inertial>: a massless link).
+        "spaced_mass.urdf": arm(inertial=INERTIAL.replace('value="1"', 'value=" 5.0 "')),
+        "underscore_mass.urdf": arm(inertial=INERTIAL.replace('value="1"', 'value="1_0"')),
+        "two_masses.urdf": arm(inertial=INERTIAL.replace('value="1"', 'value="5 6"')),
+        "short_vector.urdf": arm(inertial=INERTIAL.replace('xyz="0.5 0 0"', 'xyz="0.5 0"')),
+        "tab_vector.urdf": arm(inertial=INERTIAL.replace('xyz="0.5 0 0"', 'xyz="0.5&#9;0 0"')),
+        "newline_vector.urdf": arm(inertial=INERTIAL.replace('xyz="0.5 0 0"', 'xyz="0.5 0 0\n"')),
+        "overflow_mass.urdf": arm(inertial=INERTIAL.replace('value="1"', 'value="1e400"')),
+        "namespaced.urdf": arm(
+            inertial=INERTIAL.replace("<inertial>", "<x:inertial>").replace(
+                "</inertial>", "</x:inertial>"
+            )
+        ).replace('<robot name="r">', '<robot name="r" xmlns:x="urn:x">'),
+        "capital_tag.urdf": arm(
+            inertial=INERTIAL.replace("<inertial>", "<Inertial>").replace(
+                "</inertial>", "</Inertial>"
+            )
+        ),
+        "capital_attribute.urdf": arm(inertial=INERTIAL.replace('xyz="0.5', 'XYZ="0.5')),
+        "no_inertia.urdf": arm(inertial='<inertial><mass value="1"/></inertial>'),
+        # Values that are numbers but not physics.
+        "negative_mass.urdf": arm(inertial=INERTIAL.replace('value="1"', 'value="-1"')),
+        "not_psd.urdf": arm(inertial=INERTIAL.replace('ixx="0.01"', 'ixx="-1"')),
+        "triangle.urdf": arm(inertial=INERTIAL.replace('izz="0.01"', 'izz="1"')),
+        "inverted_limits.urdf": arm().replace('lower="-1" upper="1"', 'lower="1" upper="-1"'),
+        "zero_axis.urdf": arm().replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'),
+        "empty_joint_name.urdf": arm().replace('<joint name="j1"', '<joint name=""'),
+        "no_robot_name.urdf": arm().replace('<robot name="r">', "<robot>"),
+        # Reference CSVs.
+        "underscore.csv": "t,joint1,joint2\n0,0,0\n1,1_0,0\n",
+        "latin1.csv": "t,joint1,joint2\n0,0,0\n1,0,0 # caf\xe9\n".encode("latin-1"),
+        "semicolons.csv": "t;joint1;joint2\n0;0;0\n1;0;0\n",
+        "far.csv": "t,joint1,joint2\n0,0,0\n1e9,0,0\n",
+        # Study files.
+        "latin1.toml": "# caf\xe9\nduration = 1\n".encode("latin-1"),
+        "nested.toml": "x = " + "[" * 5000 + "]" * 5000 + "\n",
+        "string_duration.toml": 'robot = "twolink.urdf"\nduration = "10"\n',
+        "many_robots.toml": "robot = [" + ", ".join(['"twolink"'] * 1001) + "]\n",
+        # Run folders.
+        "badrun/summary.json": '{"robot": {"name": "twolink", "n": "two"}}',
+        "notes/readme.txt": "the user's notes",
+    }
+)
+
+#: Special files the fixture makes (not text): name → kind.
+SPECIAL = {"pipe.urdf": "fifo", "pipe.csv": "fifo", "pipe.toml": "fifo"}
