@@ -147,7 +147,18 @@ class CsvReference(Reference):
         self.path = Path(path)
         self.columns, t, q = _read_reference_csv(self.path)
         self.t_start, self.t_end = float(t[0]), float(t[-1])
-        self._spline = CubicSpline(t, q, axis=0, bc_type="clamped")
+        with np.errstate(all="ignore"):
+            try:
+                self._spline = CubicSpline(t, q, axis=0, bc_type="clamped")
+            except ValueError:
+                self._spline = None  # type: ignore[assignment]
+            if self._spline is None or not np.all(np.isfinite(self._spline.c)):
+                raise ReferenceFileError(
+                    self.path,
+                    "positions too large or too steep to interpolate "
+                    f"(|q_d| up to {np.max(np.abs(q)):.3g}, time steps down to "
+                    f"{np.min(np.diff(t)):.3g} s)",
+                )
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
         self._first, self._last = q[0].copy(), q[-1].copy()
