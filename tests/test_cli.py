@@ -3,6 +3,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -299,3 +300,50 @@ def test_compare_from_config_with_a_diverging_controller(tmp_path, capsys) -> No
     assert rows[0]["settling_time"] == [None, None] and rows[0]["vs_ctc"] is None
     assert (out / "study.toml").read_text() == study.read_text()
     assert "(diverged)" in (out / "compare.md").read_text()
+
+
+def test_debug_is_one_option_of_genfuzz_and_shows_the_traceback(tmp_path) -> None:
+    from genfuzz import RobotError
+
+    with pytest.raises(RobotError):  # --debug before the command is kept
+        main(["--debug", "run", str(tmp_path / "missing.urdf"), "--quiet"])
+    with pytest.raises(SystemExit):  # declared once: not an option of the commands
+        main(["run", str(tmp_path / "missing.urdf"), "--debug"])
+
+
+def test_the_version_is_written_once() -> None:
+    import importlib.metadata
+    import re
+
+    import genfuzz
+
+    text = (ROOT / "pyproject.toml").read_text()
+    assert 'dynamic = ["version"]' in text and not re.search(r'^version\s*=\s*"', text, re.M)
+    try:
+        assert importlib.metadata.version("genfuzz") == genfuzz.__version__
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
+        pass
+
+
+def test_the_paper_arm_ships_inside_the_package() -> None:
+    import genfuzz
+    from genfuzz.robots import load_robot
+
+    robot = load_robot("twolink")
+    assert robot.urdf is not None
+    assert robot.urdf.resolve().is_relative_to(Path(genfuzz.__file__).resolve().parent)
+    assert (ROOT / "robots" / "twolink.urdf").read_text() == robot.urdf.read_text()
+
+
+def test_a_robot_name_never_chooses_where_the_output_goes(tmp_path, monkeypatch) -> None:
+    text = TWOLINK.read_text()
+    for name, folder in [("/abs/path", "abs_path"), ("../../x", "x"), ("..", "robot")]:
+        work = tmp_path / folder
+        (work / "a" / "b").mkdir(parents=True)
+        urdf = work / "a" / "b" / "r.urdf"
+        urdf.write_text(text.replace('<robot name="twolink">', f'<robot name="{name}">'))
+        monkeypatch.chdir(work / "a" / "b")
+        args = ["run", "r.urdf", "--controller", "ctc", "--duration", "0.01"]
+        assert main([*args, "--quiet", "--no-figures"]) == 0
+        assert sorted(p.name for p in (work / "a" / "b" / "genfuzz-out").iterdir()) == [folder]
+        assert sorted(p.name for p in work.iterdir()) == ["a"]

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import tomllib
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
 
 from genfuzz import ConfigError, Robot, Sinusoid
 from genfuzz.config import RobotSpec, load_study, parse_study
@@ -160,3 +164,37 @@ def test_example_study_parses_and_builds(twolink: Robot) -> None:
         "smc",
         "slotine-li",
     }
+
+
+def test_python_3_10_reads_study_files_with_tomli(tmp_path, monkeypatch) -> None:
+    import sys
+
+    path = tmp_path / "s.toml"
+    path.write_text("duration = 2.0\n")
+    monkeypatch.setitem(sys.modules, "tomllib", None)  # as on 3.10: no tomllib
+    monkeypatch.setitem(sys.modules, "tomli", tomllib)  # the same parser, as a package
+    assert load_study(path).settings["duration"] == 2.0
+
+
+def test_the_command_lines_study_names_no_file(twolink: Robot) -> None:
+    from genfuzz.config import Study
+
+    study = Study(settings={"q0": np.zeros(3)})  # what --duration/--dt make: no file
+    with pytest.raises(ConfigError) as info:
+        study.scenario(twolink, None)
+    assert str(info.value) == "q0 must have shape (2,), got (3,)"
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('duration = "10"', "duration must be a number, got '10'"),
+        ("q0 = [\"0.1\", 0]", "q0 must be a number, got '0.1'"),
+        ("[reference]\namplitude = [\"1\"]", "reference.amplitude must be a number, got '1'"),
+        ("gravity = true", "gravity must be a number, got True"),
+    ],
+)
+def test_typed_values_are_not_converted(text, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_study(tomllib.loads(text), source="s.toml")
+    assert str(info.value) == f"s.toml: {message}"

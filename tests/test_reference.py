@@ -87,3 +87,54 @@ def test_csv_reference_errors(tmp_path, text, reason) -> None:
 def test_csv_reference_missing(tmp_path) -> None:
     with pytest.raises(ReferenceFileError, match="nope.csv: file not found"):
         CsvReference(tmp_path / "nope.csv")
+
+
+def test_a_utf8_byte_order_mark_is_accepted(tmp_path) -> None:
+    path = tmp_path / "bom.csv"
+    path.write_bytes("\ufefft,joint1,joint2\n0,0,0\n1,0.5,0\n".encode())
+    reference = CsvReference(path)
+    assert reference.columns == ["joint1", "joint2"] and reference.t_end == 1.0
+
+
+def test_a_reference_over_the_row_limit_stops_being_read(tmp_path, monkeypatch) -> None:
+    path = tmp_path / "long.csv"
+    path.write_text("t,j\n" + "".join(f"{i},0\n" for i in range(50)))
+    monkeypatch.setenv("GENFUZZ_MAX_CSV_ROWS", "10")
+    with pytest.raises(ReferenceFileError) as info:
+        CsvReference(path)
+    assert str(info.value) == (
+        f"{path}: more than 10 rows: over the limit of 10 rows (set GENFUZZ_MAX_CSV_ROWS to "
+        "raise it)"
+    )
+
+
+def test_a_reference_over_the_size_limit_is_not_opened(tmp_path, monkeypatch) -> None:
+    path = tmp_path / "big.csv"
+    path.write_text("t,j\n" + "0,0\n" * 2000)
+    monkeypatch.setenv("GENFUZZ_MAX_CSV_MB", "0.001")
+    monkeypatch.setattr("builtins.open", lambda *a, **k: pytest.fail("opened"))
+    with pytest.raises(ReferenceFileError) as info:
+        CsvReference(path)
+    assert str(info.value) == (
+        f"{path}: file is larger than the limit of 0.001 MB (set GENFUZZ_MAX_CSV_MB to raise it)"
+    )
+
+
+@pytest.mark.parametrize("cell", ["1_0", "٥", "0x10", "1e", "--1"])
+def test_numbers_python_would_take_are_refused(tmp_path, cell) -> None:
+    path = tmp_path / "r.csv"
+    path.write_text(f"t,j\n0,0\n1,{cell}\n", encoding="utf-8")
+    with pytest.raises(ReferenceFileError) as info:
+        CsvReference(path)
+    assert str(info.value) == f"{path}: row 3 holds a value that is not a number"
+
+
+def test_positions_too_large_to_interpolate(tmp_path) -> None:
+    path = tmp_path / "r.csv"
+    path.write_text("t,j\n0,0\n0.001,1e308\n0.002,-1e308\n")
+    with pytest.raises(ReferenceFileError) as info:
+        CsvReference(path)
+    assert str(info.value) == (
+        f"{path}: positions too large or too steep to interpolate (|q_d| up to 1e+308, "
+        "time steps down to 0.001 s)"
+    )

@@ -299,3 +299,58 @@ def test_a_run_too_long_for_memory_is_refused_before_allocating(twolink) -> None
         "a run of 1e+07 steps × 2 joints (duration 1e+04 s / dt 0.001 s) would record "
         "3920 MB, over the limit of 1024 MB (set GENFUZZ_MAX_RUN_MB to raise it)"
     )
+
+
+def _gone(pid: int, within: float = 5.0) -> bool:
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                if fh.read().rsplit(")", 1)[1].split()[0] == "Z":
+                    return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.parametrize("pool", ["figures", "compare"])
+def test_workers_die_with_their_parent(pool) -> None:
+    code = (
+        "from genfuzz.runner import _figure_workers\n"
+        "with _figure_workers(4, True) as pool:\n"
+        "    futures = [pool.submit(time.sleep, 600) for _ in range(2)]\n"
+        "    time.sleep(1.0)\n"
+        "    print(' '.join(str(p) for p in pool._processes), flush=True)\n"
+        "    time.sleep(600)\n"
+    )
+    if pool == "compare":  # the executor's own pool, as compare builds it
+        code = (
+            "from genfuzz.executor import LocalProcessExecutor\n"
+            "import threading\n"
+            "ex = LocalProcessExecutor(2)\n"
+            "def spy():\n"
+            "    import concurrent.futures.process as p\n"
+            "    while True:\n"
+            "        time.sleep(0.2)\n"
+            "        for obj in __import__('gc').get_objects():\n"
+            "            if isinstance(obj, p.ProcessPoolExecutor) and obj._processes:\n"
+            "                if len(obj._processes) == 2:\n"
+            "                    print(' '.join(map(str, obj._processes)), flush=True)\n"
+            "                    return\n"
+            "threading.Thread(target=spy, daemon=True).start()\n"
+            "ex.map(time.sleep, [600, 600])\n"
+        )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import os, sys, time\n" + code],
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    assert proc.stdout is not None
+    pids = [int(p) for p in proc.stdout.readline().split()]
+    assert len(pids) == 2
+    proc.kill()  # SIGKILL: no handler of the parent's runs
+    proc.wait()
+    assert all(_gone(pid) for pid in pids)

@@ -460,3 +460,54 @@ def test_live_viewer_plays_and_closes(twolink) -> None:
 def test_live_viewer_speed_must_be_positive(twolink) -> None:
     with pytest.raises(genfuzz.ConfigError, match="^speed must be > 0, got 0$"):
         genfuzz.viz.LiveViewer(twolink, speed=0)
+
+
+def test_the_meshcat_bridge_dies_with_its_parent() -> None:
+    pytest.importorskip("meshcat")
+    code = (
+        "import time\nfrom genfuzz.viz.server import MeshcatServer\n"
+        "server = MeshcatServer()\nprint(server.pid, flush=True)\ntime.sleep(600)\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    assert proc.stdout is not None
+    bridge = int(proc.stdout.readline())
+    assert os.path.exists(f"/proc/{bridge}")
+    proc.kill()  # SIGKILL: the parent cannot stop the bridge itself
+    proc.wait()
+    assert _ended(bridge)
+
+
+def _ended(pid: int, within: float = 5.0) -> bool:
+    """Whether ``pid`` is gone (or a zombie awaiting its new parent) within ``within`` s."""
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                if fh.read().rsplit(")", 1)[1].split()[0] == "Z":
+                    return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_a_mesh_over_the_size_limit_is_drawn_as_a_primitive(tmp_path, monkeypatch) -> None:
+    mesh = tmp_path / "meshes" / "l0.stl"
+    mesh.parent.mkdir()
+    mesh.write_bytes(b"solid x\nendsolid x\n" + b" " * 4000)
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(MISSING_MESH_URDF.replace("package://nowhere/meshes/l0.stl", "meshes/l0.stl"))
+    monkeypatch.setenv("GENFUZZ_MAX_MESH_MB", "0.001")
+    robot = Robot.from_urdf(urdf)
+    with pytest.warns(VizWarning) as record:
+        shapes = robot_shapes(robot)
+    assert str(record[0].message) == (
+        "mesh 'meshes/l0.stl' of link 'l0' is larger than the limit of 0.001 MB "
+        "(set GENFUZZ_MAX_MESH_MB to raise it); drawn as a primitive"
+    )
+    assert all(s.kind != "mesh" for s in shapes)
