@@ -83,8 +83,7 @@ RUN_MB = Limit(
     "GENFUZZ_MAX_RUN_MB",
     1024,
     "MB",
-    "memory of the time series one run records (samples × joints × 8 bytes × 6 "
-    "series), checked before simulating",
+    "memory of the time series one run records, estimated before simulating (see the notes)",
 )
 #: Controller steps of one run.
 STEPS = Limit(
