@@ -409,7 +409,9 @@ def _end_to_end(
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
 
     def limit() -> None:
-        resource.setrlimit(resource.RLIMIT_AS, (8 * 2**30, 8 * 2**30))  # address space: a cap
+        _, hard = resource.getrlimit(resource.RLIMIT_AS)  # address space: a cap under any given
+        cap = 8 * 2**30 if hard == resource.RLIM_INFINITY else min(8 * 2**30, hard)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
         os.setsid()
 
     jobs = []

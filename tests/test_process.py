@@ -42,8 +42,11 @@ def test_a_read_only_install_caches_kernels_in_a_writable_folder(tmp_path, monke
             False if os.fspath(folder).startswith(package) else real(folder, missing_ok)
         ),
     )
-    _process.numba_cache_dir()
-    chosen = os.environ["NUMBA_CACHE_DIR"]
+    try:
+        _process.numba_cache_dir()
+        chosen = os.environ["NUMBA_CACHE_DIR"]
+    finally:
+        os.environ.pop("NUMBA_CACHE_DIR", None)  # the other tests keep the real cache
     assert chosen == str(tmp_path / "tmp" / f"genfuzz-numba-{os.getuid()}")
     assert os.path.isdir(chosen)
 

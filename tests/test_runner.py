@@ -296,7 +296,7 @@ def test_a_run_too_long_for_memory_is_refused_before_allocating(twolink) -> None
     with pytest.raises(ConfigError) as info:
         check_run_size(2, paper_scenario().with_(duration=1e4))
     assert str(info.value) == (
-        "a run of 1e+07 steps × 2 joints (duration 1e+04 s / dt 0.001 s) would record "
+        "a run of 1e+07 steps × 2 joints (duration 10000 s / dt 0.001 s) would record "
         "3920 MB, over the limit of 1024 MB (set GENFUZZ_MAX_RUN_MB to raise it)"
     )
 
@@ -354,3 +354,14 @@ def test_workers_die_with_their_parent(pool) -> None:
     proc.kill()  # SIGKILL: no handler of the parent's runs
     proc.wait()
     assert all(_gone(pid) for pid in pids)
+
+
+def test_a_symbolic_link_as_output_folder_is_refused(tmp_path, twolink) -> None:
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    with pytest.raises(OutputError) as info:
+        run(twolink, paper_scenario().with_(duration=0.05), ["ctc"], tmp_path / "link")
+    assert str(info.value) == (
+        f"{tmp_path / 'link'}: is a symbolic link; give the folder it points to "
+        f"{'(' + str(tmp_path / 'real') + ')'}"
+    )

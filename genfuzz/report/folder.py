@@ -98,13 +98,15 @@ def check_output_folder(out: Path, marker: str = "summary.json", names: Iterable
         names: Files the run will write: each must be absent or genfuzz's.
 
     Raises:
-        OutputError: ``out`` is a file, a mount point, a folder of the user's
+        OutputError: ``out`` is a file, a symbolic link, a mount point, a folder of the user's
             files, holds a user's file of one of ``names``, is busy (another
             run writes it) or cannot be written.
 
     """
-    if out.is_symlink() and not out.exists():
-        raise OutputError(out, "is a broken symbolic link")
+    if out.is_symlink():
+        raise OutputError(
+            out, f"is a symbolic link; give the folder it points to ({os.path.realpath(out)})"
+        )
     if out.exists() and not out.is_dir():
         raise OutputError(out, "exists and is not a folder")
     if out.is_dir():
