@@ -1,14 +1,15 @@
 """The ``genfuzz`` command line.
 
-Errors are one line on stderr, no traceback (``--debug`` shows it): exit code
-2 for bad usage, 1 for failures, 130 when interrupted.
+Errors are one line on stderr, no traceback (``genfuzz --debug …`` shows it):
+exit code 2 for bad usage, 1 for failures, 128 + the signal's number when
+interrupted (130 for Ctrl-C, 143 for SIGTERM), after writing what was simulated.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import shlex
-import shutil
 import sys
 import time
 import warnings
@@ -118,6 +119,42 @@ def _add_plant(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_structure(parser: argparse.ArgumentParser) -> None:
+    from .fuzzy import STRUCTURES
+
+    parser.add_argument(
+        "--structure",
+        choices=STRUCTURES,
+        default=None,
+        help="fuzzy structure of afismc and afismc-prior (default auto: the paper's full "
+        "system where it fits the memory budget, else one per joint neighbourhood)",
+    )
+    parser.add_argument(
+        "--memory-budget",
+        type=_positive_float,
+        default=None,
+        metavar="MIB",
+        help="largest consequent memory of one fuzzy controller [MiB] (default 1024)",
+    )
+
+
+def _structure_gains(args: argparse.Namespace, study: Study) -> Study:
+    """``study`` with --structure and --memory-budget given to its fuzzy controllers."""
+    from .runner import ADAPTIVE
+
+    extra: dict[str, Any] = {}
+    if getattr(args, "structure", None):
+        extra["structure"] = args.structure
+    if getattr(args, "memory_budget", None):
+        extra["memory_budget"] = int(args.memory_budget * 2**20)
+    if not extra:
+        return study
+    controllers = {name: dict(gains) for name, gains in study.controllers.items()}
+    for name in ADAPTIVE:
+        controllers.setdefault(name, {}).update(extra)
+    return replace(study, controllers=controllers)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``genfuzz``."""
     parser = _Parser(
@@ -158,6 +195,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--reference", type=Path, default=None, help="CSV of t and q_d per joint to track"
     )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument(
+        "--warm-start",
+        type=Path,
+        default=None,
+        metavar="RUN_DIR",
+        help="start every adaptive controller from what it learned in an earlier run folder",
+    )
+    _add_structure(run)
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument(
         "--viz", action="store_true", help="animate the run in the browser (meshcat, 127.0.0.1)"
@@ -166,7 +211,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--speed", type=_positive_float, default=None, help="--viz playback speed (default 1)"
     )
     run.add_argument("--html", type=Path, default=None, help="write an HTML replay to this file")
-    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
@@ -181,13 +225,11 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
     cmp.add_argument("--quiet", action="store_true", help="no progress display")
-    cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     cmp.set_defaults(func=cmd_compare)
 
     replay = sub.add_parser("replay", help="write the HTML replay of a finished run")
     replay.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="output folder of a run")
     replay.add_argument("--html", type=Path, required=True, help="HTML file to write")
-    replay.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     replay.set_defaults(func=cmd_replay)
 
     robots = sub.add_parser("robots", help="list the robots known by name")
@@ -217,17 +259,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@functools.lru_cache(maxsize=1)
+def _parser() -> argparse.ArgumentParser:
+    """:func:`build_parser`'s parser, built once per process (parsing does not change it)."""
+    return build_parser()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    from ._process import interrupted_exit_code, sigterm_interrupts
+
+    args = _parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        with _one_line_warnings():
+        with sigterm_interrupts(), _one_line_warnings():
             return int(args.func(args))
     except KeyboardInterrupt:
         print("genfuzz: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return interrupted_exit_code()
     except (ConfigError, DimensionError) as exc:
         if args.debug:
             raise
@@ -305,17 +354,27 @@ def _scenario_names(args: argparse.Namespace, study: Study) -> list[str | None]:
 
 
 def _copy_config(args: argparse.Namespace, out: Path) -> None:
-    if args.config:
-        out.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(args.config, out / args.config.name)
+    """The study file into ``out`` (never over a user's file of that name)."""
+    from .report.folder import copy_into
+
+    if args.config and copy_into(args.config, out) is None and not _same(args.config, out):
+        print(f"note: {out / args.config.name} is not genfuzz's, left as it is", file=sys.stderr)
+
+
+def _same(config: Path, out: Path) -> bool:
+    try:
+        return (out / config.name).samefile(config)
+    except OSError:
+        return False
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
+    from ._process import interrupted_exit_code
     from .reference import CsvReference
-    from .runner import default_controllers, parse_controllers, run
+    from .runner import check_run_size, default_controllers, default_out, parse_controllers, run
     from .scenario import Scenario
-    from .scenarios import arm_scenario
+    from .scenarios import arm_scenario, effort_shortfall
 
     study = _study(args)
     if args.robot:
@@ -334,6 +393,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = parse_controllers(
         args.controller or list(study.controllers) or ",".join(default_controllers(robot))
     )
+    study = _structure_gains(args, study)
     base: Scenario | None = None
     if args.reference is not None:
         reference = CsvReference(args.reference)
@@ -349,7 +409,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .plants import make_plant
 
         make_plant(args.plant, robot)  # mujoco installed, the URDF compiles: before any run
-    out = args.out or Path("genfuzz-out") / robot.name
+    out = args.out or default_out(robot)
     progress = None if args.quiet else ProgressBar(sys.stderr)
     if args.speed is not None and not args.viz:
         raise ConfigError("--speed", args.speed, "needs --viz", message="--speed needs --viz")
@@ -367,6 +427,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         for k, scenario_name in enumerate(scenario_names):
             scenario = study.scenario(robot, scenario_name, base)
+            check_run_size(robot.n, scenario)
+            shortfall = effort_shortfall(robot, scenario)
+            if shortfall is not None:
+                print(f"genfuzz: warning: {shortfall}", file=sys.stderr)
             if k == 0:
                 for joint in robot.joints:
                     if joint.effort == float("inf") and scenario.torque_limit == "urdf":
@@ -387,6 +451,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 progress=progress,
                 observer=viewer.observer if viewer else None,
                 plant=args.plant,
+                warm_start=args.warm_start,
             )
             print(format_table(report.summary))
             print(f"wrote {len(report.files)} files to {where}")
@@ -402,6 +467,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                 print(f"note: no sample to replay, {html} not written", file=sys.stderr)
             for message in report.errors:
                 print(f"genfuzz: error: {message}", file=sys.stderr)
+            for message in report.warnings:
+                print(f"genfuzz: warning: {message}", file=sys.stderr)
             failed = failed or bool(report.errors)
             if report.interrupted:
                 stopped = report.results[-1].stopped_at if report.results else 0.0
@@ -411,7 +478,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                     file=sys.stderr,
                 )
                 _copy_config(args, out)
-                return EXIT_INTERRUPTED
+                return interrupted_exit_code()
         _copy_config(args, out)
         if viewer is not None:
             print("meshcat: playing (Ctrl-C to stop)", flush=True)
@@ -442,13 +509,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_jobs(jobs)
     if args.jobs is not None and args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "must be >= 1")
+    from .report.folder import check_output_folder, output_lock, record_written
+
+    check_compare_size(len(jobs))
+    check_output_folder(args.out, marker="compare.json")
     executor = SerialExecutor() if args.jobs == 1 else LocalProcessExecutor(args.jobs)
     display = None if args.quiet else JobProgress(sys.stderr, len(jobs))
     rows = compare(jobs, executor, display)
     command = "genfuzz " + " ".join(shlex.quote(a) for a in (args.argv or []))
-    files = write_outputs(
-        rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
-    )
+    with output_lock(args.out):
+        files = write_outputs(
+            rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
+        )
+        record_written(args.out, [f.name for f in files if Path(f).parent == args.out])
     _copy_config(args, args.out)
     from .compare import markdown_table
 
@@ -461,6 +534,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return EXIT_FAILURE if diverged else EXIT_OK
+
+
+def check_compare_size(jobs: int) -> None:
+    """Refuse a comparison of more runs than :data:`genfuzz.limits.COMPARE_JOBS`."""
+    from . import limits
+
+    if jobs > limits.COMPARE_JOBS.value():
+        raise ConfigError(
+            "compare",
+            jobs,
+            "",
+            message=f"a comparison of {jobs} runs exceeds the {limits.COMPARE_JOBS.hint()}",
+        )
 
 
 class JobProgress:

@@ -111,6 +111,10 @@ class OutputError(FileProblem):
     """An output location cannot be used."""
 
 
+class RunFolderError(FileProblem):
+    """A run folder's files (``summary.json``, a CSV) cannot be read back."""
+
+
 class SimulationError(GenfuzzError):
     """A simulation could not be completed.
 
@@ -157,7 +161,7 @@ class ControllerError(SimulationError):
 
 
 class InterruptedRun(SimulationError):
-    """The user interrupted a simulation (Ctrl-C); ``result`` holds what was done."""
+    """The user interrupted a simulation (Ctrl-C or SIGTERM); ``result`` holds what was done."""
 
     def __init__(self, time: float, result: SimResult | None) -> None:
         self.time = time

@@ -8,20 +8,20 @@ figures in the output folder. A controller that diverges is recorded as such
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
-import shutil
-import signal
-import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
-from . import __version__, _checks
+from . import __version__, _checks, limits
+from ._process import die_with_parent
 from .controllers import (
     AdaptiveFuzzyISMC,
     ComputedTorque,
@@ -30,16 +30,17 @@ from .controllers import (
     SlidingMode,
     SlotineLi,
 )
-from .exceptions import ConfigError, DivergenceError, InterruptedRun, OutputError
-from .metrics import compute_metrics
+from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
+from .metrics import compute_metrics, step_latency
 from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
 from .report import (
     adaptation_figure,
     error_comparison_figure,
     tracking_figure,
     write_csv,
-    write_json,
 )
+from .report.folder import check_output_folder, output_lock, safe_folder_name, staged_folder
+from .report.summary import RobotSummary, Summary
 from .result import SimResult
 from .robot import Robot
 from .scenario import Scenario
@@ -134,7 +135,10 @@ class RunReport:
         summary: The content of ``summary.json``.
         files: Paths written.
         errors: Messages of controllers that diverged.
-        interrupted: Whether Ctrl-C stopped the run (what was simulated is written).
+        interrupted: Whether Ctrl-C or SIGTERM stopped the run (what was simulated is
+            written).
+        warnings: One line per controller whose step ever took longer than the
+            controller period (on hardware, a missed deadline).
 
     """
 
@@ -144,6 +148,7 @@ class RunReport:
     files: list[Path] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     interrupted: bool = False
+    warnings: list[str] = field(default_factory=list)
 
 
 def run(
@@ -156,6 +161,7 @@ def run(
     progress: Callable[[str], Progress | None] | None = None,
     observer: Callable[[str], Observer | None] | None = None,
     plant: str = "pinocchio",
+    warm_start: str | Path | None = None,
 ) -> RunReport:
     """Run ``scenario`` on ``robot`` with each controller and write the files.
 
@@ -170,25 +176,80 @@ def run(
             (``simulate``'s ``observer``), e.g. a live viewer's.
         plant: The engine, one of :data:`genfuzz.plants.PLANTS` (a fresh
             plant per controller).
+        warm_start: An earlier run folder: every adaptive controller starts
+            from the learned state it saved there (``<name>.state.npz``).
 
     Returns:
-        The results, the summary and the files written.
+        The results, the summary and the files written; each adaptive
+        controller's learned state is written as ``<name>.state.npz``
+        (docs/state.md).
+
+    Raises:
+        StateFileError: ``warm_start`` lacks, or holds an unusable, state of
+            an adaptive controller (checked before any run).
 
     """
     robot = with_gravity(robot, scenario)
+    check_run_size(robot.n, scenario)
+    factories: dict[str, Callable[[], Controller]]
     if isinstance(controllers, Mapping):
-        built = dict(controllers)
+        factories = {name: partial(_given, c) for name, c in controllers.items()}
+        adaptive = [name for name, c in controllers.items() if hasattr(c, "save")]
     else:
-        built = {
-            name: CONTROLLERS[name](robot, scenario) for name in parse_controllers(controllers)
-        }
+        names = parse_controllers(controllers)
+        factories = {name: partial(CONTROLLERS[name], robot, scenario) for name in names}
+        adaptive = [name for name in names if name in ADAPTIVE]
     out = Path(out)
-    check_output_folder(out)
+    check_output_folder(out, names=run_file_names(list(factories), figures, adaptive))
+    states = None
+    if warm_start is not None:
+        states = {name: state_file(warm_start, name) for name in adaptive}
+        for name, path in states.items():  # every file checked before any run
+            if not path.is_file():
+                raise StateFileError(
+                    f"{path}: no learned state of {name!r} in {warm_start} (run it there first)"
+                )
+    with output_lock(out):
+        return _run_locked(
+            robot, scenario, factories, out, figures, progress, observer, plant, states
+        )
+
+
+def _given(controller: Controller) -> Controller:
+    return controller
+
+
+#: Controllers of :data:`CONTROLLERS` whose learned state a run folder keeps.
+ADAPTIVE = ("afismc", "afismc-prior")
+
+
+def state_file(folder: str | Path, name: str) -> Path:
+    """Where a run folder keeps the learned state of controller ``name``."""
+    return Path(folder) / f"{name}.state.npz"
+
+
+def _run_locked(
+    robot: Robot,
+    scenario: Scenario,
+    factories: dict[str, Callable[[], Controller]],
+    out: Path,
+    figures: bool,
+    progress: Callable[[str], Progress | None] | None,
+    observer: Callable[[str], Observer | None] | None,
+    plant: str = "pinocchio",
+    states: dict[str, Path] | None = None,
+) -> RunReport:
+    from .controllers import state as state_files
+
     results: list[SimResult] = []
     errors: list[str] = []
+    warnings: list[str] = []
+    learned: dict[str, bytes] = {}
     interrupted = False
-    for name in list(built):
-        controller = built.pop(name)  # freed after its run: one learned state at a time
+    for name, factory in factories.items():
+        controller = factory()  # built just before its run: one learned state at a time
+        if states is not None and name in states:
+            controller.load(states[name])  # type: ignore[attr-defined]
         try:
             result = run_one(
                 robot,
@@ -199,21 +260,33 @@ def run(
                 observer=observer(name) if observer else None,
                 plant=plant,
             )
-        except InterruptedRun as exc:  # Ctrl-C: keep what was simulated, run no more
+        except InterruptedRun as exc:  # Ctrl-C or SIGTERM: keep what was simulated, run no more
             assert exc.result is not None
             result = exc.result
             interrupted = True
         if result.diverged:
             errors.append(f"{name}: {result.message}")
+        lat = step_latency(result, scenario.dt)
+        if lat is not None and lat.over_period:
+            warnings.append(
+                f"{name}: {lat.over_period} step(s) took longer than the {scenario.dt * 1e3:g} ms "
+                f"period (longest {lat.max_us / 1e3:.2f} ms): on hardware this run would have "
+                "missed deadlines"
+            )
+        if hasattr(controller, "save"):
+            learned[name] = state_files.dumps(controller)  # type: ignore[arg-type]
         results.append(result)
         del controller
         if interrupted:
             break
-    summary = make_summary(robot, scenario, results)
-    summary["plant"] = plant
-    summary["interrupted"] = interrupted
+    summary = build_summary(robot, scenario, results, interrupted=interrupted, plant=plant)
     report = RunReport(
-        out=out, results=results, summary=summary, errors=errors, interrupted=interrupted
+        out=out,
+        results=results,
+        summary=summary.to_json(),
+        errors=errors,
+        interrupted=interrupted,
+        warnings=warnings,
     )
     with staged_folder(out) as staging:
         jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
@@ -232,7 +305,9 @@ def run(
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
             for result in results:
                 write_csv(staging / f"{result.controller}.csv", result)
-            write_json(staging / "summary.json", summary)
+            for name, blob in learned.items():
+                state_file(staging, name).write_bytes(blob)
+            summary.write(staging / "summary.json")
             for future in pending:
                 future.result()
             if pool is None:
@@ -241,6 +316,63 @@ def run(
         names = sorted(p.name for p in staging.iterdir())
     report.files = [out / name for name in names]
     return report
+
+
+def run_file_names(
+    controllers: Sequence[str], figures: bool = True, adaptive: Sequence[str] = ()
+) -> list[str]:
+    """The files a run of ``controllers`` writes into its folder (``adaptive``: their state)."""
+    names = ["summary.json", *(f"{c}.csv" for c in controllers)]
+    names += [state_file("", c).name for c in adaptive]
+    if figures:
+        names += [f"{kind}_{c}.png" for c in controllers for kind in ("tracking", "adaptation")]
+        names.append("errors.png")
+    return names
+
+
+def default_out(robot: Robot) -> Path:
+    """The output folder of ``genfuzz run`` without ``--out``: ``genfuzz-out/<robot>``.
+
+    The robot's name comes from its URDF, so it is made a single harmless
+    folder name (:func:`genfuzz.report.folder.safe_folder_name`): the input
+    never chooses where the output goes.
+    """
+    return Path("genfuzz-out") / safe_folder_name(robot.name)
+
+
+#: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
+#: telemetry), times two for the CSV's stacked copy.
+_FLOATS_PER_SAMPLE_AND_JOINT = 2 * 12
+
+
+def check_run_size(n: int, scenario: Scenario) -> None:
+    """Refuse, before anything is allocated, a run too long for the guards.
+
+    Checks the step count ``duration / dt`` against :data:`genfuzz.limits.STEPS`
+    and the memory of the recorded samples against :data:`genfuzz.limits.RUN_MB`.
+
+    Raises:
+        ConfigError: One line with the size, the limit and its variable.
+
+    """
+    steps = math.ceil(scenario.duration / scenario.dt - 1e-9)
+    what = f"duration {scenario.duration:g} s / dt {scenario.dt:g} s"
+    if steps > limits.STEPS.value():
+        raise ConfigError(
+            "duration",
+            scenario.duration,
+            "",
+            message=f"a run of {steps:.3g} steps ({what}) exceeds the {limits.STEPS.hint()}",
+        )
+    megabytes = steps * (1 + n * _FLOATS_PER_SAMPLE_AND_JOINT) * 8 / 1e6
+    if megabytes > limits.RUN_MB.value():
+        raise ConfigError(
+            "duration",
+            scenario.duration,
+            "",
+            message=f"a run of {steps:.3g} steps × {n} joints ({what}) would record "
+            f"{megabytes:.4g} MB, over the {limits.RUN_MB.hint()}",
+        )
 
 
 @contextmanager
@@ -254,16 +386,15 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
     except ValueError:  # no fork on this platform
         yield None
         return
-    pool = ProcessPoolExecutor(max_workers=2, mp_context=context, initializer=_quiet_worker)
+    # Ctrl-C is the parent's to handle (it cancels the work and keeps the old
+    # folder); the workers die with it however it ends.
+    pool = ProcessPoolExecutor(
+        max_workers=2, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+    )
     try:
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _quiet_worker() -> None:
-    # Ctrl-C is the parent's to handle: it cancels the work and keeps the old folder.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
@@ -313,50 +444,20 @@ def run_one(
     return result
 
 
-def check_output_folder(out: Path) -> None:
-    """Refuse an existing, non-empty folder that is not a genfuzz run folder.
-
-    Raises:
-        OutputError: ``out`` is a file, or a folder with other content.
-
-    """
-    if out.exists() and not out.is_dir():
-        raise OutputError(out, "exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / "summary.json").exists():
-        raise OutputError(
-            out, "exists and is not a genfuzz run folder (no summary.json); choose another --out"
-        )
-
-
-@contextmanager
-def staged_folder(out: Path) -> Iterator[Path]:
-    """Write a run into a fresh folder beside ``out``, then swap it in whole.
-
-    A second run into the same ``out`` never leaves a mix of old and new
-    files: the old folder is replaced only once the new one is complete, and
-    a failure while writing leaves the old one untouched.
-    """
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
-    try:
-        yield staging
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.replace(out, old / out.name)
-        os.replace(staging, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(staging, out)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(out, 0o777 & ~umask)  # mkdtemp made it private
-
-
 def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:
-    """The content of ``summary.json``."""
+    """The content of ``summary.json`` as a JSON object (:func:`build_summary`'s)."""
+    return build_summary(robot, scenario, results).to_json()
+
+
+def build_summary(
+    robot: Robot,
+    scenario: Scenario,
+    results: Sequence[SimResult],
+    *,
+    interrupted: bool = False,
+    plant: str = "pinocchio",
+) -> Summary:
+    """The :class:`~genfuzz.report.summary.Summary` of a run."""
     controllers: dict[str, Any] = {}
     for result in results:
         metrics = compute_metrics(result, scenario.tail_s).to_dict()
@@ -366,27 +467,32 @@ def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult])
             message=result.message,
             wall_s=result.wall_s,
         )
+        lat = step_latency(result, scenario.dt)
+        if lat is not None:
+            metrics["step_latency"] = lat.to_dict()
         if "theta_f_norm" in result.telemetry and result.t.size:
             metrics["final_rho"] = result.telemetry["rho"][-1].tolist()
             metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
             metrics["final_theta_m_norm"] = result.telemetry["theta_m_norm"][-1].tolist()
         controllers[result.controller] = metrics
-    return {
-        "genfuzz_version": __version__,
-        "robot": {
-            "name": robot.name,
-            "urdf": str(robot.urdf) if robot.urdf else None,
-            "n": robot.n,
-            "joint_names": robot.joint_names,
-            "effort_limit": robot.effort_limit.tolist(),
-            "velocity_limit": robot.velocity_limit.tolist(),
-            "gravity": robot.gravity_magnitude,
-        },
-        "scenario": scenario.name,
-        "sensing": scenario.sensing.describe(),
-        "actuation": scenario.actuation.describe(),
-        "duration_s": scenario.duration,
-        "dt_s": scenario.dt,
-        "tail_s": scenario.tail_s,
-        "controllers": controllers,
-    }
+    return Summary(
+        genfuzz_version=__version__,
+        robot=RobotSummary(
+            name=robot.name,
+            urdf=str(robot.urdf) if robot.urdf else None,
+            n=robot.n,
+            joint_names=robot.joint_names,
+            effort_limit=robot.effort_limit.tolist(),
+            velocity_limit=robot.velocity_limit.tolist(),
+            gravity=robot.gravity_magnitude,
+        ),
+        scenario=scenario.name,
+        duration_s=scenario.duration,
+        dt_s=scenario.dt,
+        tail_s=scenario.tail_s,
+        controllers=controllers,
+        interrupted=interrupted,
+        plant=plant,
+        sensing=scenario.sensing.describe(),
+        actuation=scenario.actuation.describe(),
+    )

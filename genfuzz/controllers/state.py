@@ -15,8 +15,9 @@ The format (docs/state.md) is a NumPy ``.npz`` archive, read without pickle:
   (n,) (∫e), ``s`` (n,).
 
 Loading checks the format, the version, the checksum (a corrupt or edited
-file), and that the file's joint count, joints, structure, universes and
-prior match the controller's; what differs is named in one line.
+file), and that the file's joint count, joints, structure and prior match the
+controller's (what differs is named in one line); the controller takes the
+file's universes, where its rules were learned.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..exceptions import StateFileError
+from .gains import Universes
 
 if TYPE_CHECKING:  # pragma: no cover
     from .afismc import AdaptiveFuzzyISMC
@@ -49,7 +51,7 @@ MAX_BYTES = 4 << 30
 
 
 def describe(ctrl: AdaptiveFuzzyISMC) -> dict[str, Any]:
-    """The identity of ``ctrl`` that a state file must match (JSON-ready)."""
+    """The identity of ``ctrl`` that a state file records (JSON-ready)."""
     st = ctrl.structure
     u = ctrl.universes
     return {
@@ -101,6 +103,16 @@ def save(ctrl: AdaptiveFuzzyISMC, path: str | Path) -> Path:
 
     """
     path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(dumps(ctrl))
+    tmp.replace(path)
+    return path
+
+
+def dumps(ctrl: AdaptiveFuzzyISMC) -> bytes:
+    """The content of a state file of ``ctrl`` (what :func:`save` writes)."""
+    import io
+
     arrays = _arrays(ctrl)
     gains = {
         f.name: np.asarray(getattr(ctrl.gains, f.name)).tolist()
@@ -119,12 +131,10 @@ def save(ctrl: AdaptiveFuzzyISMC, path: str | Path) -> Path:
         "gains": gains,
         "sha256": _digest(arrays),
     }
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as fh:
-        blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-        np.savez(fh, meta=blob, **arrays)  # type: ignore[arg-type]
-    tmp.replace(path)
-    return path
+    buffer = io.BytesIO()
+    blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    np.savez(buffer, meta=blob, **arrays)  # type: ignore[arg-type]
+    return buffer.getvalue()
 
 
 def read(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -179,7 +189,8 @@ def load(ctrl: AdaptiveFuzzyISMC, path: str | Path) -> None:
 
     ``ctrl.reset()`` (which :func:`~genfuzz.simulate` calls first) then
     returns to it. The gains are the controller's own: a state may be reused
-    with other gains, never with another arm, structure or universes.
+    with other gains, never with another arm, structure or prior. The rules
+    stay where they were learned: ``ctrl`` takes the file's universes.
 
     Raises:
         StateFileError: The file is not a valid state, or it was learned on
@@ -194,7 +205,6 @@ def load(ctrl: AdaptiveFuzzyISMC, path: str | Path) -> None:
         "n": "joint count",
         "joint_names": "joints",
         "structure": "fuzzy structure",
-        "universes": "universes",
         "prior": "model prior",
     }
     for key, label in labels.items():
@@ -207,6 +217,20 @@ def load(ctrl: AdaptiveFuzzyISMC, path: str | Path) -> None:
                 f"this controller has {_brief(mine[key])}"
             )
     n = ctrl.n
+    if meta.get("universes") != mine["universes"]:  # the rules are where they were learned
+        try:
+            saved = meta["universes"]
+            ctrl.set_universes(
+                Universes(
+                    np.array(saved["q_lower"], dtype=float),
+                    np.array(saved["q_upper"], dtype=float),
+                    np.array(saved["dq_lower"], dtype=float),
+                    np.array(saved["dq_upper"], dtype=float),
+                    meta["structure"]["sets"],
+                )
+            )
+        except (KeyError, TypeError, ValueError) as exc:  # ConfigError is a ValueError
+            raise StateFileError(f"{where}: corrupt state file (universes: {exc})") from None
     for key in ("rho", "ie", "s"):
         if data[key].shape != (n,):
             raise StateFileError(

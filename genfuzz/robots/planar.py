@@ -11,7 +11,6 @@ from .. import _checks
 from ..exceptions import ConfigError
 from ..report.files import atomic_open
 
-
 #: Gravity the default effort limits are sized for [m/s²].
 GRAVITY = 9.81
 #: Default effort limit over the horizontal arm's gravity torque.
@@ -47,21 +46,27 @@ def planar_urdf(
         name: Robot name (``planar<n>`` by default).
 
     Raises:
-        ConfigError: n < 1 or a non-positive length, mass or limit.
+        ConfigError: n < 1 or above :data:`genfuzz.limits.JOINTS`, or a
+            non-positive length, mass or limit.
 
     """
     import yourdfpy as y
 
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ConfigError("n", n, "must be an integer >= 1")
+    from ..limits import JOINTS
+
+    if n > JOINTS.value():
+        raise ConfigError("n", n, "", message=f"{n} links exceed the {JOINTS.hint()}")
     ls = _checks.positive_vector("lengths", lengths, n)
     ms = _checks.positive_vector("masses", masses, n)
     if effort is None:
         tips = np.cumsum(ls)  # x of each tip when horizontal [m]
         base = np.concatenate(([0.0], tips[:-1]))  # x of each joint [m]
         gravity = [float(np.sum(ms[i:] * (tips[i:] - base[i]))) * GRAVITY for i in range(n)]
-        effort = np.ceil(EFFORT_MARGIN * np.array(gravity))
-    efforts = _checks.positive_vector("effort", effort, n)
+        efforts = np.ceil(EFFORT_MARGIN * np.array(gravity))
+    else:
+        efforts = _checks.positive_vector("effort", effort, n)
     velocities = _checks.positive_vector("velocity", velocity, n)
     radius = _checks.positive("radius", radius)
 
