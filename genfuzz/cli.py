@@ -428,6 +428,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         for k, scenario_name in enumerate(scenario_names):
             scenario = study.scenario(robot, scenario_name, base)
             check_run_size(robot.n, scenario)
+            for line in scenario.notes:
+                print(f"note: {robot.name}: {line}", file=sys.stderr)
             shortfall = effort_shortfall(robot, scenario)
             if shortfall is not None:
                 print(f"genfuzz: warning: {shortfall}", file=sys.stderr)

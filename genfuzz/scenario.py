@@ -31,6 +31,8 @@ class Scenario:
         torque_limit: ``None``, ``"urdf"`` or per-joint limits [N·m].
         sensing: What the controllers see of the arm (ideal by default).
         actuation: What the drives do with the commands (ideal by default).
+        notes: What was adapted to the arm, one line each (``genfuzz run``
+            prints them before the run).
 
     """
 
@@ -46,6 +48,7 @@ class Scenario:
     torque_limit: Any = None
     sensing: Sensing = field(default_factory=Sensing)
     actuation: Actuation = field(default_factory=Actuation)
+    notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         n = self.reference.n

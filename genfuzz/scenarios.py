@@ -71,8 +71,14 @@ OMEGA = 1.0
 RAMP = 2.0
 
 
-def arm_reference(robot: Robot, omega: float = OMEGA, ramp: float = RAMP) -> Sinusoid:
-    """Sinusoids around ``robot.home`` inside the position and velocity limits."""
+def arm_reference(
+    robot: Robot, omega: float = OMEGA, ramp: float = RAMP, scale: float = 1.0
+) -> Sinusoid:
+    """Sinusoids around ``robot.home`` inside the position and velocity limits.
+
+    ``scale`` multiplies the amplitudes (:func:`arm_scenario` lowers it for an
+    arm whose effort limits cannot follow the full ones).
+    """
     n = robot.n
     home = robot.home
     room = np.minimum(home - robot.lower, robot.upper - home)  # inf for continuous
@@ -80,7 +86,7 @@ def arm_reference(robot: Robot, omega: float = OMEGA, ramp: float = RAMP) -> Sin
     amplitude = np.minimum(amplitude, 0.5 * robot.velocity_limit / omega)
     amplitude = np.maximum(amplitude, 0.0)
     phase = 2.0 * np.pi * np.arange(n) / n
-    return Sinusoid(amplitude=amplitude, omega=omega, phase=phase, offset=home, ramp=ramp)
+    return Sinusoid(amplitude=scale * amplitude, omega=omega, phase=phase, offset=home, ramp=ramp)
 
 
 def tip_point(robot: Robot) -> np.ndarray:
@@ -104,23 +110,62 @@ def arm_scenario(
     reference: Reference | None = None,
     payload: bool = True,
 ) -> Scenario:
-    """The default scenario for any arm (see the module docstring)."""
-    reference = reference or arm_reference(robot)
-    ref0 = reference(0.0)
-    return Scenario(
-        name="arm",
-        reference=reference,
-        duration=duration,
-        q0=ref0.q,
-        dq0=ref0.dq,
-        uncertainty=Uncertainty(
-            payloads=(pick_and_place_payload(robot, duration),) if payload else ()
-        ),
-        dt=1e-3,
-        tail_fraction=1.0 / 3.0,
-        gravity=None,
-        torque_limit="urdf",
+    """The default scenario for any arm (see the module docstring).
+
+    The default sinusoids are scaled down, and the scenario's ``notes`` say
+    so, where the arm's effort limits cannot follow them with the payload
+    (:data:`EFFORT_USE` of the limit at most); where even holding home
+    exceeds the limits, :func:`effort_shortfall` names the joint.
+    """
+    uncertainty = Uncertainty(
+        payloads=(pick_and_place_payload(robot, duration),) if payload else ()
     )
+
+    def make(ref: Reference, notes: tuple[str, ...] = ()) -> Scenario:
+        ref0 = ref(0.0)
+        return Scenario(
+            name="arm",
+            reference=ref,
+            duration=duration,
+            q0=ref0.q,
+            dq0=ref0.dq,
+            uncertainty=uncertainty,
+            dt=1e-3,
+            tail_fraction=1.0 / 3.0,
+            gravity=None,
+            torque_limit="urdf",
+            notes=notes,
+        )
+
+    if reference is not None:
+        return make(reference)
+    scenario = make(arm_reference(robot))
+    limit = robot.effort_limit
+    if not np.any(np.isfinite(limit)):
+        return scenario
+    period = min(duration, 2.0 * np.pi / OMEGA + RAMP)  # the sinusoids repeat after it
+
+    def fits(scale: float) -> bool:
+        trial = make(arm_reference(robot, scale=scale)).with_(duration=period)
+        return bool(np.all(peak_torque(robot, trial, 200) <= EFFORT_USE * limit))
+
+    if fits(1.0) or not fits(0.0):
+        return scenario  # fits, or nothing can (effort_shortfall says which joint)
+    lo, hi = 0.0, 1.0
+    for _ in range(12):  # bisection of the amplitude scale
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return make(
+        arm_reference(robot, scale=lo),
+        (
+            f"reference amplitudes scaled to {100 * lo:.0f} % so that the arm's effort limits "
+            f"can follow them with the payload ({100 * EFFORT_USE:.0f} % of the limits at most)",
+        ),
+    )
+
+
+#: Largest share of an effort limit the default reference may need.
+EFFORT_USE = 0.8
 
 
 def is_paper_arm(robot: Robot) -> bool:
@@ -192,16 +237,13 @@ def reference_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np
     return np.maximum(peak, max(1e-2 * float(peak.max()), 1e-6))
 
 
-def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> str | None:
-    """One line saying where the reference needs more than the effort limits, or None.
+def peak_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np.ndarray:
+    """Peak |τ| of the nominal inverse dynamics along the reference, payloads at their largest.
 
-    The nominal inverse dynamics along the reference, with the scenario's
-    payloads at their largest, against the URDF effort limits (when the
-    scenario saturates at them): a reference that needs more cannot be
-    tracked, whatever the controller.
+    Returns:
+        Per joint [N·m or N], shape (n,).
+
     """
-    if scenario.torque_limit != "urdf" or not np.any(np.isfinite(robot.effort_limit)):
-        return None
     model = robot.copy()
     if scenario.gravity is not None:
         model.set_gravity(scenario.gravity)
@@ -214,6 +256,20 @@ def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> st
     for t in np.linspace(0.0, scenario.duration, samples):
         ref = scenario.reference(float(t))
         peak = np.maximum(peak, np.abs(model.inverse_dynamics(ref.q, ref.dq, ref.ddq)))
+    return peak
+
+
+def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> str | None:
+    """One line saying where the reference needs more than the effort limits, or None.
+
+    The nominal inverse dynamics along the reference, with the scenario's
+    payloads at their largest, against the URDF effort limits (when the
+    scenario saturates at them): a reference that needs more cannot be
+    tracked, whatever the controller.
+    """
+    if scenario.torque_limit != "urdf" or not np.any(np.isfinite(robot.effort_limit)):
+        return None
+    peak = peak_torque(robot, scenario, samples)
     over = peak / robot.effort_limit
     worst = int(np.argmax(over))
     if not over[worst] > 1.0:

@@ -15,6 +15,8 @@ from ..report.files import atomic_open
 GRAVITY = 9.81
 #: Default effort limit over the horizontal arm's gravity torque.
 EFFORT_MARGIN = 2.0
+#: Payload the default effort limits allow for, as a fraction of the arm's mass.
+PAYLOAD_ALLOWANCE = 0.25
 
 
 def planar_urdf(
@@ -39,8 +41,8 @@ def planar_urdf(
         lengths: Link lengths [m], scalar or shape (n,).
         masses: Tip masses [kg], scalar or shape (n,).
         effort: Effort limits [N·m], scalar or shape (n,); if None, twice the
-            gravity torque of the arm held horizontal (its worst case), rounded
-            up to 1 N·m, so that any reference is trackable at rest.
+            gravity torque of the arm held horizontal (its worst case) with a
+            payload of 25 % of its mass at the tip, rounded up to 1 N·m.
         velocity: Velocity limits [rad/s], scalar or shape (n,).
         radius: Radius of the drawn rods [m].
         name: Robot name (``planar<n>`` by default).
@@ -63,7 +65,9 @@ def planar_urdf(
     if effort is None:
         tips = np.cumsum(ls)  # x of each tip when horizontal [m]
         base = np.concatenate(([0.0], tips[:-1]))  # x of each joint [m]
-        gravity = [float(np.sum(ms[i:] * (tips[i:] - base[i]))) * GRAVITY for i in range(n)]
+        loaded = ms.copy()
+        loaded[-1] += PAYLOAD_ALLOWANCE * float(ms.sum())  # a payload at the tip
+        gravity = [float(np.sum(loaded[i:] * (tips[i:] - base[i]))) * GRAVITY for i in range(n)]
         efforts = np.ceil(EFFORT_MARGIN * np.array(gravity))
     else:
         efforts = _checks.positive_vector("effort", effort, n)
