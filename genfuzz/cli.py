@@ -22,6 +22,7 @@ from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .config import RobotSpec as ConfigRobot
     from .config import Study
     from .robot import Robot
 
@@ -94,8 +95,30 @@ def parse_lock(text: str) -> dict[str, float]:
             raise ConfigError(
                 "--lock", text, "is malformed", message=f"--lock: value of {name!r} is not finite"
             )
+        if name in lock:
+            raise ConfigError(
+                "--lock", text, "is malformed", message=f"--lock: joint {name!r} is given twice"
+            )
         lock[name] = number
     return lock
+
+
+def parse_joints(text: str) -> list[str]:
+    """``PATTERN[,PATTERN...]`` → patterns (shell-style globs) of the joints to keep.
+
+    Raises:
+        ConfigError: An empty pattern.
+
+    """
+    patterns = [part.strip() for part in text.split(",")]
+    if not all(patterns):
+        raise ConfigError(
+            "--joints",
+            text,
+            "is malformed",
+            message=f"--joints: empty pattern in {text!r}, expected PATTERN[,PATTERN...]",
+        )
+    return patterns
 
 
 def _add_lock(parser: argparse.ArgumentParser) -> None:
@@ -104,6 +127,13 @@ def _add_lock(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="JOINT[=VALUE],...",
         help="hold joints fixed (value in rad or m, default 0); adds to a named robot's locks",
+    )
+    parser.add_argument(
+        "--joints",
+        default=None,
+        metavar="PATTERN[,PATTERN...]",
+        help="keep only these joints (shell-style patterns, e.g. 'arm_left_*'); "
+        "the others are locked at home",
     )
 
 
@@ -262,7 +292,18 @@ def _load(args: argparse.Namespace) -> Robot:
     from .robots import load_robot
 
     lock = parse_lock(args.lock) if args.lock else None
-    return load_robot(args.robot, lock=lock)
+    joints = parse_joints(args.joints) if args.joints is not None else None
+    return load_robot(args.robot, lock=lock, joints=joints)
+
+
+def _with_selection(args: argparse.Namespace, spec: ConfigRobot) -> ConfigRobot:
+    """``spec`` with ``--joints`` replacing its joints and ``--lock`` added to its locks."""
+    changes: dict[str, Any] = {}
+    if args.joints is not None:
+        changes["joints"] = tuple(parse_joints(args.joints))
+    if args.lock:
+        changes["lock"] = tuple({**dict(spec.lock), **parse_lock(args.lock)}.items())
+    return replace(spec, **changes) if changes else spec
 
 
 def _study(args: argparse.Namespace) -> Study:
@@ -309,7 +350,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.robot:
         robot = _load(args)
     elif len(study.robots) == 1:
-        robot = study.robots[0].load()
+        robot = _with_selection(args, study.robots[0]).load()
     else:
         raise ConfigError(
             "ROBOT",

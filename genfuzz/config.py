@@ -7,6 +7,7 @@ except a robot (here or on the command line)::
     robot = "robots/twolink.urdf"      # a URDF path (relative to this file) or a name;
                                        # a list of them for compare; or a table:
                                        # [robot] source = "ur5"  lock = { wrist_3_joint = 0.0 }
+                                       # [[robot]] source = "talos" joints = ["arm_left_*"]
     scenario = "payload"               # nominal | payload | friction | disturbance | all
                                        # (or a list); omitted: the robot's default scenario
     duration = 20.0                    # [s]
@@ -78,27 +79,38 @@ _UNCERTAINTY = ("payload", "friction", "disturbance")
 _PAYLOAD = ("joint", "times", "masses", "point")
 _FRICTION = ("viscous", "coulomb")
 _DISTURBANCE = ("amplitude", "omega", "phase")
-_ROBOT = ("source", "lock")
+_ROBOT = ("source", "lock", "joints")
 
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A robot to load: a URDF path or a known name, and joints to lock.
+    """A robot to load: a URDF path or a known name, and joints to lock or keep.
 
     Attributes:
         source: URDF path or robot name.
-        lock: Joints to hold, (name, position [rad or m]) pairs.
+        lock: Joints to hold, (name, position [rad or m]) pairs, each joint once.
+        joints: Shell-style patterns of the joints to keep (the others are
+            locked at home); all joints if empty.
 
     """
 
     source: str
     lock: tuple[tuple[str, float], ...] = ()
+    joints: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        names = [name for name, _ in self.lock]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise ConfigError("lock", twice[0], "", message=f"joint {twice[0]!r} is locked twice")
 
     def load(self) -> Robot:
         """The robot (:func:`genfuzz.robots.load_robot`)."""
         from .robots import load_robot
 
-        return load_robot(self.source, lock=dict(self.lock) or None)
+        return load_robot(
+            self.source, lock=dict(self.lock) or None, joints=list(self.joints) or None
+        )
 
 
 @dataclass(frozen=True)
@@ -280,11 +292,14 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
     for i, item in enumerate(items):
         key = "robot" if not isinstance(value, list) else f"robot[{i}]"
         lock: dict[str, Any] = {}
+        joints: tuple[str, ...] = ()
         if isinstance(item, Mapping):
             _keys(f"{key}.", item, _ROBOT)
             if "source" not in item:
                 raise ConfigError(f"{key}.source", None, "", message=f"{key}.source is missing")
             lock = dict(_table(f"{key}.lock", item.get("lock", {})))
+            if "joints" in item:
+                joints = _patterns(f"{key}.joints", item["joints"])
             item = item["source"]
         if not isinstance(item, str) or not item:
             raise ConfigError(key, item, "must be a URDF path or a robot name")
@@ -294,9 +309,17 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
             RobotSpec(
                 item,
                 tuple((str(j), _checks.finite(f"{key}.lock.{j}", v)) for j, v in lock.items()),
+                joints,
             )
         )
     return tuple(specs)
+
+
+def _patterns(key: str, value: Any) -> tuple[str, ...]:
+    """``joints = ["arm_*", ...]``: a non-empty list of non-empty strings."""
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        raise ConfigError(key, value, "must be a list of joint name patterns")
+    return tuple(value)
 
 
 def _torque_limit(value: Any) -> Any:

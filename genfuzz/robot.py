@@ -7,11 +7,18 @@ r"""The one wrapper of Pinocchio: a fixed-base arm and its rigid-body dynamics.
 The arm is described by a URDF. genfuzz works with one coordinate per velocity
 degree of freedom: a continuous joint, which Pinocchio represents as
 (cos θ, sin θ), is seen as its angle θ.
+
+One arm out of a bigger robot: ``joints=`` keeps the joints matching
+shell-style patterns and locks every other one (Pinocchio
+``buildReducedModel``) at its home or neutral value; a ``<mimic>`` joint
+follows its leader (Pinocchio's ``JointModelMimic``) and is no coordinate of
+its own (docs/design.md, "One arm out of a bigger robot").
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import fnmatch
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +27,7 @@ import pinocchio as pin
 
 from . import _checks
 from .exceptions import ConfigError, RobotError
-from .urdf import read_urdf
+from .urdf import check_urdf_text, read_urdf
 
 #: Joint kinds genfuzz controls.
 JOINT_KINDS = ("revolute", "continuous", "prismatic")
@@ -73,6 +80,55 @@ class JointInfo:
     velocity: float
     effort: float
 
+    @property
+    def unit(self) -> str:
+        """Unit of position: ``"m"`` for a prismatic joint, else ``"rad"``."""
+        return position_unit(self.kind)
+
+    @property
+    def velocity_unit(self) -> str:
+        """Unit of velocity: ``"m/s"`` or ``"rad/s"``."""
+        return f"{self.unit}/s"
+
+    @property
+    def effort_unit(self) -> str:
+        """Unit of effort: ``"N"`` for a prismatic joint, else ``"N·m"``."""
+        return effort_unit(self.unit)
+
+
+def position_unit(kind: str) -> str:
+    """Unit of position of a joint of ``kind``: ``"m"`` if prismatic, else ``"rad"``."""
+    return "m" if kind == "prismatic" else "rad"
+
+
+def effort_unit(unit: str) -> str:
+    """Unit of effort of a joint whose position is in ``unit``: ``"N"`` or ``"N·m"``."""
+    return "N" if unit == "m" else "N·m"
+
+
+def unit_label(units: Sequence[str]) -> str:
+    """One label for several joints' units: ``"rad"``, ``"m"``, or ``"rad|m"`` when mixed."""
+    seen = list(dict.fromkeys(units)) or ["rad"]
+    return "|".join(seen)
+
+
+@dataclass(frozen=True)
+class Mimic:
+    """A ``<mimic>`` joint: q = multiplier · q_leader + offset.
+
+    Attributes:
+        joint: The joint that follows.
+        leader: The joint it follows.
+        multiplier: Ratio to the leader's position.
+        offset: Offset [rad or m].
+
+    """
+
+    joint: str
+    leader: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
 
 class Robot:
     """A fixed-base arm: Pinocchio model, data and joint metadata.
@@ -85,10 +141,14 @@ class Robot:
         name: Robot name (the URDF's ``<robot name>`` unless given).
         urdf: Path of the URDF file, if loaded from one.
         joints: Per-joint metadata, in velocity order.
-        locked: Joints removed from the model and the values they are held at.
+        locked: Joints removed from the model and the values they are held at
+            [rad or m] (a continuous joint's angle; a floating or planar joint
+            held at its neutral pose is not listed).
+        mimic: Joints that follow a controlled joint, by name (not counted in
+            ``n``; Pinocchio moves them with their leader).
         package_dirs: Folders where ``package://`` mesh URIs resolve.
-        home: Home configuration [rad], shape (n,): the catalogue's named one,
-            else :meth:`neutral`.
+        home: Home configuration [rad or m], shape (n,): the catalogue's
+            named one, else :meth:`neutral`.
 
     """
 
@@ -100,6 +160,7 @@ class Robot:
         urdf: str | Path | None = None,
         urdf_text: str | None = None,
         locked: Mapping[str, float] | None = None,
+        mimic: Mapping[str, Mimic] | None = None,
         package_dirs: list[str] | None = None,
     ) -> None:
         source = urdf if urdf is not None else (name or model.name)
@@ -109,6 +170,7 @@ class Robot:
         self.urdf = Path(urdf) if urdf is not None else None
         self.urdf_text = urdf_text
         self.locked = dict(locked or {})
+        self.mimic = dict(mimic or {})
         self.package_dirs = list(package_dirs or [])
         self.joints = _joint_infos(model, source)
         if not self.joints:
@@ -119,6 +181,9 @@ class Robot:
             for j in self.joints
             if j.kind == "continuous"
         ]
+        self._mimic_model = any(
+            model.joints[i].shortname() == "JointModelMimic" for i in range(1, model.njoints)
+        )
         _check_masses(self, source)
         self.home = self.neutral()
 
@@ -129,6 +194,8 @@ class Robot:
         path: str | Path,
         *,
         lock: Mapping[str, float] | None = None,
+        joints: Sequence[str] | None = None,
+        home: Mapping[str, float] | None = None,
         gravity: float | None = None,
         name: str | None = None,
         package_dirs: list[str] | None = None,
@@ -137,8 +204,18 @@ class Robot:
 
         Args:
             path: URDF file.
-            lock: Joints to hold fixed, name → position [rad or m]; they leave
-                the model (Pinocchio ``buildReducedModel``).
+            lock: Joints to hold fixed, name → position [rad or m] (a
+                continuous joint's angle); they leave the model (Pinocchio
+                ``buildReducedModel``). Each value must lie within the joint's
+                limits.
+            joints: Joints to keep, as shell-style patterns (``"arm_left_*"``,
+                :func:`fnmatch.fnmatchcase`); every other joint is locked at
+                ``home`` (or its neutral value: 0 within the limits, else
+                mid-range; a floating or planar joint at its neutral pose).
+                All joints if None. A joint in ``lock`` is locked even if a
+                pattern matches it.
+            home: Named positions [rad or m]: the home of kept joints, and the
+                value locked joints are held at when ``lock`` gives none.
             gravity: Magnitude of gravity along −z [m/s²]; Pinocchio's 9.81 if
                 not given.
             name: Robot name; the URDF's ``<robot name>`` if not given.
@@ -147,26 +224,27 @@ class Robot:
 
         Raises:
             RobotError: The file is missing or invalid, the root is floating or
-                planar, a joint is unsupported, a moving body has no mass, or a
-                lock names an unknown joint.
+                planar, a joint is unsupported, a moving body has no mass, a
+                pattern matches no joint, or a lock names an unknown joint, a
+                mimic joint, or a value outside the limits.
 
         """
         text = read_urdf(path)
-        try:
-            model = pin.buildModelFromXML(text)
-        except (RuntimeError, ValueError) as exc:
-            raise RobotError(path, f"Pinocchio cannot load it: {str(exc).strip()}") from None
-        locked: dict[str, float] = {}
-        if lock:
-            model, locked = _lock_joints(model, lock, path)
+        model, locked, mimic = select_joints(text, path, lock=lock, joints=joints, home=home)
         robot = cls(
             model,
             name=name,
             urdf=path,
             urdf_text=text,
             locked=locked,
+            mimic=mimic,
             package_dirs=package_dirs,
         )
+        robot.home = robot.neutral()
+        for joint, value in (home or {}).items():
+            if joint in robot.joint_names:
+                robot.home[robot.joint_names.index(joint)] = value
+        robot.home = np.clip(robot.home, robot.lower, robot.upper)
         if gravity is not None:
             robot.set_gravity(gravity)
         return robot
@@ -195,6 +273,11 @@ class Robot:
     def upper(self) -> np.ndarray:
         """Upper position limits [rad or m], shape (n,)."""
         return np.array([j.upper for j in self.joints])
+
+    @property
+    def units(self) -> list[str]:
+        """Unit of each joint's position, ``"rad"`` or ``"m"``, in velocity order."""
+        return [j.unit for j in self.joints]
 
     @property
     def velocity_limit(self) -> np.ndarray:
@@ -266,7 +349,13 @@ class Robot:
         return pin.rnea(self.model, self.data, self.configuration(q), dq, ddq).copy()
 
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """q̈ = M⁻¹(τ − C q̇ − G) by ABA [rad/s²], shape (n,); (10)–(11)."""
+        """q̈ = M⁻¹(τ − C q̇ − G) by ABA [rad/s²], shape (n,); (10)–(11).
+
+        With mimic joints (which Pinocchio 4.1's ABA does not support), by
+        CRBA and RNEA and a Cholesky solve.
+        """
+        if self._mimic_model:
+            return _solve_dynamics(self, q, dq, tau)
         return pin.aba(self.model, self.data, self.configuration(q), dq, tau).copy()
 
     def drift(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -284,6 +373,8 @@ class Robot:
         order, which is genfuzz's velocity order.
         """
         model, n = self.model, self.n
+        if self._mimic_model:
+            raise RobotError(self.name, "the compiled dynamics do not model mimic joints")
         data = model.createData()
         q = pin.neutral(model)
         pin.computeJointJacobians(model, data, q)
@@ -316,7 +407,18 @@ class Robot:
         """Y(q, q̇, q̈) with RNEA(q, q̇, q̈) = Y π, shape (n, 10·n_bodies).
 
         ``pin.computeJointTorqueRegressor``; π is :meth:`dynamic_parameters`.
+
+        Raises:
+            RobotError: The robot has mimic joints (Pinocchio 4.1's regressor
+                does not support them).
+
         """
+        if self._mimic_model:
+            raise RobotError(
+                self.name,
+                f"the torque regressor does not support mimic joints "
+                f"({', '.join(self.mimic)}); lock their leaders to use it",
+            )
         return pin.computeJointTorqueRegressor(
             self.model, self.data, self.configuration(q), dq, ddq
         ).copy()
@@ -333,11 +435,7 @@ class Robot:
 
     def neutral(self) -> np.ndarray:
         """A configuration inside the limits: 0 where allowed, else the middle."""
-        lo, hi = self.lower, self.upper
-        q = np.zeros(self.n)
-        outside = (q < lo) | (q > hi)
-        q[outside] = 0.5 * (lo[outside] + hi[outside])
-        return q
+        return neutral_position(self.lower, self.upper)
 
     def add_point_mass(self, joint: int, mass: float, point: np.ndarray) -> None:
         """Add a point mass [kg] at ``point`` [m] (joint frame) to the body of ``joint``.
@@ -364,6 +462,8 @@ def _joint_infos(model: pin.Model, source: str | Path) -> list[JointInfo]:
         joint = model.joints[index]
         name = model.names[index]
         short = joint.shortname()
+        if short == "JointModelMimic":
+            continue  # follows its leader: no coordinate of its own
         if short in _UNSUPPORTED:
             raise RobotError(
                 source,
@@ -430,31 +530,242 @@ def _check_masses(robot: Robot, source: str | Path) -> None:
             )
 
 
-def _lock_joints(
-    model: pin.Model, lock: Mapping[str, float], source: str | Path
-) -> tuple[pin.Model, dict[str, float]]:
-    q_ref = pin.neutral(model)
-    ids: list[int] = []
-    locked: dict[str, float] = {}
-    names = list(model.names)[1:]
-    for joint_name, value in lock.items():
-        if not model.existJointName(joint_name):
+def neutral_position(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """0 where within [lower, upper], else mid-range [rad or m], shape of ``lower``."""
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    q = np.zeros(lo.shape)
+    outside = (q < lo) | (q > hi)
+    q[outside] = 0.5 * (lo[outside] + hi[outside])
+    return q
+
+
+def _solve_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """q̈ = M⁻¹(τ − C q̇ − G) by CRBA, RNEA and Cholesky [rad/s² or m/s²], shape (n,)."""
+    m = robot.mass_matrix(q)
+    rhs = np.asarray(tau, dtype=float) - robot.bias(q, dq)
+    factor = np.linalg.cholesky(m)
+    return np.linalg.solve(factor.T, np.linalg.solve(factor, rhs))
+
+
+def mimic_relations(text: str, source: str | Path = "<string>") -> dict[str, Mimic]:
+    """The ``<mimic>`` elements of movable joints in URDF ``text``, by follower name.
+
+    Raises:
+        RobotError: A ``<mimic>`` names no joint.
+
+    """
+    root = check_urdf_text(text, source)
+    relations: dict[str, Mimic] = {}
+    for joint in root.findall("joint"):
+        elem = joint.find("mimic")
+        if elem is None or joint.get("type") == "fixed":
+            continue
+        name = str(joint.get("name"))
+        leader = elem.get("joint")
+        if not leader:
+            raise RobotError(source, f"the <mimic> of joint {name!r} names no joint")
+        relations[name] = Mimic(
+            name,
+            leader,
+            float(elem.get("multiplier", "1")),
+            float(elem.get("offset", "0")),
+        )
+    return relations
+
+
+def _build(text: str, source: str | Path, mimic: bool) -> pin.Model:
+    try:
+        return pin.buildModelFromXML(text, mimic=mimic)
+    except (RuntimeError, ValueError) as exc:
+        raise RobotError(source, f"Pinocchio cannot load it: {str(exc).strip()}") from None
+
+
+def _joint_kind(model: pin.Model, jid: int) -> str:
+    short = model.joints[jid].shortname()
+    return _KIND_BY_SHORTNAME.get(short) or _UNSUPPORTED.get(short, short)
+
+
+def _joint_limits(model: pin.Model, jid: int) -> tuple[float, float]:
+    """Position limits [rad or m] of 1-DOF joint ``jid``; ±inf when unbounded."""
+    if _joint_kind(model, jid) != "revolute" and _joint_kind(model, jid) != "prismatic":
+        return -np.inf, np.inf
+    iq = model.joints[jid].idx_q
+    lower, upper = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+    return (lower, upper) if lower < upper else (-np.inf, np.inf)
+
+
+def _kept(independent: list[str], patterns: Sequence[str], source: str | Path) -> set[str]:
+    """The joints of ``independent`` matching any of ``patterns`` (fnmatch, case-sensitive)."""
+    kept: set[str] = set()
+    for pattern in patterns:
+        matched = [j for j in independent if fnmatch.fnmatchcase(j, pattern)]
+        if not matched:
             raise RobotError(
                 source,
-                f"cannot lock unknown joint {joint_name!r}; joints: {', '.join(names)}",
+                f"joint pattern {pattern!r} matches no joint; joints: {', '.join(independent)}",
             )
-        jid = model.getJointId(joint_name)
-        joint = model.joints[jid]
-        if joint.nq != 1:
-            raise RobotError(source, f"cannot lock joint {joint_name!r}: only 1-DOF joints")
-        try:
-            value = _checks.finite(f"lock value of {joint_name}", value)
-        except ConfigError as exc:
-            raise RobotError(source, str(exc)) from None
-        q_ref[joint.idx_q] = value
-        ids.append(jid)
-        locked[joint_name] = value
-    if len(ids) == model.njoints - 1:
+        kept.update(matched)
+    return kept
+
+
+def select_joints(
+    text: str,
+    source: str | Path,
+    *,
+    lock: Mapping[str, float] | None = None,
+    joints: Sequence[str] | None = None,
+    home: Mapping[str, float] | None = None,
+) -> tuple[pin.Model, dict[str, float], dict[str, Mimic]]:
+    """The model of checked URDF ``text`` keeping ``joints`` and locking the rest.
+
+    A joint is locked when ``lock`` names it, or when ``joints`` is given and
+    no pattern matches it; its value is ``lock``'s, else ``home``'s, else its
+    neutral value (0 within the limits, else mid-range; a continuous joint at
+    angle θ is (cos θ, sin θ); a floating or planar joint at its neutral pose).
+    A ``<mimic>`` joint follows its leader: with the leader kept, Pinocchio
+    moves it (``JointModelMimic``); with the leader locked, it is locked at
+    multiplier · value + offset.
+
+    Args:
+        text: URDF text, already checked (:func:`genfuzz.urdf.read_urdf`).
+        source: The file, for messages.
+        lock: Joint name → position [rad or m].
+        joints: Shell-style patterns of the joints to keep; all if None.
+        home: Joint name → position [rad or m] for locked joints ``lock``
+            does not give a value.
+
+    Returns:
+        ``(model, locked, mimic)``: the reduced model, the locked joints with
+        their values, and the mimic joints that follow a kept leader.
+
+    Raises:
+        RobotError: A pattern matches no joint; a lock names an unknown or a
+            mimic joint, a value outside the joint's limits, or a value for a
+            floating or planar joint; nothing is left to move; Pinocchio
+            cannot model a mimic joint whose leader is kept.
+
+    """
+    relations = mimic_relations(text, source)
+    full = _build(text, source, mimic=False)
+    names = list(full.names)[1:]
+    for follower, rel in relations.items():
+        if rel.leader not in names:
+            raise RobotError(source, f"joint {follower!r} mimics {rel.leader!r}, not a joint")
+        if rel.leader in relations:
+            raise RobotError(
+                source,
+                f"joint {follower!r} mimics {rel.leader!r}, itself a mimic joint (not supported)",
+            )
+    independent = [j for j in names if j not in relations]
+    lock = dict(lock or {})
+    for joint, value in lock.items():
+        _check_lock(full, joint, value, names, relations, source)
+    kept = _kept(independent, joints, source) if joints is not None else set(independent)
+    kept -= set(lock)
+    if not independent:
+        return full, {}, {}  # Robot says: no movable joint
+    if not kept:
         raise RobotError(source, "no movable joint left after locking")
-    reduced = pin.buildReducedModel(model, ids, q_ref)
-    return reduced, locked
+    values: dict[str, float | None] = {}
+    for joint in independent:
+        if joint in kept:
+            continue
+        jid = full.getJointId(joint)
+        if full.joints[jid].nv != 1:
+            values[joint] = None  # floating, planar, spherical: neutral pose
+        elif joint in lock:
+            values[joint] = float(lock[joint])
+        else:
+            lower, upper = _joint_limits(full, jid)
+            if home and joint in home:
+                values[joint] = float(np.clip(home[joint], lower, upper))
+            else:
+                values[joint] = float(neutral_position(np.array([lower]), np.array([upper]))[0])
+    followers = {f: r for f, r in relations.items() if r.leader in kept}
+    for follower, rel in relations.items():
+        if follower not in followers:
+            leader = values[rel.leader]
+            values[follower] = None if leader is None else rel.multiplier * leader + rel.offset
+    model = full
+    if followers:
+        try:
+            model = pin.buildModelFromXML(
+                _without_mimic(text, source, set(relations) - set(followers)), mimic=True
+            )
+        except (RuntimeError, ValueError) as exc:
+            leaders = sorted({r.leader for r in followers.values()})
+            them = "them" if len(leaders) > 1 else "it"
+            raise RobotError(
+                source,
+                f"Pinocchio cannot model the mimic joints of {', '.join(map(repr, leaders))} "
+                f"({str(exc).strip()}); lock {them} or leave {them} out of the joints",
+            ) from None
+    if not values:
+        return model, {}, followers
+    q_ref = pin.neutral(model)
+    ids = []
+    for joint, held in values.items():
+        jid = model.getJointId(joint)
+        ids.append(jid)
+        if held is None:
+            continue
+        iq = model.joints[jid].idx_q
+        if model.joints[jid].nq == 2:  # continuous: (cos θ, sin θ)
+            q_ref[iq : iq + 2] = np.cos(held), np.sin(held)
+        else:
+            q_ref[iq] = held
+    try:
+        reduced = pin.buildReducedModel(model, sorted(ids), q_ref)
+    except (RuntimeError, ValueError) as exc:
+        raise RobotError(source, f"Pinocchio cannot lock the joints: {str(exc).strip()}") from None
+    locked = {j: float(v) for j, v in values.items() if v is not None}
+    return reduced, locked, followers
+
+
+def _check_lock(
+    model: pin.Model,
+    joint: str,
+    value: float,
+    names: list[str],
+    relations: Mapping[str, Mimic],
+    source: str | Path,
+) -> None:
+    """Refuse a lock of an unknown or mimic joint, or at a value it cannot take."""
+    if joint not in names:
+        raise RobotError(source, f"cannot lock unknown joint {joint!r}; joints: {', '.join(names)}")
+    if joint in relations:
+        leader = relations[joint].leader
+        raise RobotError(
+            source, f"cannot lock joint {joint!r}: it mimics {leader!r}; lock {leader!r} instead"
+        )
+    try:
+        value = _checks.finite(f"lock value of {joint}", value)
+    except ConfigError as exc:
+        raise RobotError(source, str(exc)) from None
+    jid = model.getJointId(joint)
+    if model.joints[jid].nv != 1:
+        raise RobotError(
+            source,
+            f"cannot lock joint {joint!r} at a value: it is {_joint_kind(model, jid)} "
+            "(left out of the joints, it is held at its neutral pose)",
+        )
+    lower, upper = _joint_limits(model, jid)
+    if not lower <= value <= upper:
+        raise RobotError(
+            source,
+            f"cannot lock joint {joint!r} at {value:g}: outside its limits [{lower:g}, {upper:g}]",
+        )
+
+
+def _without_mimic(text: str, source: str | Path, followers: set[str]) -> str:
+    """URDF ``text`` with the ``<mimic>`` of ``followers`` removed (they load as joints)."""
+    if not followers:
+        return text
+    root = check_urdf_text(text, source)
+    for joint in root.findall("joint"):
+        if joint.get("name") in followers:
+            for elem in joint.findall("mimic"):
+                joint.remove(elem)
+    from lxml import etree
+
+    return etree.tostring(root, encoding="unicode")

@@ -113,7 +113,8 @@ def run_cli(argv: list[str]) -> int:
             ["run", "ur55"],
             1,
             "genfuzz: error: ur55: no such file or robot name; did you mean ur5, ur3, ur10? "
-            "available robots: double_pendulum, kinova, panda, twolink, ur10, ur3, ur5, xarm7, z1",
+            "available robots: baxter, double_pendulum, finger_edu, kinova, panda, so100, so101, "
+            "talos, tiago, twodof, twolink, ur10, ur3, ur5, xarm7, z1",
         ),
     ],
 )

@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import difflib
 import importlib.metadata
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import numpy as np
 
 from ..exceptions import RobotError, UnknownRobotError
 from ..robot import Robot
@@ -55,6 +53,38 @@ _UR_HOME = {
     "wrist_3_joint": 0.0,
 }
 
+#: TALOS's "half_sitting" pose (talos_data/srdf/talos.srdf) without its root.
+_TALOS_HOME = {
+    "leg_left_3_joint": -0.411354,
+    "leg_left_4_joint": 0.859395,
+    "leg_left_5_joint": -0.448041,
+    "leg_left_6_joint": -0.001708,
+    "leg_right_3_joint": -0.411354,
+    "leg_right_4_joint": 0.859395,
+    "leg_right_5_joint": -0.448041,
+    "leg_right_6_joint": -0.001708,
+    "torso_2_joint": 0.006761,
+    "arm_left_1_joint": 0.25847,
+    "arm_left_2_joint": 0.173046,
+    "arm_left_3_joint": -0.0002,
+    "arm_left_4_joint": -0.525366,
+    "arm_left_7_joint": 0.1,
+    "arm_right_1_joint": -0.25847,
+    "arm_right_2_joint": -0.173046,
+    "arm_right_3_joint": 0.0002,
+    "arm_right_4_joint": -0.525366,
+    "arm_right_7_joint": 0.1,
+}
+
+#: TIAGo: torso half up, the arm bent in front, mid-range where it can be.
+_TIAGO_HOME = {
+    "torso_lift_joint": 0.15,
+    "arm_1_joint": 0.7,
+    "arm_2_joint": -0.3,
+    "arm_3_joint": -1.0,
+    "arm_4_joint": 1.5,
+}
+
 #: The robots genfuzz knows by name.
 CATALOGUE: dict[str, RobotSpec] = {
     spec.name: spec
@@ -86,7 +116,7 @@ CATALOGUE: dict[str, RobotSpec] = {
         RobotSpec(
             "panda",
             "panda_description/urdf/panda.urdf",
-            lock={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+            lock={"panda_finger_joint1": 0.0},  # panda_finger_joint2 mimics it
             home={
                 "panda_joint1": 0.0,
                 "panda_joint2": -0.785398,
@@ -125,6 +155,52 @@ CATALOGUE: dict[str, RobotSpec] = {
             "double_pendulum",
             "double_pendulum_description/urdf/double_pendulum.urdf",
             description="a double pendulum, 2 joints, no limits",
+        ),
+        RobotSpec(
+            "so100",
+            "so_arm_description/urdf/so100.urdf",
+            home={"shoulder_lift": 1.5, "elbow_flex": -1.5},
+            # Its link "gripper" shares the joint's name: Pinocchio 4.1's
+            # buildReducedModel cannot lock that joint.
+            description="SO-ARM100, 6 joints (gripper included)",
+        ),
+        RobotSpec(
+            "so101",
+            "so_arm_description/urdf/so101.urdf",
+            lock={"gripper": 0.0},
+            description="SO-ARM101, 5 joints (gripper locked)",
+        ),
+        RobotSpec(
+            "finger_edu",
+            "finger_edu_description/robots/finger_edu.urdf",
+            home={"finger_upper_to_middle_joint": 0.5, "finger_middle_to_lower_joint": -1.0},
+            description="Open Dynamic Robot Initiative finger (educational), 3 joints",
+        ),
+        RobotSpec(
+            "twodof",
+            "asr_twodof_description/urdf/TwoDofs.urdf",
+            description="ASR two-DOF arm, 2 joints",
+        ),
+        RobotSpec(
+            "baxter",
+            "baxter_description/urdf/baxter.urdf",
+            home={"left_s1": -0.5, "left_e1": 1.0, "right_s1": -0.5, "right_e1": 1.0},
+            description="Rethink Baxter, 17 joints (two arms, head, grippers; finger mimics "
+            "follow): one arm with --joints 'left_[sew]*'",
+        ),
+        RobotSpec(
+            "talos",
+            "talos_data/robots/talos_reduced.urdf",
+            home=_TALOS_HOME,
+            description="PAL TALOS humanoid on a fixed base, 32 joints: one arm with "
+            "--joints 'arm_left_*'",
+        ),
+        RobotSpec(
+            "tiago",
+            "tiago_description/robots/tiago.urdf",
+            home=_TIAGO_HOME,
+            description="PAL TIAGo with its hand on a fixed base, 48 joints (wheels "
+            "continuous): the arm with --joints 'arm_*'",
         ),
     )
 }
@@ -177,6 +253,7 @@ def load_robot(
     name_or_path: str | Path,
     *,
     lock: Mapping[str, float] | None = None,
+    joints: Sequence[str] | None = None,
     gravity: float | None = None,
 ) -> Robot:
     """Load a robot by name (``"ur5"``, ``"panda"``, …) or from a URDF path.
@@ -187,9 +264,12 @@ def load_robot(
 
     Args:
         name_or_path: Robot name or URDF file.
-        lock: Joints to hold fixed, name → position; for a named robot this
-            is added to (and overrides) its default locks, e.g. Panda's
-            fingers.
+        lock: Joints to hold fixed, name → position [rad or m]; for a named
+            robot this is added to (and overrides) its default locks, e.g.
+            Panda's fingers.
+        joints: Joints to keep, shell-style patterns (``["arm_left_*"]``);
+            every other joint is locked at the named robot's home, else at its
+            neutral value (:meth:`Robot.from_urdf`).
         gravity: |g| [m/s²] along −z; Pinocchio's 9.81 if None.
 
     Returns:
@@ -198,24 +278,25 @@ def load_robot(
 
     Raises:
         UnknownRobotError: Neither a file nor a known name.
-        RobotError: The URDF cannot be used.
+        RobotError: The URDF cannot be used, or the selection or a lock is
+            invalid.
 
     """
     text = str(name_or_path)
     path = Path(text)
     if isinstance(name_or_path, Path) or path.suffix.lower() == ".urdf" or path.is_file():
-        robot = Robot.from_urdf(path, lock=lock, gravity=gravity, package_dirs=[str(path.parent)])
-        robot.home = robot.neutral()
-        return robot
+        return Robot.from_urdf(
+            path, lock=lock, joints=joints, gravity=gravity, package_dirs=[str(path.parent)]
+        )
     spec = robot_spec(text)
     urdf, package_dirs = urdf_path(spec)
     locks = {**spec.lock, **(lock or {})}
-    robot = Robot.from_urdf(
-        urdf, lock=locks, gravity=gravity, name=spec.name, package_dirs=package_dirs
+    return Robot.from_urdf(
+        urdf,
+        lock=locks,
+        joints=joints,
+        home=spec.home,
+        gravity=gravity,
+        name=spec.name,
+        package_dirs=package_dirs,
     )
-    home = robot.neutral()
-    for joint, value in spec.home.items():
-        if joint in robot.joint_names:
-            home[robot.joint_names.index(joint)] = value
-    robot.home = np.clip(home, robot.lower, robot.upper)
-    return robot
