@@ -1,14 +1,32 @@
-"""``genfuzz info``: what genfuzz sees in a robot and would build for it."""
+"""``genfuzz info``: what genfuzz sees in a robot and would build for it.
+
+Nothing here allocates a rule base: rule counts and memory are computed from
+the joint count, so ``info`` answers at once on a robot of any size. A robot
+whose full tensor-product rule base would hold more than
+:data:`FULL_CONSEQUENTS_LIMIT` consequents gets a joint selection suggested
+from its kinematic tree (:func:`suggest_joints`).
+"""
 
 from __future__ import annotations
 
+import fnmatch
+import os
+
 import numpy as np
 
-from .controllers import AdaptiveFuzzyISMC
+from .controllers import design
 from .fuzzy.consequents import DENSE_LIMIT
 from .robot import Robot
 from .runner import default_controllers
 from .scenarios import default_scenario
+
+#: Sets per input of the default fuzzy systems (NEGATIVE, ZERO, POSITIVE).
+SETS = 3
+#: Most consequents (F̂ and M̂ together) of a rule base info calls practical:
+#: about 800 MB of float64.
+FULL_CONSEQUENTS_LIMIT = 10**8
+#: Most joints in a suggested selection (3^(2n)·n + 3^n·n² ≤ 1e8 up to n = 7).
+SUGGESTED_MAX_JOINTS = 7
 
 
 def _limit(x: float, unit: str) -> str:
@@ -18,9 +36,92 @@ def _limit(x: float, unit: str) -> str:
 def _bytes(n: float) -> str:
     for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
         if n < 1024 or unit == "TiB":
+            if unit == "TiB" and n >= 1e6:
+                return f"{n:.2g} TiB"
             return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
         n /= 1024
     return f"{n:.1f} TiB"
+
+
+def _with_units(values: list[str], units: list[str]) -> str:
+    """``"a, b rad"`` when the units agree, else ``"a rad, b m"``."""
+    if len(set(units)) <= 1:
+        return ", ".join(values) + (f" {units[0]}" if units else "")
+    return ", ".join(f"{v} {u}" for v, u in zip(values, units))
+
+
+def _count(n: int) -> str:
+    """``4,782,969``; ``3.4e+30`` past twelve digits."""
+    return f"{n:,}" if n < 10**12 else f"{float(n):.2g}"
+
+
+def full_consequents(n: int, sets: int = SETS) -> tuple[int, int]:
+    """Consequents of the full tensor-product F̂ and M̂ for ``n`` joints.
+
+    F̂ has n outputs over sets^(2n) rules of (q, q̇); M̂ has n² outputs over
+    sets^n rules of q.
+    """
+    return sets ** (2 * n) * n, sets**n * n * n
+
+
+def fits_full(n: int, sets: int = SETS) -> bool:
+    """Whether the full tensor-product rule base of ``n`` joints is practical."""
+    return sum(full_consequents(n, sets)) <= FULL_CONSEQUENTS_LIMIT
+
+
+def chains(robot: Robot) -> list[list[str]]:
+    """The unbranched chains of ``robot``'s kinematic tree, in Pinocchio's order.
+
+    A chain starts at a joint whose parent is the base or a branch point (a
+    joint with more than one child) and goes on while each joint has exactly
+    one child; mimic joints are looked through.
+    """
+    model = robot.model
+    kept = {j.index: j.name for j in robot.joints}
+
+    def parent(index: int) -> int:
+        index = int(model.parents[index])
+        while index and index not in kept:
+            index = int(model.parents[index])
+        return index
+
+    children: dict[int, list[int]] = {}
+    for index in kept:
+        children.setdefault(parent(index), []).append(index)
+    out: list[list[str]] = []
+    for index in kept:
+        up = parent(index)
+        if up and len(children.get(up, [])) == 1:
+            continue  # inside a chain
+        chain = [index]
+        while len(children.get(chain[-1], [])) == 1:
+            chain.append(children[chain[-1]][0])
+        out.append([kept[i] for i in chain])
+    return out
+
+
+def suggest_joints(robot: Robot) -> list[tuple[str, int]]:
+    """``--joints`` selections of ``robot``'s arms and legs: (pattern, joint count).
+
+    Each unbranched chain (:func:`chains`) of 2 to :data:`SUGGESTED_MAX_JOINTS`
+    joints, named by its joints' common prefix (``"arm_left_*"``) when that
+    pattern matches no other joint; a chain's trailing joints (a gripper) are
+    dropped until it does; else its names, comma-separated, when short.
+    """
+    names = robot.joint_names
+    out: list[tuple[str, int]] = []
+    for chain in chains(robot):
+        for k in range(min(len(chain), SUGGESTED_MAX_JOINTS), 1, -1):
+            prefix = os.path.commonprefix(chain[:k])
+            pattern = f"{prefix}*"
+            if prefix and set(fnmatch.filter(names, pattern)) == set(chain[:k]):
+                out.append((pattern, k))
+                break
+        else:
+            listed = ",".join(chain)
+            if 2 <= len(chain) <= SUGGESTED_MAX_JOINTS and len(listed) <= 80:
+                out.append((listed, len(chain)))
+    return out
 
 
 def describe(robot: Robot) -> str:
@@ -29,50 +130,26 @@ def describe(robot: Robot) -> str:
     if robot.urdf is not None:
         lines.append(f"urdf {robot.urdf}")
     if robot.locked:
-        lines.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in robot.locked.items()))
+        lines.append(
+            f"locked ({len(robot.locked)}) "
+            + ", ".join(f"{k} = {v:g}" for k, v in robot.locked.items())
+        )
+    for m in robot.mimic.values():
+        offset = f" {'+' if m.offset >= 0 else '-'} {abs(m.offset):g}" if m.offset else ""
+        lines.append(f"mimic {m.joint} = {m.multiplier:g}·{m.leader}{offset} (not controlled)")
     lines.append("")
     lines.append(
-        f"{'joint':<22}{'type':<12}{'lower':>10}{'upper':>10}{'velocity':>16}{'effort':>16}"
+        f"{'joint':<22}{'type':<12}{'lower':>10}{'upper':>10}{'unit':>5}"
+        f"{'velocity':>16}{'effort':>16}"
     )
     for j in robot.joints:
-        unit = "m/s" if j.kind == "prismatic" else "rad/s"
-        eff = "N" if j.kind == "prismatic" else "N·m"
         lines.append(
-            f"{j.name:<22}{j.kind:<12}{j.lower:>10.3g}{j.upper:>10.3g}"
-            f"{_limit(j.velocity, unit):>16}{_limit(j.effort, eff):>16}"
+            f"{j.name:<22}{j.kind:<12}{j.lower:>10.3g}{j.upper:>10.3g}{j.unit:>5}"
+            f"{_limit(j.velocity, j.velocity_unit):>16}{_limit(j.effort, j.effort_unit):>16}"
         )
     scenario = default_scenario(robot)
-    ctrl = AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration)
-    n = robot.n
     lines.append("")
-    lines.append("fuzzy systems (three triangular sets per input: NEGATIVE, ZERO, POSITIVE):")
-    for label, system, inputs in (
-        (f"F̂: {n} systems f̂_i(q, q̇)", ctrl.f_hat, 2 * n),
-        (f"M̂: {n}×{n} systems m̂_ij(q)", ctrl.m_hat, n),
-    ):
-        rules = system.rule_base.n_rules
-        dense = rules * system.n_out * 8
-        stored = "dense" if system.table.dense else "sparse (rules stored when first fired)"
-        lines.append(
-            f"  {label}: {inputs} inputs, {rules:,} rules, {system.rule_base.n_active:,} fire "
-            f"per step; consequents {_bytes(dense)} if dense, {stored}"
-        )
-    u = ctrl.universes
-    lines.append(
-        "  universes q: "
-        + ", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in zip(u.q_lower, u.q_upper))
-        + " rad"
-    )
-    lines.append("  universes q̇: " + ", ".join(f"±{b:.2f}" for b in u.dq_upper) + " rad/s")
-    g = ctrl.gains
-    lines.append(
-        f"  gains: c = {np.asarray(g.c)[0]:g}, k = {np.asarray(g.k)[0]:g}, "
-        f"Φ = {np.asarray(g.phi)[0]:g}, η = {np.asarray(g.eta)[0]:g}, γ_f = {g.gamma_f:.3g}, "
-        f"γ_m = {g.gamma_m:.3g}, γ_ρ = {g.gamma_rho:g}, M_f = {g.bound_f:.3g}, "
-        f"M_m = {g.bound_m:.3g} ({g.projection} projection), ρ dead zone {g.rho_deadzone:g}, "
-        f"ρ_max = {g.rho_max:.3g}, κ = {g.phi_sampling:g}"
-    )
-    lines.append(f"  dense storage up to {DENSE_LIMIT:,} consequents")
+    lines += _fuzzy_lines(robot, scenario.reference, scenario.duration)
     lines.append("")
     lines.append(
         f"default scenario {scenario.name!r}: {scenario.duration:g} s at dt = {scenario.dt:g} s"
@@ -81,7 +158,8 @@ def describe(robot: Robot) -> str:
     amp = getattr(ref0, "amplitude", None)
     if amp is not None:
         lines.append(
-            "  reference: sinusoids, amplitude " + ", ".join(f"{a:.2f}" for a in amp) + " rad"
+            "  reference: sinusoids, amplitude "
+            + _with_units([f"{a:.2f}" for a in amp], robot.units)
         )
     for p in scenario.uncertainty.payloads:
         joint = p.joint if isinstance(p.joint, str) else robot.joint_names[int(p.joint)]
@@ -92,3 +170,55 @@ def describe(robot: Robot) -> str:
     lines.append(f"  torque limit: {scenario.torque_limit or 'none'}")
     lines.append(f"  controllers: {', '.join(default_controllers(robot))}")
     return "\n".join(lines)
+
+
+def _fuzzy_lines(robot: Robot, reference: object, duration: float) -> list[str]:
+    """The fuzzy systems ``afismc`` would build, counted, never allocated."""
+    n = robot.n
+    lines = ["fuzzy systems (three triangular sets per input: NEGATIVE, ZERO, POSITIVE):"]
+    f_cons, m_cons = full_consequents(n)
+    for label, inputs, rules, outputs in (
+        (f"F̂: {n} systems f̂_i(q, q̇)", 2 * n, SETS ** (2 * n), n),
+        (f"M̂: {n}×{n} systems m̂_ij(q)", n, SETS**n, n * n),
+    ):
+        consequents = rules * outputs
+        stored = "dense" if consequents <= DENSE_LIMIT else "sparse (rules stored when first fired)"
+        lines.append(
+            f"  {label}: {inputs} inputs, {_count(rules)} rules, {_count(2**inputs)} fire "
+            f"per step; consequents {_bytes(8.0 * consequents)} if dense, {stored}"
+        )
+    if not fits_full(n):
+        lines.append(
+            f"  too big for the full tensor-product rule base: n = {n} joints need "
+            f"3^{2 * n}·{n} + 3^{n}·{n}² = {_count(f_cons + m_cons)} consequents "
+            f"(more than {FULL_CONSEQUENTS_LIMIT:.0e})"
+        )
+        suggestions = suggest_joints(robot)
+        if suggestions:
+            lines.append(
+                "  select one arm or leg with --joints, e.g. "
+                + ", ".join(f"--joints '{p}' ({k} joints)" for p, k in suggestions)
+            )
+        return lines
+    universes = design.universes_for(robot, reference, duration)  # type: ignore[arg-type]
+    g = design.gains_for(robot, universes)
+    units = robot.units
+    lines.append(
+        "  universes q: "
+        + _with_units(
+            [f"[{a:.2f}, {b:.2f}]" for a, b in zip(universes.q_lower, universes.q_upper)], units
+        )
+    )
+    lines.append(
+        "  universes q̇: "
+        + _with_units([f"±{b:.2f}" for b in universes.dq_upper], [f"{u}/s" for u in units])
+    )
+    lines.append(
+        f"  gains: c = {np.ravel(g.c)[0]:g}, k = {np.ravel(g.k)[0]:g}, "
+        f"Φ = {np.ravel(g.phi)[0]:g}, η = {np.ravel(g.eta)[0]:g}, γ_f = {g.gamma_f:.3g}, "
+        f"γ_m = {g.gamma_m:.3g}, γ_ρ = {g.gamma_rho:g}, M_f = {g.bound_f:.3g}, "
+        f"M_m = {g.bound_m:.3g} ({g.projection} projection), ρ dead zone {g.rho_deadzone:g}, "
+        f"ρ_max = {g.rho_max:.3g}, κ = {g.phi_sampling:g}"
+    )
+    lines.append(f"  dense storage up to {DENSE_LIMIT:,} consequents")
+    return lines

@@ -555,6 +555,9 @@ def mimic_relations(text: str, source: str | Path = "<string>") -> dict[str, Mim
 
     """
     root = check_urdf_text(text, source)
+    if not root.get("name"):
+        # urdfdom would print its own error on stderr before Pinocchio's.
+        raise RobotError(source, "the <robot> element has no name")
     relations: dict[str, Mimic] = {}
     for joint in root.findall("joint"):
         elem = joint.find("mimic")
@@ -648,9 +651,16 @@ def select_joints(
     relations = mimic_relations(text, source)
     full = _build(text, source, mimic=False)
     names = list(full.names)[1:]
+    orphans = {f: r for f, r in relations.items() if r.leader not in names}
     for follower, rel in relations.items():
-        if rel.leader not in names:
-            raise RobotError(source, f"joint {follower!r} mimics {rel.leader!r}, not a joint")
+        if follower in orphans:
+            if joints is None:  # a selection holds it at its neutral value
+                raise RobotError(
+                    source,
+                    f"joint {follower!r} mimics {rel.leader!r}, which is not a joint; "
+                    "select the joints to control with --joints",
+                )
+            continue
         if rel.leader in relations:
             raise RobotError(
                 source,
@@ -683,7 +693,10 @@ def select_joints(
                 values[joint] = float(neutral_position(np.array([lower]), np.array([upper]))[0])
     followers = {f: r for f, r in relations.items() if r.leader in kept}
     for follower, rel in relations.items():
-        if follower not in followers:
+        if follower in orphans:
+            lower, upper = _joint_limits(full, full.getJointId(follower))
+            values[follower] = float(neutral_position(np.array([lower]), np.array([upper]))[0])
+        elif follower not in followers:
             leader = values[rel.leader]
             values[follower] = None if leader is None else rel.multiplier * leader + rel.offset
     model = full
