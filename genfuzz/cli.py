@@ -586,16 +586,28 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def format_table(summary: dict) -> str:
-    """The per-controller, per-joint table printed by ``genfuzz run``."""
+    """The per-controller, per-joint table printed by ``genfuzz run``.
+
+    Errors are in each joint's unit (rad, or m for a prismatic joint) and
+    torques in N·m (or N); with both kinds of joint, a last column gives
+    each row's units.
+    """
+    from .robot import effort_unit, unit_label
+
     tail = summary["tail_s"]
     joints = summary["robot"]["joint_names"]
+    joint_units = summary["robot"].get("joint_units") or ["rad"] * len(joints)
+    mixed = len(set(joint_units)) > 1
+    pos = unit_label(joint_units)
+    eff = unit_label([effort_unit(u) for u in joint_units])
     cw = max([len("controller"), *(len(c) for c in summary["controllers"])]) + 2
     jw = max([len("joint"), *(len(j) for j in joints)]) + 2
     head = (
         f"{'controller':<{cw}}{'joint':<{jw}}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
-        f"{'max|τ|':>10}{'wall':>8}"
+        f"{'max|τ|':>10}{'wall':>8}" + ("  unit" if mixed else "")
     )
-    units = f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}{'[s]':>8}"
+    p, e = f"[{pos}]", f"[{eff}]"
+    units = f"{'':<{cw + jw}}{p:>10}{p:>12}{p:>13}{e:>10}{'[s]':>8}"
     lines = [
         f"{summary['robot']['name']}: {summary['duration_s']:g} s at dt = "
         f"{summary['dt_s']:g} s, tail = last {tail:.3g} s",
@@ -605,10 +617,11 @@ def format_table(summary: dict) -> str:
     for name, m in summary["controllers"].items():
         for j, joint in enumerate(joints):
             wall = f"{m['wall_s']:8.2f}" if j == 0 else ""
+            unit = f"  {joint_units[j]}, {effort_unit(joint_units[j])}" if mixed else ""
             lines.append(
                 f"{name if j == 0 else '':<{cw}}{joint:<{jw}}{_num(m['rms_error'][j]):>10}"
                 f"{_num(m['rms_error_tail'][j]):>12}{_num(m['max_abs_error_tail'][j]):>13}"
-                f"{_num(m['max_abs_tau'][j], 1):>10}{wall}"
+                f"{_num(m['max_abs_tau'][j], 1):>10}" + (f"{wall:>8}{unit}" if mixed else wall)
             )
         if m.get("saturated_steps"):
             lines.append(f"{'':<{cw}}torque saturated on {m['saturated_steps']} steps")

@@ -28,14 +28,15 @@ from .runner import run_one, with_gravity
 #: A row of ``compare.json``: robot, scenario, controller, then the metrics.
 Row = dict[str, Any]
 
-#: Columns of the Markdown table: key, header, digits (None: integer).
+#: Columns of the Markdown table: key, header, digits (None: integer). Units
+#: in braces are filled from the rows' joints (:func:`_unit_names`).
 TABLE_COLUMNS: tuple[tuple[str, str, int | None], ...] = (
-    ("tail_rms_error", "tail RMS e [rad]", 4),
+    ("tail_rms_error", "tail RMS e [{e}]", 4),
     ("vs_ctc", "÷ ctc", 2),
-    ("max_error_tail", "tail max\\|e\\| [rad]", 4),
-    ("rms_torque", "RMS τ [N·m]", 1),
-    ("effort_total", "∫τ²dt [N²m²s]", 0),
-    ("chattering_total", "TV(τ)/s [N·m/s]", 1),
+    ("max_error_tail", "tail max\\|e\\| [{e}]", 4),
+    ("rms_torque", "RMS τ [{tau}]", 1),
+    ("effort_total", "∫τ²dt [{tau2}]", 0),
+    ("chattering_total", "TV(τ)/s [{tau}/s]", 1),
     ("settling_time_max", "settle [s]", 2),
     ("saturated_steps", "sat. steps", None),
     ("wall_s", "wall [s]", 1),
@@ -108,6 +109,7 @@ def run_job(job: Job) -> Row:
         "controller": job.controller,
         "n": robot.n,
         "joint_names": robot.joint_names,
+        "joint_units": robot.units,
         "duration_s": scenario.duration,
         "dt_s": scenario.dt,
     }
@@ -202,7 +204,8 @@ def write_outputs(
 
 def markdown_table(rows: Sequence[Row]) -> str:
     """One line per row: robot, scenario, controller and :data:`TABLE_COLUMNS`."""
-    head = ["robot", "scenario", "controller"] + [h for _, h, _ in TABLE_COLUMNS]
+    names = _unit_names(rows)
+    head = ["robot", "scenario", "controller"] + [h.format(**names) for _, h, _ in TABLE_COLUMNS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * 3 + "---:|" * len(TABLE_COLUMNS)]
     for r in rows:
         cells = [r["robot"], r["scenario"], r["controller"]]
@@ -242,6 +245,18 @@ def markdown_report(rows: Sequence[Row], command: str = "", chart: str | None = 
     return "\n".join(parts).rstrip() + "\n"
 
 
+def _unit_names(rows: Sequence[Row]) -> dict[str, str]:
+    """Units of the rows' joints for the headers: rad and N·m, m and N, or both."""
+    units = [u for r in rows for u in r.get("joint_units") or ["rad"] * r["n"]]
+    rotary, linear = "rad" in units or not units, "m" in units
+    pick = [x for x, used in ((0, rotary), (1, linear)) if used]
+    return {
+        "e": "|".join(("rad", "m")[i] for i in pick),
+        "tau": "|".join(("N·m", "N")[i] for i in pick),
+        "tau2": "|".join(("N²m²s", "N²s")[i] for i in pick),
+    }
+
+
 def _findings(rows: Sequence[Row]) -> list[str]:
     groups: dict[tuple[str, str], list[Row]] = {}
     for r in rows:
@@ -253,7 +268,7 @@ def _findings(rows: Sequence[Row]) -> list[str]:
         order = " < ".join(f"{r['controller']} {_cell(r['tail_rms_error'], 4)}" for r in ranked)
         failed = [r["controller"] for r in group if r not in ok]
         extra = f"; diverged: {', '.join(failed)}" if failed else ""
-        lines.append(f"- **{robot} / {scenario}**: {order} rad{extra}")
+        lines.append(f"- **{robot} / {scenario}**: {order} {_unit_names(group)['e']}{extra}")
     return lines
 
 
@@ -325,7 +340,7 @@ def bar_chart(rows: Sequence[Row], path: str | Path) -> Path:
             ax.set_title(f"{robot} — {scenario}", fontsize=10)
             ax.grid(alpha=0.3, axis="y", which="both")
             if k == 0:
-                ax.set_ylabel("tail RMS e [rad]")
+                ax.set_ylabel(f"tail RMS e [{_unit_names(rows)['e']}]")
     fig.suptitle("tail RMS tracking error (red x: diverged)")
     fig.tight_layout()
     return _save(fig, Path(path))

@@ -332,7 +332,13 @@ class Robot:
         return out
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Joint-space inertia M(q) by CRBA, symmetric, shape (n, n)."""
+        """Joint-space inertia M(q) by CRBA, symmetric, shape (n, n).
+
+        With mimic joints, column by column by RNEA: Pinocchio 4.1's CRBA
+        couples the joints after a mimic joint wrongly (tests/test_robot.py).
+        """
+        if self._mimic_model:
+            return _mass_matrix_by_rnea(self, q)
         m = pin.crba(self.model, self.data, self.configuration(q))
         return np.triu(m) + np.triu(m, 1).T
 
@@ -352,7 +358,7 @@ class Robot:
         """q̈ = M⁻¹(τ − C q̇ − G) by ABA [rad/s²], shape (n,); (10)–(11).
 
         With mimic joints (which Pinocchio 4.1's ABA does not support), by
-        CRBA and RNEA and a Cholesky solve.
+        :meth:`mass_matrix`, RNEA and a Cholesky solve.
         """
         if self._mimic_model:
             return _solve_dynamics(self, q, dq, tau)
@@ -539,8 +545,18 @@ def neutral_position(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return q
 
 
+def _mass_matrix_by_rnea(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """M(q) e_i = RNEA(q, 0, e_i) − G(q), column by column, symmetrised, shape (n, n)."""
+    model, data, n = robot.model, robot.data, robot.n
+    config = robot.configuration(q)
+    zero = np.zeros(n)
+    g = pin.rnea(model, data, config, zero, zero).copy()
+    m = np.column_stack([pin.rnea(model, data, config, zero, e) - g for e in np.eye(n)])
+    return 0.5 * (m + m.T)
+
+
 def _solve_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """q̈ = M⁻¹(τ − C q̇ − G) by CRBA, RNEA and Cholesky [rad/s² or m/s²], shape (n,)."""
+    """q̈ = M⁻¹(τ − C q̇ − G) by RNEA and Cholesky [rad/s² or m/s²], shape (n,)."""
     m = robot.mass_matrix(q)
     rhs = np.asarray(tau, dtype=float) - robot.bias(q, dq)
     factor = np.linalg.cholesky(m)

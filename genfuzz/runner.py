@@ -213,14 +213,21 @@ def run(
     with staged_folder(out) as staging:
         jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
         if figures and results and results[0].t.size:
+            units = robot.units
             for result in results:
                 jobs.append(
-                    (tracking_figure, (result, staging / f"tracking_{result.controller}.png"))
+                    (
+                        tracking_figure,
+                        (result, staging / f"tracking_{result.controller}.png", units),
+                    )
                 )
                 jobs.append(
-                    (adaptation_figure, (result, staging / f"adaptation_{result.controller}.png"))
+                    (
+                        adaptation_figure,
+                        (result, staging / f"adaptation_{result.controller}.png", units),
+                    )
                 )
-            jobs.append((error_comparison_figure, (results, staging / "errors.png")))
+            jobs.append((error_comparison_figure, (results, staging / "errors.png", units)))
         # Figures draw in forked workers while this process writes the data files;
         # not beside a live viewer (its threads), nor on one core.
         with _figure_workers(len(jobs), observer is None) as pool:
@@ -366,6 +373,9 @@ def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult])
             "urdf": str(robot.urdf) if robot.urdf else None,
             "n": robot.n,
             "joint_names": robot.joint_names,
+            "joint_units": robot.units,
+            "locked": robot.locked,
+            "mimic": {m.joint: [m.leader, m.multiplier, m.offset] for m in robot.mimic.values()},
             "effort_limit": robot.effort_limit.tolist(),
             "velocity_limit": robot.velocity_limit.tolist(),
             "gravity": robot.gravity_magnitude,

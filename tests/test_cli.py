@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -108,6 +109,29 @@ def run_cli(argv: list[str]) -> int:
             ["run", str(TWOLINK), "--lock", "elbow"],
             1,
             f"genfuzz: error: {TWOLINK}: cannot lock unknown joint 'elbow'; joints: joint1, joint2",
+        ),
+        (
+            ["run", str(TWOLINK), "--lock", "joint1=1,joint1=2"],
+            2,
+            "genfuzz: error: --lock: joint 'joint1' is given twice",
+        ),
+        (
+            ["run", str(TWOLINK), "--joints", "joint1,,joint2"],
+            2,
+            "genfuzz: error: --joints: empty pattern in 'joint1,,joint2', "
+            "expected PATTERN[,PATTERN...]",
+        ),
+        (
+            ["run", str(TWOLINK), "--joints", "elbow*"],
+            1,
+            f"genfuzz: error: {TWOLINK}: joint pattern 'elbow*' matches no joint; "
+            "joints: joint1, joint2",
+        ),
+        (
+            ["run", str(TWOLINK), "--lock", "joint2=4"],
+            1,
+            f"genfuzz: error: {TWOLINK}: cannot lock joint 'joint2' at 4: "
+            "outside its limits [-3.14159, 3.14159]",
         ),
         (
             ["run", "ur55"],
@@ -300,3 +324,131 @@ def test_compare_from_config_with_a_diverging_controller(tmp_path, capsys) -> No
     assert rows[0]["settling_time"] == [None, None] and rows[0]["vs_ctc"] is None
     assert (out / "study.toml").read_text() == study.read_text()
     assert "(diverged)" in (out / "compare.md").read_text()
+
+
+#: A robot as URDFs come: joints listed child first, a prismatic joint, a
+#: branch (two children of l1) and a mimic joint (finger = 0.5·elbow + 0.1).
+TREE_URDF = (
+    """<?xml version="1.0"?>
+<robot name="tree">
+  <joint name="finger" type="revolute"><parent link="l3"/><child link="l5"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="10" velocity="3"/>
+    <mimic joint="elbow" multiplier="0.5" offset="0.1"/></joint>
+  <joint name="side" type="revolute"><parent link="l1"/><child link="l4"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="20" velocity="3"/></joint>
+  <joint name="elbow" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2.5" upper="2.5" effort="40" velocity="3"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>
+    <limit lower="-2.5" upper="2.5" effort="80" velocity="3"/></joint>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-0.3" upper="0.3" effort="200" velocity="0.5"/></joint>
+"""
+    + "".join(
+        f'''  <link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass}"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+'''
+        for name, com, mass in (
+            ("l5", "0.05 0 0", 0.2),
+            ("l4", "0.2 0 0", 0.8),
+            ("l3", "0.15 0 0", 0.6),
+            ("l2", "0.2 0 0", 1.0),
+            ("l1", "0 0 0.05", 2.0),
+        )
+    )
+    + """  <link name="base"/>
+</robot>
+"""
+)
+
+
+def _genfuzz(*argv: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "genfuzz", *argv],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        check=False,
+        timeout=600,
+    )
+
+
+def test_tree_with_prismatic_and_mimic_joints_runs_end_to_end(tmp_path) -> None:
+    (tmp_path / "tree.urdf").write_text(TREE_URDF)
+    proc = _genfuzz("run", "tree.urdf", "--duration", "2", "--quiet", "--out", "o", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    lines = proc.stdout.splitlines()
+    assert lines[1].split()[-1] == "unit"  # mixed joints: a unit per row
+    assert lines[2].split() == ["[m|rad]"] * 3 + ["[N|N·m]", "[s]"]
+    slide = [line for line in lines if "slide" in line]
+    assert len(slide) == 3 and all(line.endswith("m, N") for line in slide)
+    elbow = [line for line in lines if "elbow" in line]
+    assert len(elbow) == 3 and all(line.endswith("rad, N·m") for line in elbow)
+    assert not any("finger" in line for line in lines)  # the mimic joint is not controlled
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    robot = summary["robot"]
+    assert robot["joint_names"] == ["slide", "shoulder", "elbow", "side"]
+    assert robot["joint_units"] == ["m", "rad", "rad", "rad"]
+    assert robot["mimic"] == {"finger": ["elbow", 0.5, 0.1]}
+    for c in summary["controllers"].values():
+        assert c["diverged"] is False
+
+
+def test_one_arm_of_a_tree_by_joints_and_lock(tmp_path) -> None:
+    (tmp_path / "tree.urdf").write_text(TREE_URDF)
+    proc = _genfuzz(
+        "run", "tree.urdf", "--joints", "s*", "--lock", "slide=0.1", "--controller", "ctc",
+        "--duration", "1", "--quiet", "--no-figures", "--out", "o", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[2].split() == ["[rad]"] * 3 + ["[N·m]", "[s]"]
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["robot"]["joint_names"] == ["shoulder", "side"]
+    assert summary["robot"]["locked"] == {"slide": 0.1, "elbow": 0.0, "finger": 0.1}
+
+
+def test_info_with_joints(capsys) -> None:
+    assert main(["info", "talos", "--joints", "arm_left_*"]) == 0
+    out = capsys.readouterr().out
+    assert "robot talos: n = 7 joints" in out and "locked (25) leg_left_1_joint = 0" in out
+    assert "too big" not in out
+
+
+def test_run_config_robot_with_joints(tmp_path, capsys) -> None:
+    (tmp_path / "tree.urdf").write_text(TREE_URDF)
+    study = tmp_path / "study.toml"
+    study.write_text(
+        'duration = 0.2\n[[robot]]\nsource = "tree.urdf"\njoints = ["shoulder", "side"]\n'
+        "lock = { slide = -0.1 }\n"
+    )
+    out = tmp_path / "o"
+    argv = ["run", "--config", str(study), "--controller", "ctc", "--quiet", "--no-figures"]
+    assert main([*argv, "--out", str(out)]) == 0
+    robot = json.loads((out / "summary.json").read_text())["robot"]
+    assert robot["joint_names"] == ["shoulder", "side"]
+    assert robot["locked"] == {"slide": -0.1, "elbow": 0.0, "finger": 0.1}
+    # --joints on the command line replaces the file's, --lock adds to its locks.
+    more = ["--joints", "side", "--lock", "elbow=0.2", "--out", str(tmp_path / "p")]
+    assert main([*argv, *more]) == 0
+    robot = json.loads((tmp_path / "p" / "summary.json").read_text())["robot"]
+    assert robot["joint_names"] == ["side"]
+    assert robot["locked"] == {"slide": -0.1, "shoulder": 0.0, "elbow": 0.2, "finger": 0.2}
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="sim.py's compiled loop takes a model whose mimic joints come last "
+    "(_in_velocity_order must also check model.njoints - 1 == robot.n): loop/lead",
+)
+def test_panda_with_its_fingers_runs(tmp_path) -> None:
+    from genfuzz.robots import load_robot
+
+    urdf = load_robot("panda").urdf
+    argv = ["run", str(urdf), "--controller", "ctc", "--duration", "0.2", "--quiet"]
+    assert main([*argv, "--no-figures", "--out", str(tmp_path / "o")]) == 0

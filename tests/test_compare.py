@@ -99,3 +99,24 @@ def test_progress_display_without_a_terminal() -> None:
     assert stream.getvalue() == (
         "[1/2] twolink payload smc (1.2 s)\n[2/2] twolink payload ctc (1.2 s)\n"
     )
+
+
+def test_headers_carry_the_joints_units(tmp_path, write_urdf) -> None:
+    from tests.conftest import chain_urdf
+
+    rows = compare(jobs()[:1])
+    head = markdown_table(rows).splitlines()[0]
+    assert head.startswith(
+        "| robot | scenario | controller | tail RMS e [rad] | ÷ ctc | tail max\\|e\\| [rad] | "
+        "RMS τ [N·m] | ∫τ²dt [N²m²s] | TV(τ)/s [N·m/s] |"
+    )
+    slide = write_urdf(chain_urdf(["prismatic", "revolute"]))
+    more = compare(make_jobs([RobotSpec(str(slide))], ["nominal"], ["ctc"], STUDY))
+    assert more[0]["joint_units"] == ["m", "rad"]
+    head = markdown_table(rows + more).splitlines()[0]
+    assert "tail RMS e [rad|m]" in head and "RMS τ [N·m|N]" in head and "[N²m²s|N²s]" in head
+    write_outputs(rows + more, tmp_path, figure=False)
+    with open(tmp_path / "compare.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert (table[0]["joint_units[0]"], table[0]["joint_units[1]"]) == ("rad", "rad")
+    assert (table[1]["joint_units[0]"], table[1]["joint_units[1]"]) == ("m", "rad")

@@ -109,6 +109,14 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
         ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock, joints"),
         ('robot = {source = "ur5", lock = {a = "x"}}', "robot.lock.a must be a number, got 'x'"),
         (
+            'robot = {source = "ur5", joints = "wrist_*"}',
+            "robot.joints must be a list of joint name patterns, got 'wrist_*'",
+        ),
+        (
+            '[[robot]]\nsource = "ur5"\njoints = []',
+            "robot[0].joints must be a list of joint name patterns, got []",
+        ),
+        (
             "[controllers.pid]",
             "controllers.pid: unknown controller 'pid'; controllers: " + ", ".join(CONTROLLERS),
         ),
@@ -160,3 +168,16 @@ def test_example_study_parses_and_builds(twolink: Robot) -> None:
         "smc",
         "slotine-li",
     }
+
+
+def test_robot_joints_and_locks() -> None:
+    study = parse_study(
+        tomllib.loads('[[robot]]\nsource = "ur5"\njoints = ["shoulder_*", "elbow_joint"]'),
+        source="study.toml",
+    )
+    spec = study.robots[0]
+    assert spec.joints == ("shoulder_*", "elbow_joint")
+    assert spec.load().joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
+    with pytest.raises(ConfigError) as info:
+        RobotSpec("ur5", (("elbow_joint", 0.0), ("elbow_joint", 1.0)))
+    assert str(info.value) == "joint 'elbow_joint' is locked twice"

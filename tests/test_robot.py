@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from genfuzz import Robot, RobotError
+from genfuzz.robot import Mimic
 from tests.conftest import TWOLINK, chain_urdf, paper_arm
 
 L1, L2 = 1.0, 0.8
@@ -163,3 +164,225 @@ def test_missing_file(tmp_path) -> None:
     with pytest.raises(RobotError) as info:
         Robot.from_urdf(path)
     assert str(info.value) == f"{path}: file not found"
+
+
+# ----------------------------------------------------- one arm of a bigger robot
+MIMIC = '<mimic joint="{leader}" multiplier="{mult}" offset="{offset}"/>'
+
+
+def _with_mimic(text: str, joint: str, leader: str, mult: float = 0.5, offset: float = 0.1):
+    tag = f'<joint name="{joint}" type="revolute">'
+    assert tag in text
+    return text.replace(tag, tag + MIMIC.format(leader=leader, mult=mult, offset=offset))
+
+
+def test_keep_list_with_globs_locks_the_rest_at_neutral(write_urdf) -> None:
+    path = write_urdf(chain_urdf(["revolute"] * 4))
+    robot = Robot.from_urdf(path, joints=["j[01]", "j3"])
+    assert robot.joint_names == ["j0", "j1", "j3"]
+    assert robot.locked == {"j2": 0.0}
+    assert Robot.from_urdf(path, joints=["*"]).n == 4
+
+
+def test_pattern_matching_nothing_lists_the_joints(write_urdf) -> None:
+    path = write_urdf(chain_urdf(["revolute"] * 3))
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path, joints=["j0", "arm_*"])
+    assert str(info.value) == f"{path}: joint pattern 'arm_*' matches no joint; joints: j0, j1, j2"
+
+
+def test_locked_joints_sit_at_home_then_lock_values(write_urdf) -> None:
+    path = write_urdf(chain_urdf(["revolute"] * 3))
+    robot = Robot.from_urdf(path, joints=["j0"], home={"j1": 0.7, "j2": 5.0, "j0": 0.2})
+    assert robot.locked == {"j1": 0.7, "j2": 3.0}  # home clipped to the limits
+    np.testing.assert_allclose(robot.home, [0.2])
+    robot = Robot.from_urdf(path, joints=["j0", "j1"], lock={"j2": -0.4, "j1": 0.1})
+    assert robot.joint_names == ["j0"]  # a lock wins over a pattern
+    assert robot.locked == {"j1": 0.1, "j2": -0.4}
+
+
+def test_locked_joint_is_held_at_its_value(write_urdf) -> None:
+    path = write_urdf(chain_urdf(["revolute"] * 3))
+    full = Robot.from_urdf(path)
+    arm = Robot.from_urdf(path, joints=["j0", "j2"], lock={"j1": 0.6})
+    for q in ([0.3, -0.5], [1.0, 0.2]):
+        g_full = full.gravity(np.array([q[0], 0.6, q[1]]))
+        np.testing.assert_allclose(arm.gravity(np.array(q)), g_full[[0, 2]], atol=1e-12)
+
+
+def test_neutral_value_is_mid_range_when_zero_is_outside(write_urdf) -> None:
+    text = chain_urdf(["revolute"] * 2).replace(
+        '<limit lower="-3" upper="3" effort="50" velocity="5"/>',
+        '<limit lower="0.5" upper="1.5" effort="50" velocity="5"/>',
+        1,
+    )
+    assert Robot.from_urdf(write_urdf(text), joints=["j1"]).locked == {"j0": 1.0}
+
+
+def test_continuous_joint_locked_at_an_angle(write_urdf) -> None:
+    path = write_urdf(chain_urdf(["continuous", "revolute"]))
+    full = Robot.from_urdf(path)
+    for theta in (0.0, 2.5, -1.2):
+        arm = Robot.from_urdf(path, lock={"j0": theta})
+        assert arm.locked == {"j0": theta} and arm.model.nq == 1
+        for q1 in (0.3, -0.8):
+            expected = full.gravity(np.array([theta, q1]))[1]
+            assert arm.gravity(np.array([q1]))[0] == pytest.approx(expected, abs=1e-12)
+    assert Robot.from_urdf(path, joints=["j1"]).locked == {"j0": 0.0}
+
+
+def test_floating_root_is_held_at_its_neutral_pose(write_urdf) -> None:
+    text = chain_urdf(["revolute", "revolute"]).replace(
+        '<link name="base"/>',
+        '<link name="world"/><link name="base"><inertial><mass value="3"/>'
+        '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+        '<joint name="root" type="floating"><parent link="world"/><child link="base"/></joint>',
+    )
+    path = write_urdf(text)
+    with pytest.raises(RobotError, match="joint 'root' is floating"):
+        Robot.from_urdf(path)
+    arm = Robot.from_urdf(path, joints=["j*"])
+    assert arm.joint_names == ["j0", "j1"] and arm.locked == {}
+    fixed = Robot.from_urdf(write_urdf(chain_urdf(["revolute", "revolute"]), "fixed.urdf"))
+    q = np.array([0.4, -0.3])
+    np.testing.assert_allclose(arm.mass_matrix(q), fixed.mass_matrix(q), atol=1e-12)
+    np.testing.assert_allclose(arm.gravity(q), fixed.gravity(q), atol=1e-12)
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path, joints=["j*"], lock={"root": 0.0})
+    assert str(info.value) == (
+        f"{path}: cannot lock joint 'root' at a value: it is floating "
+        "(left out of the joints, it is held at its neutral pose)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("lock", "message"),
+    [
+        ({"j1": 3.5}, "cannot lock joint 'j1' at 3.5: outside its limits [-3, 3]"),
+        ({"j1": -3.01}, "cannot lock joint 'j1' at -3.01: outside its limits [-3, 3]"),
+        ({"j1": float("nan")}, "lock value of j1 must be finite, got nan"),
+    ],
+)
+def test_bad_lock_values(write_urdf, lock, message) -> None:
+    path = write_urdf(chain_urdf(["revolute"] * 3))
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path, lock=lock)
+    assert str(info.value) == f"{path}: {message}"
+
+
+def test_joints_listed_child_first_load_in_tree_order(write_urdf) -> None:
+    text = chain_urdf(["revolute", "prismatic", "revolute"])
+    head, _, rest = text.partition("\n  <link")
+    body = "\n  <link" + rest.removesuffix("</robot>")
+    blocks = body.split("\n  <joint")
+    reordered = head + "".join(reversed(["\n  <joint" + b for b in blocks[1:]])) + blocks[0]
+    robot = Robot.from_urdf(write_urdf(reordered + "\n</robot>"))
+    assert robot.joint_names == ["j0", "j1", "j2"]
+    ref = Robot.from_urdf(write_urdf(text, "ref.urdf"))
+    q = np.array([0.3, 0.1, -0.4])
+    np.testing.assert_allclose(robot.mass_matrix(q), ref.mass_matrix(q), atol=1e-12)
+
+
+def test_units_per_joint(write_urdf) -> None:
+    robot = Robot.from_urdf(write_urdf(chain_urdf(["revolute", "prismatic", "continuous"])))
+    assert robot.units == ["rad", "m", "rad"]
+    slide = robot.joints[1]
+    assert (slide.unit, slide.velocity_unit, slide.effort_unit) == ("m", "m/s", "N")
+    hinge = robot.joints[0]
+    assert (hinge.unit, hinge.velocity_unit, hinge.effort_unit) == ("rad", "rad/s", "N·m")
+
+
+def _unmimicked(robot_full: Robot, q: np.ndarray, leader: int, mult: float, offset: float):
+    """Coordinates and Jacobian of the model with the mimic joint as a joint of its own."""
+    q_full = np.insert(q, leader + 1, mult * q[leader] + offset)
+    jac = np.insert(np.eye(q.size), leader + 1, 0.0, axis=0)
+    jac[leader + 1, leader] = mult
+    return q_full, jac
+
+
+def test_mimic_joint_follows_its_leader(write_urdf) -> None:
+    text = _with_mimic(chain_urdf(["revolute"] * 4), "j2", "j1")
+    robot = Robot.from_urdf(write_urdf(text))
+    assert robot.n == 3 and robot.joint_names == ["j0", "j1", "j3"]
+    assert robot.mimic == {"j2": Mimic("j2", "j1", 0.5, 0.1)}
+    full = Robot.from_urdf(write_urdf(chain_urdf(["revolute"] * 4), "full.urdf"))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, dq, tau = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3), rng.uniform(-5, 5, 3)
+        q_full, jac = _unmimicked(full, q, 1, 0.5, 0.1)
+        m = jac.T @ full.mass_matrix(q_full) @ jac
+        np.testing.assert_allclose(robot.mass_matrix(q), m, atol=1e-12)
+        b = jac.T @ full.bias(q_full, jac @ dq)
+        np.testing.assert_allclose(robot.bias(q, dq), b, atol=1e-12)
+        ddq = robot.forward_dynamics(q, dq, tau)
+        np.testing.assert_allclose(m @ ddq + b, tau, atol=1e-10)
+        np.testing.assert_allclose(robot.inverse_dynamics(q, dq, ddq), tau, atol=1e-10)
+    with pytest.raises(RobotError, match="does not support mimic joints \\(j2\\)"):
+        robot.torque_regressor(q, dq, dq)
+
+
+def test_mimic_joint_locked_with_its_leader(write_urdf) -> None:
+    path = write_urdf(_with_mimic(chain_urdf(["revolute"] * 4), "j2", "j1"))
+    robot = Robot.from_urdf(path, lock={"j1": 0.8})
+    assert robot.joint_names == ["j0", "j3"] and robot.mimic == {}
+    assert robot.locked == {"j1": 0.8, "j2": pytest.approx(0.5 * 0.8 + 0.1)}
+    assert Robot.from_urdf(path, joints=["j0"]).locked == {
+        "j1": 0.0,
+        "j2": pytest.approx(0.1),
+        "j3": 0.0,
+    }
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path, lock={"j2": 0.0})
+    assert str(info.value) == f"{path}: cannot lock joint 'j2': it mimics 'j1'; lock 'j1' instead"
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path, joints=["j2"])
+    assert str(info.value) == f"{path}: joint pattern 'j2' matches no joint; joints: j0, j1, j3"
+
+
+def test_mimic_pinocchio_cannot_model_is_refused(write_urdf) -> None:
+    # The follower's branch comes first in the tree: Pinocchio 4.1 refuses it.
+    text = (
+        '<robot name="r"><link name="base"/>'
+        + "".join(
+            f'<link name="{k}"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>'
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
+            "</link>"
+            for k in ("a", "b", "c")
+        )
+        + '<joint name="ja" type="revolute"><parent link="base"/><child link="a"/>'
+        '<axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>'
+        '<mimic joint="jb"/></joint>'
+        '<joint name="jb" type="revolute"><parent link="base"/><child link="b"/>'
+        '<axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>'
+        '<joint name="jc" type="revolute"><parent link="b"/><child link="c"/>'
+        '<axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>'
+        "</robot>"
+    )
+    path = write_urdf(text)
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path)
+    assert str(info.value) == (
+        f"{path}: Pinocchio cannot model the mimic joints of 'jb' (The parent joint of the "
+        "mimic joint is not in the kinematic tree); lock it or leave it out of the joints"
+    )
+    robot = Robot.from_urdf(path, lock={"jb": 0.5})  # locked with its leader: exact
+    assert robot.joint_names == ["jc"] and robot.locked == {"jb": 0.5, "ja": 0.5}
+
+
+def test_mimic_of_a_missing_joint(write_urdf) -> None:
+    path = write_urdf(_with_mimic(chain_urdf(["revolute"] * 3), "j2", "nope"))
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path)
+    assert str(info.value) == (
+        f"{path}: joint 'j2' mimics 'nope', which is not a joint; "
+        "select the joints to control with --joints"
+    )
+    robot = Robot.from_urdf(path, joints=["j0", "j1"])
+    assert robot.locked == {"j2": 0.0}
+
+
+def test_robot_without_a_name(write_urdf) -> None:
+    path = write_urdf(chain_urdf(["revolute"]).replace('<robot name="chain">', "<robot>"))
+    with pytest.raises(RobotError) as info:
+        Robot.from_urdf(path)
+    assert str(info.value) == f"{path}: the <robot> element has no name"

@@ -105,3 +105,39 @@ def test_top_level_api() -> None:
     assert genfuzz.load_robot is load_robot
     assert "panda" in genfuzz.available_robots()
     assert set(genfuzz.__all__) <= set(dir(genfuzz))
+
+
+def test_one_arm_out_of_talos_and_tiago() -> None:
+    talos = load_robot("talos", joints=["arm_left_*"])
+    assert talos.n == 7 and talos.joint_names[0] == "arm_left_1_joint"
+    assert talos.locked["leg_left_4_joint"] == pytest.approx(0.859395)  # half-sitting home
+    assert talos.locked["arm_right_4_joint"] == pytest.approx(-0.525366)
+    np.testing.assert_allclose(talos.home[3], -0.525366)
+    tiago = load_robot("tiago", joints=["arm_*"])
+    assert tiago.n == 7 and tiago.joint_names == [f"arm_{i}_joint" for i in range(1, 8)]
+    assert tiago.locked["torso_lift_joint"] == pytest.approx(0.15)
+    assert tiago.locked["wheel_left_joint"] == 0.0  # continuous, locked at angle 0
+    spun = load_robot("tiago", joints=["arm_*"], lock={"wheel_left_joint": 1.0})
+    assert spun.locked["wheel_left_joint"] == 1.0
+
+
+def test_panda_finger_mimic_is_locked_with_its_leader() -> None:
+    panda = load_robot("panda", lock={"panda_finger_joint1": 0.02})
+    assert panda.locked == {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+    with pytest.raises(RobotError) as info:
+        load_robot("panda", lock={"panda_finger_joint2": 0.0})
+    assert str(info.value).endswith(
+        "cannot lock joint 'panda_finger_joint2': it mimics 'panda_finger_joint1'; "
+        "lock 'panda_finger_joint1' instead"
+    )
+    fingers = load_robot(load_robot("panda").urdf)  # the URDF as it is: fingers move
+    assert fingers.n == 8 and list(fingers.mimic) == ["panda_finger_joint2"]
+    assert fingers.units[-1] == "m"
+
+
+def test_catalogue_arms_fit_the_default_rule_base() -> None:
+    from genfuzz.info import fits_full
+
+    big = {"baxter", "talos", "tiago"}  # whole robots: select an arm with joints=
+    for name in available_robots():
+        assert fits_full(load_robot(name).n) == (name not in big), name

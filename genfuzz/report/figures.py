@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..result import SimResult
+from ..robot import effort_unit, unit_label
 from .files import atomic_open
 
 #: Most points drawn per line (series are decimated beyond).
@@ -35,10 +36,22 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def tracking_figure(result: SimResult, path: str | Path) -> Path:
-    """Per joint: q with q_d, q̇ with q̇_d, and τ (the paper's Figs. 6–7)."""
+def _units(result: SimResult, units: Sequence[str] | None) -> list[str]:
+    """Position unit per joint, ``"rad"`` or ``"m"`` (all ``"rad"`` if not given)."""
+    return list(units) if units is not None else ["rad"] * result.n
+
+
+def tracking_figure(
+    result: SimResult, path: str | Path, units: Sequence[str] | None = None
+) -> Path:
+    """Per joint: q with q_d, q̇ with q̇_d, and τ (the paper's Figs. 6–7).
+
+    ``units``: each joint's position unit, ``"rad"`` or ``"m"`` (prismatic),
+    for the axis labels (``Robot.units``).
+    """
     plt = _pyplot()
     n, k = result.n, _every(result)
+    units = _units(result, units)
     t = result.t[::k]
     fig, axes = plt.subplots(n, 3, figsize=(13, 1.9 * n + 1.0), sharex=True, squeeze=False)
     for j, name in enumerate(result.joint_names):
@@ -48,9 +61,9 @@ def tracking_figure(result: SimResult, path: str | Path) -> Path:
         ax[1].plot(t, result.dq_des[::k, j], "k-", lw=1.2, label="desired")
         ax[1].plot(t, result.dq[::k, j], "C3--", lw=1.0, label="actual")
         ax[2].plot(t, result.tau[::k, j], "C0-", lw=0.8)
-        ax[0].set_ylabel(f"{name}\nq [rad]")
-        ax[1].set_ylabel("q̇ [rad/s]")
-        ax[2].set_ylabel("τ [N·m]")
+        ax[0].set_ylabel(f"{name}\nq [{units[j]}]")
+        ax[1].set_ylabel(f"q̇ [{units[j]}/s]")
+        ax[2].set_ylabel(f"τ [{effort_unit(units[j])}]")
     axes[0, 0].legend(loc="upper right", fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
@@ -61,17 +74,23 @@ def tracking_figure(result: SimResult, path: str | Path) -> Path:
     return _save(fig, Path(path))
 
 
-def adaptation_figure(result: SimResult, path: str | Path) -> Path:
-    """E per joint, and for an adaptive controller s, ρ, ‖θ_f‖ and ‖θ_m‖."""
+def adaptation_figure(
+    result: SimResult, path: str | Path, units: Sequence[str] | None = None
+) -> Path:
+    """E per joint, and for an adaptive controller s, ρ, ‖θ_f‖ and ‖θ_m‖.
+
+    ``units``: each joint's position unit (see :func:`tracking_figure`).
+    """
     plt = _pyplot()
     k = _every(result)
     t = result.t[::k]
+    label = unit_label(_units(result, units))
     panels: list[tuple[str, np.ndarray, Sequence[str]]] = [
-        ("e = q − q_d [rad]", result.e, result.joint_names)
+        (f"e = q − q_d [{label}]", result.e, result.joint_names)
     ]
     labels = {
         "s": "sliding variable s",
-        "rho": "adaptive bound ρ [rad/s²]",
+        "rho": f"adaptive bound ρ [{label}/s²]",
         "theta_f_norm": "‖θ_f,i‖",
         "theta_m_norm": "‖θ_m,ij‖",
     }
@@ -94,17 +113,23 @@ def adaptation_figure(result: SimResult, path: str | Path) -> Path:
     return _save(fig, Path(path))
 
 
-def error_comparison_figure(results: Sequence[SimResult], path: str | Path) -> Path:
-    """Tracking error of each joint, one line per controller."""
+def error_comparison_figure(
+    results: Sequence[SimResult], path: str | Path, units: Sequence[str] | None = None
+) -> Path:
+    """Tracking error of each joint, one line per controller.
+
+    ``units``: each joint's position unit (see :func:`tracking_figure`).
+    """
     plt = _pyplot()
     n = results[0].n
+    joint_units = _units(results[0], units)
     fig, axes = plt.subplots(n, 1, figsize=(10, 1.8 * n + 1.0), sharex=True, squeeze=False)
     for r in results:
         k = _every(r)
         for j in range(n):
             axes[j, 0].plot(r.t[::k], r.e[::k, j], lw=0.9, label=r.controller)
     for j, name in enumerate(results[0].joint_names):
-        axes[j, 0].set_ylabel(f"{name}\ne [rad]")
+        axes[j, 0].set_ylabel(f"{name}\ne [{joint_units[j]}]")
         axes[j, 0].grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
