@@ -17,6 +17,18 @@ def arm(joint_type: str = "revolute", inertial: str = INERTIAL, extra: str = "")
     )
 
 
+def two_joints(extra_j2: str = "", root: str = "") -> str:
+    """A two-joint arm j1 → j2 (``extra_j2`` inside j2, e.g. a ``<mimic>``)."""
+    limit = '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/>'
+    return (
+        f'<robot name="r"><link name="base"/><link name="l1">{INERTIAL}</link>'
+        f'<link name="l2">{INERTIAL}</link>{root}'
+        f'<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>{limit}</joint>'
+        f'<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>{limit}'
+        f"{extra_j2}</joint></robot>"
+    )
+
+
 FILES: dict[str, str | bytes] = {
     "bad_study.toml": 'robot = "twolink.urdf"\ndurration = 3\n',
     "bad_gain.toml": "[controllers.pdg]\nkq = 1\n",
@@ -48,6 +60,23 @@ FILES: dict[str, str | bytes] = {
         )
         + ']>\n<robot name="&lol9;"/>'
     ),
+    "noname.urdf": arm().replace('<robot name="r">', "<robot>"),
+    "mimic.urdf": two_joints('<mimic joint="j1" multiplier="0.5"/>'),
+    "mimic_orphan.urdf": two_joints('<mimic joint="nope"/>'),
+    "mimic_first.urdf": (
+        '<robot name="r"><link name="base"/>'
+        f'<link name="a">{INERTIAL}</link><link name="b">{INERTIAL}</link>'
+        '<joint name="ja" type="revolute"><parent link="base"/><child link="a"/>'
+        '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/>'
+        '<mimic joint="jb"/></joint>'
+        '<joint name="jb" type="revolute"><parent link="base"/><child link="b"/>'
+        '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>'
+        "</robot>"
+    ),
+    "floating_arm.urdf": two_joints(
+        root='<link name="world"/>'
+        '<joint name="root" type="floating"><parent link="world"/><child link="base"/></joint>'
+    ).replace('<link name="base"/>', f'<link name="base">{INERTIAL}</link>'),
     "nan.csv": "t,joint1,joint2\n0,0,0\n1,nan,0\n",
     "columns.csv": "t,joint1,joint2\n0,0,0\n1,0\n",
     "backwards.csv": "t,joint1,joint2\n0,0,0\n2,0,0\n1,0,0\n",
