@@ -141,3 +141,13 @@ def test_catalogue_arms_fit_the_default_rule_base() -> None:
     big = {"baxter", "talos", "tiago"}  # whole robots: select an arm with joints=
     for name in available_robots():
         assert fits_full(load_robot(name).n) == (name not in big), name
+
+
+def test_a_selection_overrides_default_locks() -> None:
+    panda = load_robot("panda", joints=["panda_*"])
+    assert panda.n == 8 and panda.joint_names[-1] == "panda_finger_joint1"
+    assert panda.locked == {}
+    arm = load_robot("panda", joints=["panda_joint*"])
+    assert arm.n == 7 and arm.locked == {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    z1 = load_robot("z1", joints=["joint[1-5]"], lock={"joint6": 0.5})
+    assert z1.locked == {"joint6": 0.5, "jointGripper": 0.0}

@@ -268,8 +268,10 @@ def load_robot(
             robot this is added to (and overrides) its default locks, e.g.
             Panda's fingers.
         joints: Joints to keep, shell-style patterns (``["arm_left_*"]``);
-            every other joint is locked at the named robot's home, else at its
-            neutral value (:meth:`Robot.from_urdf`).
+            every other joint is locked at the named robot's home (or default
+            lock value), else at its neutral value (:meth:`Robot.from_urdf`).
+            With a selection, a named robot's default locks apply only to the
+            joints it leaves out.
         gravity: |g| [m/s²] along −z; Pinocchio's 9.81 if None.
 
     Returns:
@@ -290,12 +292,15 @@ def load_robot(
         )
     spec = robot_spec(text)
     urdf, package_dirs = urdf_path(spec)
-    locks = {**spec.lock, **(lock or {})}
+    if joints is None:
+        locks, home = {**spec.lock, **(lock or {})}, dict(spec.home)
+    else:  # the selection decides; the default locks only give values
+        locks, home = dict(lock or {}), {**spec.home, **spec.lock}
     return Robot.from_urdf(
         urdf,
         lock=locks,
         joints=joints,
-        home=spec.home,
+        home=home,
         gravity=gravity,
         name=spec.name,
         package_dirs=package_dirs,
