@@ -195,6 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     cmp.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     cmp.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    _add_lock(cmp)
     cmp.add_argument("--out", type=Path, default=Path("genfuzz-out/compare"), help="output folder")
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
@@ -457,7 +458,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .runner import CONTROLLERS, parse_controllers
 
     study = _study(args)
-    robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
+    robots = [_with_selection(args, r) for r in [RobotSpec(r) for r in args.robots] or study.robots]
     if not robots:
         raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))

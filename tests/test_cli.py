@@ -452,3 +452,12 @@ def test_panda_with_its_fingers_runs(tmp_path) -> None:
     urdf = load_robot("panda").urdf
     argv = ["run", str(urdf), "--controller", "ctc", "--duration", "0.2", "--quiet"]
     assert main([*argv, "--no-figures", "--out", str(tmp_path / "o")]) == 0
+
+
+def test_compare_with_joints_and_lock(tmp_path, capsys) -> None:
+    (tmp_path / "tree.urdf").write_text(TREE_URDF)
+    argv = ["compare", str(tmp_path / "tree.urdf"), "--joints", "shoulder,side"]
+    argv += ["--lock", "slide=0.05", "--controller", "ctc", "--duration", "0.2", "--jobs", "1"]
+    assert main([*argv, "--quiet", "--no-figures", "--out", str(tmp_path / "o")]) == 0
+    row = json.loads((tmp_path / "o" / "compare.json").read_text())[0]
+    assert row["joint_names"] == ["shoulder", "side"] and row["joint_units"] == ["rad", "rad"]
