@@ -649,7 +649,8 @@ def select_joints(
         text: URDF text, already checked (:func:`genfuzz.urdf.read_urdf`).
         source: The file, for messages.
         lock: Joint name → position [rad or m].
-        joints: Shell-style patterns of the joints to keep; all if None.
+        joints: Shell-style patterns of the joints to keep (a string is split
+            at commas); all if None.
         home: Joint name → position [rad or m] for locked joints ``lock``
             does not give a value.
 
@@ -664,6 +665,8 @@ def select_joints(
             cannot model a mimic joint whose leader is kept.
 
     """
+    if isinstance(joints, str):  # "arm_*,head_*", as on the command line
+        joints = [pattern.strip() for pattern in joints.split(",")]
     relations = mimic_relations(text, source)
     full = _build(text, source, mimic=False)
     names = list(full.names)[1:]

@@ -182,6 +182,7 @@ def test_keep_list_with_globs_locks_the_rest_at_neutral(write_urdf) -> None:
     assert robot.joint_names == ["j0", "j1", "j3"]
     assert robot.locked == {"j2": 0.0}
     assert Robot.from_urdf(path, joints=["*"]).n == 4
+    assert Robot.from_urdf(path, joints="j[01], j3").joint_names == ["j0", "j1", "j3"]
 
 
 def test_pattern_matching_nothing_lists_the_joints(write_urdf) -> None:
