@@ -21,6 +21,7 @@ import fnmatch
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -184,6 +185,7 @@ class Robot:
         self._mimic_model = any(
             model.joints[i].shortname() == "JointModelMimic" for i in range(1, model.njoints)
         )
+        self._unmimicked: _Unmimicked | None = None
         _check_masses(self, source)
         self.home = self.neutral()
 
@@ -230,16 +232,18 @@ class Robot:
 
         """
         text = read_urdf(path)
-        model, locked, mimic = select_joints(text, path, lock=lock, joints=joints, home=home)
+        selection = select_joints(text, path, lock=lock, joints=joints, home=home)
         robot = cls(
-            model,
+            selection.model,
             name=name,
             urdf=path,
             urdf_text=text,
-            locked=locked,
-            mimic=mimic,
+            locked=selection.locked,
+            mimic=selection.mimic,
             package_dirs=package_dirs,
         )
+        if selection.unmimicked is not None:
+            robot._unmimicked = _Unmimicked(selection.unmimicked, robot)
         robot.home = robot.neutral()
         for joint, value in (home or {}).items():
             if joint in robot.joint_names:
@@ -256,6 +260,8 @@ class Robot:
         other.model = self.model.copy()
         other.data = other.model.createData()
         other.locked = dict(self.locked)
+        if self._unmimicked is not None:
+            other._unmimicked = _Unmimicked(self._unmimicked.model, other)
         return other
 
     # ------------------------------------------------------------ properties
@@ -414,17 +420,22 @@ class Robot:
 
         ``pin.computeJointTorqueRegressor``; π is :meth:`dynamic_parameters`.
 
+        With mimic joints (which Pinocchio 4.1's regressor does not support),
+        Jᵀ Y_u(q_u, J q̇, J q̈) of the model with the mimic joints as joints of
+        their own (q_u = J q + offsets): the same bodies, in the same order.
+
         Raises:
-            RobotError: The robot has mimic joints (Pinocchio 4.1's regressor
-                does not support them).
+            RobotError: The robot has mimic joints and was not loaded by
+                :meth:`from_urdf`.
 
         """
         if self._mimic_model:
-            raise RobotError(
-                self.name,
-                f"the torque regressor does not support mimic joints "
-                f"({', '.join(self.mimic)}); lock their leaders to use it",
-            )
+            if self._unmimicked is None:
+                raise RobotError(
+                    self.name,
+                    "the torque regressor of a model with mimic joints needs Robot.from_urdf",
+                )
+            return self._unmimicked.regressor(q, dq, ddq)
         return pin.computeJointTorqueRegressor(
             self.model, self.data, self.configuration(q), dq, ddq
         ).copy()
@@ -536,6 +547,48 @@ def _check_masses(robot: Robot, source: str | Path) -> None:
             )
 
 
+class _Unmimicked:
+    """The model with mimic joints as joints of their own, and the map to it.
+
+    q_u = J q + c (J: (nv_u, n), 1 at each joint, the multiplier at a mimic
+    joint's leader; c: the offsets), so q̇_u = J q̇ and q̈_u = J q̈.
+    """
+
+    def __init__(self, model: pin.Model, robot: Robot) -> None:
+        self.model = model
+        self.data = model.createData()
+        names = list(model.names)[1:]
+        if names != list(robot.model.names)[1:]:
+            raise RobotError(robot.name, "the mimic and unmimicked models differ")
+        n_u = model.nv
+        self.jac = np.zeros((n_u, robot.n))
+        self.offset = np.zeros(n_u)
+        self.kinds: list[tuple[int, int]] = []  # (idx_q, nq) per joint
+        for i, name in enumerate(names, start=1):
+            joint = model.joints[i]
+            self.kinds.append((joint.idx_q, joint.nq))
+            if name in robot.mimic:
+                rel = robot.mimic[name]
+                self.jac[joint.idx_v, robot.joint_names.index(rel.leader)] = rel.multiplier
+                self.offset[joint.idx_v] = rel.offset
+            else:
+                self.jac[joint.idx_v, robot.joint_names.index(name)] = 1.0
+
+    def regressor(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Jᵀ Y_u(q_u, J q̇, J q̈), shape (n, 10·n_bodies)."""
+        angles = self.jac @ np.asarray(q, dtype=float) + self.offset  # (nv_u,)
+        config = np.empty(self.model.nq)
+        for v, (iq, nq) in enumerate(self.kinds):
+            if nq == 2:
+                config[iq : iq + 2] = np.cos(angles[v]), np.sin(angles[v])
+            else:
+                config[iq] = angles[v]
+        y = pin.computeJointTorqueRegressor(
+            self.model, self.data, config, self.jac @ dq, self.jac @ ddq
+        )
+        return self.jac.T @ y
+
+
 def neutral_position(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """0 where within [lower, upper], else mid-range [rad or m], shape of ``lower``."""
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
@@ -627,6 +680,19 @@ def _kept(independent: list[str], patterns: Sequence[str], source: str | Path) -
     return kept
 
 
+class Selection(NamedTuple):
+    """What :func:`select_joints` builds."""
+
+    model: pin.Model
+    """The model of the kept joints (mimic joints following their leader)."""
+    locked: dict[str, float]
+    """Locked joints and their values [rad or m]."""
+    mimic: dict[str, Mimic]
+    """Mimic joints that follow a kept leader, by name."""
+    unmimicked: pin.Model | None
+    """With such joints: the same model with them as joints of their own."""
+
+
 def select_joints(
     text: str,
     source: str | Path,
@@ -634,7 +700,7 @@ def select_joints(
     lock: Mapping[str, float] | None = None,
     joints: Sequence[str] | None = None,
     home: Mapping[str, float] | None = None,
-) -> tuple[pin.Model, dict[str, float], dict[str, Mimic]]:
+) -> Selection:
     """The model of checked URDF ``text`` keeping ``joints`` and locking the rest.
 
     A joint is locked when ``lock`` names it, or when ``joints`` is given and
@@ -655,8 +721,9 @@ def select_joints(
             does not give a value.
 
     Returns:
-        ``(model, locked, mimic)``: the reduced model, the locked joints with
-        their values, and the mimic joints that follow a kept leader.
+        The reduced model, the locked joints with their values, the mimic
+        joints that follow a kept leader, and (with such joints) the same
+        model with them as joints of their own.
 
     Raises:
         RobotError: A pattern matches no joint; a lock names an unknown or a
@@ -692,7 +759,7 @@ def select_joints(
     kept = _kept(independent, joints, source) if joints is not None else set(independent)
     kept -= set(lock)
     if not independent:
-        return full, {}, {}  # Robot says: no movable joint
+        return Selection(full, {}, {}, None)  # Robot says: no movable joint
     if not kept:
         raise RobotError(source, "no movable joint left after locking")
     values: dict[str, float | None] = {}
@@ -732,8 +799,16 @@ def select_joints(
                 f"Pinocchio cannot model the mimic joints of {', '.join(map(repr, leaders))} "
                 f"({str(exc).strip()}); lock {them} or leave {them} out of the joints",
             ) from None
+    locked = {j: float(v) for j, v in values.items() if v is not None}
+    reduced = _reduce(model, values, source)
+    unmimicked = _reduce(full, values, source) if followers else None
+    return Selection(reduced, locked, followers, unmimicked)
+
+
+def _reduce(model: pin.Model, values: Mapping[str, float | None], source: str | Path) -> pin.Model:
+    """``model`` with the joints of ``values`` locked there (None: the neutral pose)."""
     if not values:
-        return model, {}, followers
+        return model
     q_ref = pin.neutral(model)
     ids = []
     for joint, held in values.items():
@@ -747,11 +822,9 @@ def select_joints(
         else:
             q_ref[iq] = held
     try:
-        reduced = pin.buildReducedModel(model, sorted(ids), q_ref)
+        return pin.buildReducedModel(model, sorted(ids), q_ref)
     except (RuntimeError, ValueError) as exc:
         raise RobotError(source, f"Pinocchio cannot lock the joints: {str(exc).strip()}") from None
-    locked = {j: float(v) for j, v in values.items() if v is not None}
-    return reduced, locked, followers
 
 
 def _check_lock(

@@ -318,8 +318,16 @@ def test_mimic_joint_follows_its_leader(write_urdf) -> None:
         ddq = robot.forward_dynamics(q, dq, tau)
         np.testing.assert_allclose(m @ ddq + b, tau, atol=1e-10)
         np.testing.assert_allclose(robot.inverse_dynamics(q, dq, ddq), tau, atol=1e-10)
-    with pytest.raises(RobotError, match="does not support mimic joints \\(j2\\)"):
-        robot.torque_regressor(q, dq, dq)
+    pi = robot.dynamic_parameters()
+    for other in (robot, robot.copy()):
+        y = other.torque_regressor(q, dq, ddq)
+        np.testing.assert_allclose(y @ pi, robot.inverse_dynamics(q, dq, ddq), atol=1e-10)
+    bare = Robot(robot.model)
+    with pytest.raises(RobotError) as info:
+        bare.torque_regressor(q, dq, ddq)
+    assert str(info.value) == (
+        "chain: the torque regressor of a model with mimic joints needs Robot.from_urdf"
+    )
 
 
 def test_mimic_joint_locked_with_its_leader(write_urdf) -> None:
