@@ -13,6 +13,7 @@ EXAMPLES = {
     "paper_section5.py": ["--duration", "2"],
     "custom_controller.py": ["--duration", "2"],
     "see_it.py": ["--duration", "1", "--html", "replay.html"],  # headless: the replay only
+    "one_arm.py": ["--duration", "1"],
 }
 
 
