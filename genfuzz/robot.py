@@ -18,7 +18,7 @@ its own (docs/design.md, "One arm out of a bigger robot").
 from __future__ import annotations
 
 import fnmatch
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -370,6 +370,15 @@ class Robot:
             return _solve_dynamics(self, q, dq, tau)
         return pin.aba(self.model, self.data, self.configuration(q), dq, tau).copy()
 
+    @property
+    def aba(self) -> Callable[..., np.ndarray]:
+        """``pin.aba``, or :func:`rnea_aba` (same arguments) with mimic joints.
+
+        For a plant that calls the forward dynamics on Pinocchio
+        configurations itself: ``robot.aba(model, data, q_pin, v, tau)``.
+        """
+        return rnea_aba if self._mimic_model else pin.aba
+
     def drift(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """F(q, q̇) = −M⁻¹(C q̇ + G), the unforced acceleration, shape (n,); (11)."""
         return self.forward_dynamics(q, dq, np.zeros(self.n))
@@ -598,22 +607,40 @@ def neutral_position(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return q
 
 
-def _mass_matrix_by_rnea(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """M(q) e_i = RNEA(q, 0, e_i) − G(q), column by column, symmetrised, shape (n, n)."""
-    model, data, n = robot.model, robot.data, robot.n
-    config = robot.configuration(q)
-    zero = np.zeros(n)
+def rnea_mass_matrix(model: pin.Model, data: pin.Data, config: np.ndarray) -> np.ndarray:
+    """M e_i = RNEA(q, 0, e_i) − G(q), column by column, symmetrised, shape (nv, nv).
+
+    ``config`` is Pinocchio's configuration (nq,). For models with mimic
+    joints, whose CRBA Pinocchio 4.1 gets wrong past a mimic joint.
+    """
+    zero = np.zeros(model.nv)
     g = pin.rnea(model, data, config, zero, zero).copy()
-    m = np.column_stack([pin.rnea(model, data, config, zero, e) - g for e in np.eye(n)])
+    m = np.column_stack([pin.rnea(model, data, config, zero, e) - g for e in np.eye(model.nv)])
     return 0.5 * (m + m.T)
 
 
-def _solve_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """q̈ = M⁻¹(τ − C q̇ − G) by RNEA and Cholesky [rad/s² or m/s²], shape (n,)."""
-    m = robot.mass_matrix(q)
-    rhs = np.asarray(tau, dtype=float) - robot.bias(q, dq)
+def rnea_aba(
+    model: pin.Model, data: pin.Data, config: np.ndarray, v: np.ndarray, tau: np.ndarray
+) -> np.ndarray:
+    """``pin.aba``'s q̈ = M⁻¹(τ − C q̇ − G) by RNEA and Cholesky, shape (nv,).
+
+    The same arguments as ``pin.aba`` (``config`` (nq,), ``v`` and ``tau``
+    (nv,)), for models with mimic joints, which ABA does not support.
+    """
+    m = rnea_mass_matrix(model, data, config)
+    rhs = np.asarray(tau, dtype=float) - pin.nonLinearEffects(model, data, config, v)
     factor = np.linalg.cholesky(m)
     return np.linalg.solve(factor.T, np.linalg.solve(factor, rhs))
+
+
+def _mass_matrix_by_rnea(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """M(q) of genfuzz coordinates ``q`` (n,) by :func:`rnea_mass_matrix`, shape (n, n)."""
+    return rnea_mass_matrix(robot.model, robot.data, robot.configuration(q))
+
+
+def _solve_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """q̈ = M⁻¹(τ − C q̇ − G) by :func:`rnea_aba` [rad/s² or m/s²], shape (n,)."""
+    return rnea_aba(robot.model, robot.data, robot.configuration(q), dq, tau)
 
 
 def mimic_relations(text: str, source: str | Path = "<string>") -> dict[str, Mimic]:

@@ -35,6 +35,12 @@ def test_default_gravity_is_pinocchios() -> None:
     assert Robot.from_urdf(TWOLINK).gravity_magnitude == pytest.approx(9.81)
 
 
+def test_aba_is_pinocchios_without_mimic_joints(twolink: Robot) -> None:
+    import pinocchio as pin
+
+    assert twolink.aba is pin.aba
+
+
 def test_dynamics_are_consistent(twolink: Robot) -> None:
     rng = np.random.default_rng(0)
     for _ in range(50):
@@ -317,6 +323,8 @@ def test_mimic_joint_follows_its_leader(write_urdf) -> None:
         np.testing.assert_allclose(robot.bias(q, dq), b, atol=1e-12)
         ddq = robot.forward_dynamics(q, dq, tau)
         np.testing.assert_allclose(m @ ddq + b, tau, atol=1e-10)
+        config = robot.configuration(q)
+        np.testing.assert_allclose(robot.aba(robot.model, robot.data, config, dq, tau), ddq)
         np.testing.assert_allclose(robot.inverse_dynamics(q, dq, ddq), tau, atol=1e-10)
     pi = robot.dynamic_parameters()
     for other in (robot, robot.copy()):
