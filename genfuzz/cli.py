@@ -23,6 +23,7 @@ from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .config import RobotSpec as ConfigRobot
     from .config import Study
     from .robot import Robot
 
@@ -95,8 +96,30 @@ def parse_lock(text: str) -> dict[str, float]:
             raise ConfigError(
                 "--lock", text, "is malformed", message=f"--lock: value of {name!r} is not finite"
             )
+        if name in lock:
+            raise ConfigError(
+                "--lock", text, "is malformed", message=f"--lock: joint {name!r} is given twice"
+            )
         lock[name] = number
     return lock
+
+
+def parse_joints(text: str) -> list[str]:
+    """``PATTERN[,PATTERN...]`` → patterns (shell-style globs) of the joints to keep.
+
+    Raises:
+        ConfigError: An empty pattern.
+
+    """
+    patterns = [part.strip() for part in text.split(",")]
+    if not all(patterns):
+        raise ConfigError(
+            "--joints",
+            text,
+            "is malformed",
+            message=f"--joints: empty pattern in {text!r}, expected PATTERN[,PATTERN...]",
+        )
+    return patterns
 
 
 def _add_lock(parser: argparse.ArgumentParser) -> None:
@@ -105,6 +128,13 @@ def _add_lock(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="JOINT[=VALUE],...",
         help="hold joints fixed (value in rad or m, default 0); adds to a named robot's locks",
+    )
+    parser.add_argument(
+        "--joints",
+        default=None,
+        metavar="PATTERN[,PATTERN...]",
+        help="keep only these joints (shell-style patterns, e.g. 'arm_left_*'); "
+        "the others are locked at home",
     )
 
 
@@ -221,6 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     cmp.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     cmp.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    _add_lock(cmp)
     cmp.add_argument("--out", type=Path, default=Path("genfuzz-out/compare"), help="output folder")
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
@@ -323,7 +354,18 @@ def _load(args: argparse.Namespace) -> Robot:
     from .robots import load_robot
 
     lock = parse_lock(args.lock) if args.lock else None
-    return load_robot(args.robot, lock=lock)
+    joints = parse_joints(args.joints) if args.joints is not None else None
+    return load_robot(args.robot, lock=lock, joints=joints)
+
+
+def _with_selection(args: argparse.Namespace, spec: ConfigRobot) -> ConfigRobot:
+    """``spec`` with ``--joints`` replacing its joints and ``--lock`` added to its locks."""
+    changes: dict[str, Any] = {}
+    if args.joints is not None:
+        changes["joints"] = tuple(parse_joints(args.joints))
+    if args.lock:
+        changes["lock"] = tuple({**dict(spec.lock), **parse_lock(args.lock)}.items())
+    return replace(spec, **changes) if changes else spec
 
 
 def _study(args: argparse.Namespace) -> Study:
@@ -380,7 +422,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.robot:
         robot = _load(args)
     elif len(study.robots) == 1:
-        robot = study.robots[0].load()
+        robot = _with_selection(args, study.robots[0]).load()
     else:
         raise ConfigError(
             "ROBOT",
@@ -502,7 +544,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .runner import CONTROLLERS, parse_controllers
 
     study = _study(args)
-    robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
+    robots = [_with_selection(args, r) for r in [RobotSpec(r) for r in args.robots] or study.robots]
     if not robots:
         raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
@@ -650,19 +692,29 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def format_table(summary: dict) -> str:
-    """The per-controller, per-joint table printed by ``genfuzz run``."""
+    """The per-controller, per-joint table printed by ``genfuzz run``.
+
+    Errors are in each joint's unit (rad, or m for a prismatic joint) and
+    torques in N·m (or N); with both kinds of joint, a last column gives
+    each row's units.
+    """
+    from .robot import effort_unit, unit_label
+
     tail = summary["tail_s"]
     joints = summary["robot"]["joint_names"]
+    joint_units = summary["robot"].get("joint_units") or ["rad"] * len(joints)
+    mixed = len(set(joint_units)) > 1
+    pos = unit_label(joint_units)
+    eff = unit_label([effort_unit(u) for u in joint_units])
     cw = max([len("controller"), *(len(c) for c in summary["controllers"])]) + 2
     jw = max([len("joint"), *(len(j) for j in joints)]) + 2
     head = (
         f"{'controller':<{cw}}{'joint':<{jw}}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
-        f"{'max|τ|':>10}{'chatter':>10}{'peak rate':>11}{'wall':>8}"
+        f"{'max|τ|':>10}{'chatter':>12}{'peak rate':>13}{'wall':>8}" + ("  unit" if mixed else "")
     )
-    units = (
-        f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}"
-        f"{'[N·m/s]':>10}{'[N·m/s]':>11}{'[s]':>8}"
-    )
+    rate = unit_label([f"{effort_unit(u)}/s" for u in joint_units])
+    p, e, r = f"[{pos}]", f"[{eff}]", f"[{rate}]"
+    units = f"{'':<{cw + jw}}{p:>10}{p:>12}{p:>13}{e:>10}{r:>12}{r:>13}{'[s]':>8}"
     lines = [
         f"{summary['robot']['name']}: {summary['duration_s']:g} s at dt = "
         f"{summary['dt_s']:g} s, tail = last {tail:.3g} s",
@@ -673,11 +725,13 @@ def format_table(summary: dict) -> str:
     for name, m in summary["controllers"].items():
         for j, joint in enumerate(joints):
             wall = f"{m['wall_s']:8.2f}" if j == 0 else ""
+            unit = f"  {joint_units[j]}, {effort_unit(joint_units[j])}" if mixed else ""
             lines.append(
                 f"{name if j == 0 else '':<{cw}}{joint:<{jw}}{_num(m['rms_error'][j]):>10}"
                 f"{_num(m['rms_error_tail'][j]):>12}{_num(m['max_abs_error_tail'][j]):>13}"
-                f"{_num(m['max_abs_tau'][j], 1):>10}{_rate(m.get('chattering'), j):>10}"
-                f"{_rate(m.get('peak_torque_rate'), j):>11}{wall}"
+                f"{_num(m['max_abs_tau'][j], 1):>10}{_rate(m.get('chattering'), j):>12}"
+                f"{_rate(m.get('peak_torque_rate'), j):>13}"
+                + (f"{wall:>8}{unit}" if mixed else wall)
             )
         if m.get("saturated_steps"):
             lines.append(f"{'':<{cw}}torque saturated on {m['saturated_steps']} steps")

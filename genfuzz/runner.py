@@ -223,6 +223,15 @@ def _given(controller: Controller) -> Controller:
 ADAPTIVE = ("afismc", "afismc-prior")
 
 
+def latency_warnings() -> bool:
+    """Whether runs warn about steps over the period (``GENFUZZ_LATENCY_WARNING=0``: not).
+
+    On a shared or loaded machine the operating system's scheduling alone
+    makes steps miss 1 ms; the test suite turns the warning off.
+    """
+    return os.environ.get("GENFUZZ_LATENCY_WARNING", "1").strip() != "0"
+
+
 def state_file(folder: str | Path, name: str) -> Path:
     """Where a run folder keeps the learned state of controller ``name``."""
     return Path(folder) / f"{name}.state.npz"
@@ -267,7 +276,7 @@ def _run_locked(
         if result.diverged:
             errors.append(f"{name}: {result.message}")
         lat = step_latency(result, scenario.dt)
-        if lat is not None and lat.over_period:
+        if lat is not None and lat.over_period and latency_warnings():
             warnings.append(
                 f"{name}: {lat.over_period} step(s) took longer than the {scenario.dt * 1e3:g} ms "
                 f"period (longest {lat.max_us / 1e3:.2f} ms): on hardware this run would have "
@@ -291,14 +300,21 @@ def _run_locked(
     with staged_folder(out) as staging:
         jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
         if figures and results and results[0].t.size:
+            units = robot.units
             for result in results:
                 jobs.append(
-                    (tracking_figure, (result, staging / f"tracking_{result.controller}.png"))
+                    (
+                        tracking_figure,
+                        (result, staging / f"tracking_{result.controller}.png", units),
+                    )
                 )
                 jobs.append(
-                    (adaptation_figure, (result, staging / f"adaptation_{result.controller}.png"))
+                    (
+                        adaptation_figure,
+                        (result, staging / f"adaptation_{result.controller}.png", units),
+                    )
                 )
-            jobs.append((error_comparison_figure, (results, staging / "errors.png")))
+            jobs.append((error_comparison_figure, (results, staging / "errors.png", units)))
         # Figures draw in forked workers while this process writes the data files;
         # not beside a live viewer (its threads), nor on one core.
         with _figure_workers(len(jobs), observer is None) as pool:
@@ -482,6 +498,9 @@ def build_summary(
             urdf=str(robot.urdf) if robot.urdf else None,
             n=robot.n,
             joint_names=robot.joint_names,
+            joint_units=robot.units,
+            locked=dict(robot.locked),
+            mimic={m.joint: [m.leader, m.multiplier, m.offset] for m in robot.mimic.values()},
             effort_limit=robot.effort_limit.tolist(),
             velocity_limit=robot.velocity_limit.tolist(),
             gravity=robot.gravity_magnitude,

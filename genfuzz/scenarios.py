@@ -267,14 +267,17 @@ def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> st
     scenario saturates at them): a reference that needs more cannot be
     tracked, whatever the controller.
     """
-    if scenario.torque_limit != "urdf" or not np.any(np.isfinite(robot.effort_limit)):
+    urdf_limits = isinstance(scenario.torque_limit, str) and scenario.torque_limit == "urdf"
+    if not urdf_limits or not np.any(np.isfinite(robot.effort_limit)):
         return None
     peak = peak_torque(robot, scenario, samples)
     over = peak / robot.effort_limit
     worst = int(np.argmax(over))
     if not over[worst] > 1.0:
         return None
-    unit = robot.joint_units[worst][2] if hasattr(robot, "joint_units") else "N·m"
+    from .robot import effort_unit
+
+    unit = effort_unit(robot.units[worst])
     return (
         f"{robot.name}: the reference needs up to {peak[worst]:.3g} {unit} on joint "
         f"{robot.joint_names[worst]!r} (limit {robot.effort_limit[worst]:.3g} {unit}): it cannot "

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -8,6 +9,10 @@ import pytest
 from genfuzz import Robot
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# The machines tests run on are shared: scheduling alone makes steps miss 1 ms,
+# so runs do not warn about it here (tests/test_runner.py turns it back on).
+os.environ["GENFUZZ_LATENCY_WARNING"] = "0"
 TWOLINK = ROOT / "robots" / "twolink.urdf"
 
 

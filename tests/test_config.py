@@ -110,8 +110,16 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
             "[[uncertainty.payload]]\njoint = 0\ntimes = [0, 1]",
             "uncertainty.payload[0].masses is missing",
         ),
-        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock"),
+        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock, joints"),
         ('robot = {source = "ur5", lock = {a = "x"}}', "robot.lock.a must be a number, got 'x'"),
+        (
+            'robot = {source = "ur5", joints = "wrist_*"}',
+            "robot.joints must be a list of joint name patterns, got 'wrist_*'",
+        ),
+        (
+            '[[robot]]\nsource = "ur5"\njoints = []',
+            "robot[0].joints must be a list of joint name patterns, got []",
+        ),
         (
             "[controllers.pid]",
             "controllers.pid: unknown controller 'pid'; controllers: " + ", ".join(CONTROLLERS),
@@ -243,8 +251,8 @@ def test_the_command_lines_study_names_no_file(twolink: Robot) -> None:
     "text, message",
     [
         ('duration = "10"', "duration must be a number, got '10'"),
-        ("q0 = [\"0.1\", 0]", "q0 must be a number, got '0.1'"),
-        ("[reference]\namplitude = [\"1\"]", "reference.amplitude must be a number, got '1'"),
+        ('q0 = ["0.1", 0]', "q0 must be a number, got '0.1'"),
+        ('[reference]\namplitude = ["1"]', "reference.amplitude must be a number, got '1'"),
         ("gravity = true", "gravity must be a number, got True"),
     ],
 )
@@ -252,3 +260,16 @@ def test_typed_values_are_not_converted(text, message) -> None:
     with pytest.raises(ConfigError) as info:
         parse_study(tomllib.loads(text), source="s.toml")
     assert str(info.value) == f"s.toml: {message}"
+
+
+def test_robot_joints_and_locks() -> None:
+    study = parse_study(
+        tomllib.loads('[[robot]]\nsource = "ur5"\njoints = ["shoulder_*", "elbow_joint"]'),
+        source="study.toml",
+    )
+    spec = study.robots[0]
+    assert spec.joints == ("shoulder_*", "elbow_joint")
+    assert spec.load().joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
+    with pytest.raises(ConfigError) as info:
+        RobotSpec("ur5", (("elbow_joint", 0.0), ("elbow_joint", 1.0)))
+    assert str(info.value) == "joint 'elbow_joint' is locked twice"

@@ -365,3 +365,31 @@ def test_a_symbolic_link_as_output_folder_is_refused(tmp_path, twolink) -> None:
         f"{tmp_path / 'link'}: is a symbolic link; give the folder it points to "
         f"{'(' + str(tmp_path / 'real') + ')'}"
     )
+
+
+def test_a_step_over_the_period_is_one_warning_line(tmp_path, monkeypatch, capsys) -> None:
+    """A controller whose step takes longer than dt: on hardware, a missed deadline."""
+    import time
+
+    from genfuzz.cli import main
+    from genfuzz.controllers import ComputedTorque
+
+    class Slow(ComputedTorque):
+        def compute(self, q, dq, ddq_des, err, dt):
+            if abs(err.ie[0]) == 0.0:  # the first step only
+                time.sleep(3 * dt)
+            return super().compute(q, dq, ddq_des, err, dt)
+
+    from genfuzz import runner
+
+    monkeypatch.setenv("GENFUZZ_LATENCY_WARNING", "1")
+    monkeypatch.setitem(runner.CONTROLLERS, "ctc", lambda robot, sc, **g: Slow(robot, 50, 20))
+    argv = ["run", str(TWOLINK), "--controller", "ctc", "--duration", "0.2", "--quiet"]
+    assert main([*argv, "--no-figures", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    warned = [line for line in err if "took longer than the 1 ms period" in line]
+    assert len(warned) == 1 and warned[0].startswith("genfuzz: warning: ctc: ")
+    assert warned[0].endswith("on hardware this run would have missed deadlines")
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    lat = summary["controllers"]["ctc"]["step_latency"]
+    assert lat["over_period"] >= 1 and lat["max_us"] >= 3000 and lat["steps"] == 200

@@ -151,10 +151,20 @@ def _extremes(robot: Robot, universes: Universes, seed: int) -> tuple[np.ndarray
         f_max = np.maximum(f_max, np.maximum(np.abs(f0), np.abs(f1)))
         m_max = np.maximum(m_max, np.maximum(np.abs(m0), np.abs(m1)))
         m_min = np.minimum(m_min, np.diag(m0))
-        coupling = np.maximum(coupling, np.diag(np.linalg.inv(m0)) * np.diag(m0))
+        coupling = np.maximum(coupling, _inverse_diagonal(nominal, q, m0) * np.diag(m0))
         f_res = np.maximum(f_res, np.abs(f1 - f0))
         m_res = np.maximum(m_res, np.abs(m1 - m0))
     return f_max, m_max, m_min, coupling, f_res, m_res
+
+
+def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """diag(M(q)⁻¹), shape (n,): Pinocchio's computeMinverse, else a Cholesky solve."""
+    import pinocchio as pin
+
+    try:
+        return np.diag(pin.computeMinverse(robot.model, robot.data, robot.configuration(q))).copy()
+    except (RuntimeError, ValueError):  # a model Pinocchio's algorithm does not support
+        return np.diag(np.linalg.inv(m))
 
 
 def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMCGains:

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from .. import _checks
 from ..exceptions import ConfigError
@@ -131,7 +130,7 @@ class PinocchioPlant(Plant):
             self._W,
         )
         q, v, _, _, _, u1, q2, v2, u2, q3, v3, u3, q4, v4, u4 = self._rows[:15]
-        aba, stage = pin.aba, _kernels.stage
+        aba, stage = self.robot.dynamics_solver, _kernels.stage
         for i in range(self.substeps):
             t = t0 + i * h
             if not self._steady[0] <= t < self._steady[1]:

@@ -30,6 +30,9 @@ class RobotSummary:
         urdf: Path of its URDF, if loaded from one.
         n: Velocity DOF (controlled joints).
         joint_names: Joint names, length ``n``.
+        joint_units: Position unit of each joint, ``"rad"`` or ``"m"``, length ``n``.
+        locked: Joints held fixed and their values [rad or m].
+        mimic: Mimic joints: name → [leader, multiplier, offset].
         effort_limit: Effort limits [N·m or N], length ``n``; None where unlimited.
         velocity_limit: Velocity limits [rad/s or m/s], length ``n``; None where unlimited.
         gravity: |g| [m/s²].
@@ -43,6 +46,9 @@ class RobotSummary:
     effort_limit: list[float | None]
     velocity_limit: list[float | None]
     gravity: float
+    joint_units: list[str] = field(default_factory=list)
+    locked: dict[str, float] = field(default_factory=dict)
+    mimic: dict[str, list[Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,9 @@ class Summary:
                 "urdf": self.robot.urdf,
                 "n": self.robot.n,
                 "joint_names": list(self.robot.joint_names),
+                "joint_units": list(self.robot.joint_units) or ["rad"] * self.robot.n,
+                "locked": dict(self.robot.locked),
+                "mimic": dict(self.robot.mimic),
                 "effort_limit": jsonable(self.robot.effort_limit),
                 "velocity_limit": jsonable(self.robot.velocity_limit),
                 "gravity": self.robot.gravity,
@@ -137,6 +146,7 @@ class Summary:
                 "robot.velocity_limit", robot.get("velocity_limit", [None] * n), n
             ),
             gravity=check.number("robot.gravity", robot.get("gravity", 9.81)),
+            joint_units=_units(check, robot.get("joint_units", ["rad"] * n), n),
         )
         controllers: dict[str, dict[str, Any]] = {}
         for name, entry in check.table("controllers", top.get("controllers")).items():
@@ -192,6 +202,14 @@ class Summary:
             reason = getattr(exc, "msg", None) or type(exc).__name__
             raise RunFolderError(path, f"not a JSON summary ({reason})") from None
         return cls.from_json(parsed, path)
+
+
+def _units(check: _Checker, value: Any, n: int) -> list[str]:
+    units = check.strings("robot.joint_units", value, n)
+    for unit in units:
+        if unit not in ("rad", "m"):
+            check.fail("robot.joint_units", value, "must list 'rad' or 'm' per joint")
+    return units
 
 
 class _Checker:
