@@ -40,7 +40,6 @@ TARGETS: dict[str, tuple[float, str, str]] = {
 }
 
 
-
 def machine() -> dict[str, Any]:
     """CPU model, cores, Python and library versions."""
     cpu = platform.processor() or platform.machine()
@@ -423,12 +422,16 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
         ns, 100 if quick else 2000, dense_max=2 if quick else 3, reference_max=3 if quick else 7
     )
     latency = []
-    cases = [("ur5", "afismc", None)] if quick else [
-        (r, c, sc)
-        for sc in (None, "realistic")
-        for r in ("ur5", "panda")
-        for c in ("afismc", "afismc-prior")
-    ]
+    cases = (
+        [("ur5", "afismc", None)]
+        if quick
+        else [
+            (r, c, sc)
+            for sc in (None, "realistic")
+            for r in ("ur5", "panda")
+            for c in ("afismc", "afismc-prior")
+        ]
+    )
     for robot_name, controller, scenario in cases:
         latency.append(loop_latency(robot_name, controller, 1.0 if quick else 20.0, scenario))
     return {

@@ -324,7 +324,8 @@ def test_mimic_joint_follows_its_leader(write_urdf) -> None:
         ddq = robot.forward_dynamics(q, dq, tau)
         np.testing.assert_allclose(m @ ddq + b, tau, atol=1e-10)
         config = robot.configuration(q)
-        np.testing.assert_allclose(robot.dynamics_solver(robot.model, robot.data, config, dq, tau), ddq)
+        solve = robot.dynamics_solver
+        np.testing.assert_allclose(solve(robot.model, robot.data, config, dq, tau), ddq)
         np.testing.assert_allclose(robot.inverse_dynamics(q, dq, ddq), tau, atol=1e-10)
     pi = robot.dynamic_parameters()
     for other in (robot, robot.copy()):
