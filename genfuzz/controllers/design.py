@@ -173,19 +173,21 @@ def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMC
     phi = 0.05
     diag = np.diag(m_max)
     m_floor = M_FLOOR * np.sqrt(np.outer(diag, diag))
-    if prior:  # the residual over the nominal model covers what the loaded arm differs by
-        bound_f = np.maximum(2.0 * f_res, F_FLOOR)  # (n,)
-        bound_m = np.maximum(2.0 * m_res, m_floor)  # (n, n)
-    else:
-        bound_f = np.maximum(2.0 * f_max, F_FLOOR)
-        bound_m = np.maximum(2.0 * m_max, m_floor)
+    model_f = np.maximum(2.0 * f_max, F_FLOOR)  # (n,)
+    model_m = np.maximum(2.0 * m_max, m_floor)  # (n, n)
+    bound_f, bound_m = model_f, model_m
+    rate_f, rate_m = F_RATE * model_f, M_RATE * model_m
+    if prior:  # the residual covers what the loaded arm differs by (D13)
+        bound_f = np.maximum(2.0 * f_res, F_FLOOR)
+        bound_m = np.maximum(2.0 * m_res, m_floor)
+        rate_m = M_RATE * bound_m  # M̂'s law multiplies a: slow on a long chain
     return AFISMCGains(
         c=8.0,
         k=8.0,
         phi=phi,
         eta=0.1,
-        gamma_f=F_RATE * bound_f,
-        gamma_m=M_RATE * bound_m,
+        gamma_f=rate_f,
+        gamma_m=rate_m,
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
