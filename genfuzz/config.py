@@ -170,7 +170,9 @@ class Study:
         """
         from .scenarios import default_scenario
 
-        base = base or default_scenario(robot)
+        if base is None:
+            duration = self.settings.get("duration")
+            base = default_scenario(robot, duration if isinstance(duration, float) else None)
         if self.settings:
             try:
                 base = replace(base, **self.settings)

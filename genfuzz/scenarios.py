@@ -173,11 +173,16 @@ def is_paper_arm(robot: Robot) -> bool:
     return robot.name == "twolink" and robot.n == 2
 
 
-def default_scenario(robot: Robot) -> Scenario:
-    """Section 5 for the paper's arm; :func:`arm_scenario` for any other."""
+def default_scenario(robot: Robot, duration: float | None = None) -> Scenario:
+    """Section 5 for the paper's arm; :func:`arm_scenario` for any other.
+
+    ``duration`` [s]: the arm scenario's length, its payload picked up at a
+    quarter of it (the paper's profile keeps its own times).
+    """
     if is_paper_arm(robot):
-        return paper_scenario()
-    return arm_scenario(robot)
+        sc = paper_scenario()
+        return sc if duration is None else sc.with_(duration=duration)
+    return arm_scenario(robot) if duration is None else arm_scenario(robot, duration)
 
 
 #: Scenario names, as ``--scenario`` takes them (``all`` runs every one).
