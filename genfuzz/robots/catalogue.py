@@ -184,7 +184,13 @@ CATALOGUE: dict[str, RobotSpec] = {
         RobotSpec(
             "baxter",
             "baxter_description/urdf/baxter.urdf",
-            home={"left_s1": -0.5, "left_e1": 1.0, "right_s1": -0.5, "right_e1": 1.0},
+            # Arms lowered, elbows folded: gravity within 70 % of the effort
+            # limits over ±0.5 rad around it (straight out it is 103 %).
+            home={
+                f"{side}_{joint}": value
+                for side in ("left", "right")
+                for joint, value in (("s1", 0.5), ("e1", 2.1), ("w1", 1.25))
+            },
             description="Rethink Baxter, 17 joints (two arms, head, grippers; finger mimics "
             "follow): one arm with --joints 'left_[sew]*'",
         ),
