@@ -5,8 +5,8 @@ array ``W`` between two calls of Pinocchio's ABA, so a plant step allocates
 nothing but ABA's results. Few arguments: numba's call overhead grows with
 each one.
 
-Rows of ``W`` (each shape (n,)): :data:`Q`, :data:`V` (state), :data:`TAU`,
-then per RK4 stage s = 1..4 the stage's q, v and input torque u
+Rows of ``W`` (each shape (n,)): :data:`Q`, :data:`V` (state), :data:`TAU`
+(unused), then per RK4 stage s = 1..4 the stage's q, v and input torque u
 (``STAGE + 3 (s − 1)`` + 0, 1, 2), the accelerations a1..a3, and the
 uncertainty's parameters F_v, F_c, a, ω, φ.
 """
@@ -24,13 +24,13 @@ ROWS = PHASE + 1
 
 
 @njit(cache=True, inline="always")
-def _input(W: np.ndarray, v_row: int, t: float, mode: int, out_row: int) -> None:
+def _input(W: np.ndarray, tau: np.ndarray, v_row: int, t: float, mode: int, out_row: int) -> None:
     """W[out_row] = τ − D(t, W[v_row]).
 
     D = F_v v + F_c sgn(v) (if mode & 1) + a sin(ωt + φ) (if mode & 2).
     """
     for i in range(W.shape[1]):
-        u = W[TAU, i]
+        u = tau[i]
         if mode & 1:
             vi = W[v_row, i]
             u -= W[VISCOUS, i] * vi
@@ -45,15 +45,13 @@ def _input(W: np.ndarray, v_row: int, t: float, mode: int, out_row: int) -> None
 
 @njit(cache=True)
 def begin(W: np.ndarray, tau: np.ndarray, t: float, mode: int) -> None:  # pragma: no cover
-    """Hold ``tau`` for the step; stage 1's input u1 = τ − D(t, v)."""
-    for i in range(W.shape[1]):
-        W[TAU, i] = tau[i]
-    _input(W, V, t, mode, STAGE + 2)
+    """Stage 1's input u1 = τ − D(t, v) (not needed when mode is 0: u1 = τ)."""
+    _input(W, tau, V, t, mode, STAGE + 2)
 
 
 @njit(cache=True)
 def stage(
-    W: np.ndarray, a: np.ndarray, s: int, h: float, t: float, mode: int
+    W: np.ndarray, a: np.ndarray, s: int, h: float, t: float, mode: int, tau: np.ndarray
 ) -> None:  # pragma: no cover
     """After ABA of stage ``s`` (1..3) gave ``a``: stage s + 1's q, v and u at its time.
 
@@ -67,7 +65,7 @@ def stage(
         W[ACC + s - 1, i] = a[i]
         W[out, i] = W[Q, i] + c * W[v_s, i]
         W[out + 1, i] = W[V, i] + c * a[i]
-    _input(W, out + 1, t + c, mode, out + 2)
+    _input(W, tau, out + 1, t + c, mode, out + 2)
 
 
 @njit(cache=True)
@@ -93,7 +91,6 @@ def joint_torque(
 ) -> np.ndarray:  # pragma: no cover
     """τ − D(t, v) [N·m], a new (n,) array (for one-off evaluations)."""
     for i in range(W.shape[1]):
-        W[TAU, i] = tau[i]
         W[STAGE + 1, i] = v[i]
-    _input(W, STAGE + 1, t, mode, STAGE + 2)
+    _input(W, tau, STAGE + 1, t, mode, STAGE + 2)
     return W[STAGE + 2].copy()

@@ -81,8 +81,9 @@ class PinocchioPlant(Plant):
         self._applied: tuple[float, ...] | None = None
         self._steady = (np.inf, -np.inf)  # [lo, hi): masses constant there (nothing yet)
         self._mode, self._W = work_array(self.n, self.uncertainty)
-        self._rows = list(self._W)  # row views, made once
         self._cfg = robot.configuration if robot._continuous else None
+        rows = tuple(self._W[:15])  # row views, made once
+        self._fast = (self.robot.model, self.robot.data, self._cfg, self._mode, self._W, rows)
         self._q = np.zeros(self.n)
         self._dq = np.zeros(self.n)
         self._t = 0.0
@@ -123,29 +124,28 @@ class PinocchioPlant(Plant):
             tau = np.ascontiguousarray(tau, dtype=float)
         h = dt / self.substeps
         t0 = self._t
-        model, data, cfg, mode, W = (
-            self.robot.model,
-            self.robot.data,
-            self._cfg,
-            self._mode,
-            self._W,
-        )
-        q, v, _, _, _, u1, q2, v2, u2, q3, v3, u3, q4, v4, u4 = self._rows[:15]
+        model, data, cfg, mode, W, rows = self._fast
+        q, v, _, _, _, u1, q2, v2, u2, q3, v3, u3, q4, v4, u4 = rows
         aba, stage = pin.aba, _kernels.stage
         for i in range(self.substeps):
             t = t0 + i * h
-            if not self._steady[0] <= t < self._steady[1]:
+            lo, hi = self._steady
+            if not lo <= t < hi:
                 self.set_time(t)
-            _kernels.begin(W, tau, t, mode)
+            if mode:
+                _kernels.begin(W, tau, t, mode)
+            else:
+                u1 = tau
             if self.integrator == "euler":
                 _kernels.euler(W, aba(model, data, q if cfg is None else cfg(q), v, u1), h)
                 continue
-            stage(W, aba(model, data, q if cfg is None else cfg(q), v, u1), 1, h, t, mode)
-            stage(W, aba(model, data, q2 if cfg is None else cfg(q2), v2, u2), 2, h, t, mode)
-            stage(W, aba(model, data, q3 if cfg is None else cfg(q3), v3, u3), 3, h, t, mode)
+            stage(W, aba(model, data, q if cfg is None else cfg(q), v, u1), 1, h, t, mode, tau)
+            stage(W, aba(model, data, q2 if cfg is None else cfg(q2), v2, u2), 2, h, t, mode, tau)
+            stage(W, aba(model, data, q3 if cfg is None else cfg(q3), v3, u3), 3, h, t, mode, tau)
             _kernels.finish(W, aba(model, data, q4 if cfg is None else cfg(q4), v4, u4), h)
         self._t = t0 + dt
-        self._publish()
+        state = W[:2].copy()  # fresh arrays: callers may keep them
+        self._q, self._dq = state[0], state[1]
 
     # ------------------------------------------------------------ helpers
     def acceleration(self, t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
