@@ -261,24 +261,85 @@ def realistic_ratio(duration: float, repeats: int) -> tuple[list[float], str]:
 
 
 class _TimedStep:
-    """A controller whose ``step`` is timed (for the step cost inside the closed loop)."""
+    """A controller whose ``step`` and ``telemetry`` are timed [µs] (inside the closed loop)."""
 
     def __init__(self, controller: Any) -> None:
         self.controller = controller
         self.n = controller.n
         self.name = controller.name
         self.times: list[float] = []
-        self.telemetry = getattr(controller, "telemetry", None)
+        self.telemetry_times: list[float] = []
+        has = getattr(controller, "telemetry", None) is not None
+        self.telemetry: Callable[[], dict[str, np.ndarray]] | None = (
+            self._telemetry if has else None
+        )
 
     def reset(self) -> None:
         self.controller.reset()
         self.times = []
+        self.telemetry_times = []
 
     def step(self, *args: Any) -> np.ndarray:
         t0 = time.perf_counter()
         tau = self.controller.step(*args)
         self.times.append((time.perf_counter() - t0) * 1e6)
         return tau  # type: ignore[no-any-return]
+
+    def _telemetry(self) -> dict[str, np.ndarray]:
+        t0 = time.perf_counter()
+        out = self.controller.telemetry()
+        self.telemetry_times.append((time.perf_counter() - t0) * 1e6)
+        return out  # type: ignore[no-any-return]
+
+
+def loop_breakdown(duration: float) -> list[dict[str, Any]]:
+    """Where a step of the paper scenario's loop goes [µs, means], for afismc and ctc.
+
+    The run's wall time per step, split into the controller's ``step``, its
+    ``telemetry``, the reference, the plant (``PinocchioPlant.advance`` on
+    the run's torques, timed apart) and the rest: the loop itself (checks,
+    saturation, recording).
+    """
+    from .paper import paper_computed_torque, paper_controller, paper_scenario
+    from .plants import PinocchioPlant
+    from .robot import Robot
+    from .sim import simulate
+
+    sc = paper_scenario()
+    robot = Robot.from_urdf(_ROOT / "robots" / "twolink.urdf", gravity=sc.gravity)
+    rows = []
+    makers = (("afismc", paper_controller), ("ctc", lambda: paper_computed_torque(robot)))
+    for name, make in makers:
+        simulate(robot, make(), sc.reference, 0.05, q0=sc.q0, uncertainty=sc.uncertainty)
+        timed = _TimedStep(make())
+        t0 = time.perf_counter()
+        res = simulate(robot, timed, sc.reference, duration, q0=sc.q0, uncertainty=sc.uncertainty)  # type: ignore[arg-type]
+        steps = res.t.size
+        total = (time.perf_counter() - t0) / steps * 1e6
+        t0 = time.perf_counter()
+        for k in range(steps):
+            sc.reference(k * sc.dt)
+        reference = (time.perf_counter() - t0) / steps * 1e6
+        plant = PinocchioPlant(robot, sc.uncertainty)
+        plant.reset(sc.q0, np.zeros(robot.n))
+        t0 = time.perf_counter()
+        for k in range(steps):
+            plant.advance(res.tau[k], sc.dt)
+        plant_us = (time.perf_counter() - t0) / steps * 1e6
+        step = float(np.mean(timed.times))
+        telemetry = float(np.mean(timed.telemetry_times)) if timed.telemetry_times else 0.0
+        rows.append(
+            {
+                "controller": name,
+                "total_us": total,
+                "step_us": step,
+                "telemetry_us": telemetry,
+                "reference_us": reference,
+                "plant_us": plant_us,
+                "loop_us": total - step - telemetry - reference - plant_us,
+            }
+        )
+    return rows
 
 
 def loop_step_times(robot_name: str, duration: float) -> list[float]:
@@ -367,7 +428,14 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     scaling = step_vs_n(
         ns, 100 if quick else 2000, dense_max=2 if quick else 3, reference_max=3 if quick else 7
     )
-    return {"machine": machine(), "quick": quick, "figures": figures, "step_vs_n": scaling}
+    breakdown = loop_breakdown(1.0 if quick else 10.0)
+    return {
+        "machine": machine(),
+        "quick": quick,
+        "figures": figures,
+        "loop_breakdown": breakdown,
+        "step_vs_n": scaling,
+    }
 
 
 def format_bench(report: dict[str, Any]) -> str:
@@ -384,6 +452,27 @@ def format_bench(report: dict[str, Any]) -> str:
         lines.append(
             f"{f['name']:<16}{f['target']:>10.4g}{f['min']:>10.4g}{f['median']:>10.4g}"
             f"{f['max']:>10.4g}  {f['unit']:<4} {'yes' if f['met'] else 'NO':<4} {f['note']}"
+        )
+    lines += [
+        "",
+        "a step of the paper scenario's loop [µs, means]: the controller's step and telemetry,",
+        "the reference, the plant (PinocchioPlant, RK4), and the loop itself",
+        f"{'':<8}{'total':>8}{'step':>8}{'telem.':>8}{'ref.':>8}{'plant':>8}{'loop':>8}",
+    ]
+    for row in report.get("loop_breakdown", []):
+        lines.append(
+            f"{row['controller']:<8}"
+            + "".join(
+                f"{row[k]:>8.1f}"
+                for k in (
+                    "total_us",
+                    "step_us",
+                    "telemetry_us",
+                    "reference_us",
+                    "plant_us",
+                    "loop_us",
+                )
+            )
         )
     lines += [
         "",

@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from genfuzz.bench import TARGETS, format_bench, run_bench
 from genfuzz.cli import main
 
 
 def test_quick_bench_report_shape() -> None:
     report = run_bench(quick=True)
-    assert set(report) == {"machine", "quick", "figures", "step_vs_n"}
+    assert set(report) == {"machine", "quick", "figures", "loop_breakdown", "step_vs_n"}
+    rows = report["loop_breakdown"]
+    assert [r["controller"] for r in rows] == ["afismc", "ctc"]
+    for r in rows:
+        parts = r["step_us"] + r["telemetry_us"] + r["reference_us"] + r["plant_us"] + r["loop_us"]
+        assert parts == pytest.approx(r["total_us"])
+        assert min(r["step_us"], r["reference_us"], r["plant_us"]) > 0
     assert {"cpu", "cores", "python", "numpy", "pinocchio", "numba"} <= set(report["machine"])
     names = [f["name"] for f in report["figures"]]
     assert names == ["paper_sim", "step_ur5", "step_panda"]
@@ -23,6 +31,7 @@ def test_quick_bench_report_shape() -> None:
     assert all("dense_us" in r and r["ratio_dense"] > 0 for r in rows[:2])
     assert "growth" in rows[1]
     assert "step cost against n" in format_bench(report)
+    assert "a step of the paper scenario's loop" in format_bench(report)
 
 
 def test_cli_bench_writes_json(tmp_path, capsys) -> None:

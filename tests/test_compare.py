@@ -99,3 +99,13 @@ def test_progress_display_without_a_terminal() -> None:
     assert stream.getvalue() == (
         "[1/2] twolink payload smc (1.2 s)\n[2/2] twolink payload ctc (1.2 s)\n"
     )
+
+
+def test_compare_runs_the_realistic_scenario() -> None:
+    """The realistic scenario's sensing reaches the loop: the same controller chatters more."""
+    rows = compare(
+        make_jobs([RobotSpec(str(TWOLINK))], ["payload", "realistic"], ["ctc"], STUDY),
+        SerialExecutor(),
+    )
+    assert [r["scenario"] for r in rows] == ["payload", "realistic"]
+    assert rows[1]["chattering_total"] > rows[0]["chattering_total"]
