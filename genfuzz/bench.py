@@ -176,32 +176,47 @@ class DenseStep:
 
 
 def _f_pass_times(ctrl: AdaptiveFuzzyISMC, repeats: int) -> list[float]:
-    """Wall time [µs] of the compiled F̂ evaluate-and-adapt pass alone (2^(2n) rules)."""
+    """Wall time [µs] of the compiled F̂ evaluate-and-adapt pass alone (its firing rules)."""
     from .fuzzy import _kernels
 
     f = ctrl.f_hat
-    table = f.table
-    args = (
-        f._cell, f._runs, f._xi, table._values, table.dense, f._gain, 1e-9, table.bound,
-        f._projection, table._sumsq, f.n_proj_rows, f._y, f._acc, True,
-    )  # fmt: skip
-    _kernels.adapt(*args)
+    pack = f.kernel_state()
+    lo, hi = ctrl.universes.f_bounds()
+    _kernels.locate(0.3 * lo + 0.7 * hi, pack)
+    gain, y = np.full(ctrl.n, 1e-9), np.zeros(ctrl.n)
+    _kernels.adapt(pack, gain, 1e-9, y, True)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        _kernels.adapt(*args)
+        _kernels.adapt(pack, gain, 1e-9, y, True)
         times.append((time.perf_counter() - t0) * 1e6)
     return times
 
 
 def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list[dict[str, Any]]:
-    """Median step cost [µs] for each n: compiled, numpy reference, dense full grid."""
+    """Step cost [µs] and memory for each n: compiled (``"auto"`` structure), reference, dense.
+
+    The structure is the one ``for_robot`` picks for a serial chain of n joints
+    at the default memory budget: the paper's full system up to 7 joints, one
+    system per joint neighbourhood past it.
+    """
     rows = []
     for n in ns:
-        fast = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0))
-        row: dict[str, Any] = {"n": n, "firing_f": 4**n, "rules_f": 9**n}
+        t0 = time.perf_counter()
+        fast = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), structure="auto")
+        setup = time.perf_counter() - t0
+        st = fast.structure
+        row: dict[str, Any] = {
+            "n": n,
+            "structure": st.label,
+            "rules": st.n_rules,
+            "firing": st.step_work,
+            "mib": st.nbytes / 2**20,
+            "setup_s": setup,
+        }
         row["fast_us"] = _stats(step_times(fast.step, n, steps, warmup=20))
         row["f_pass_us"] = _stats(_f_pass_times(fast, 200))
+        del fast
         if n <= reference_max:
             ref = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), fast=False)
             k = max(5, steps // (4 ** max(0, n - 3)))
@@ -355,6 +370,40 @@ def loop_step_times(robot_name: str, duration: float) -> list[float]:
     return timed.times
 
 
+def loop_latency(
+    robot_name: str, controller: str, duration: float, scenario: str | None = None
+) -> dict[str, Any]:
+    """Set-up time and step latency of ``controller`` inside the closed loop.
+
+    The robot's default scenario over ``duration`` (or the named variant,
+    e.g. ``"realistic"``), single process; the latency is the loop's own
+    timing of each ``step`` (:func:`genfuzz.metrics.step_latency`).
+    """
+    from .metrics import step_latency
+    from .runner import CONTROLLERS
+    from .scenarios import default_scenario, scenario_variant
+    from .sim import simulate_scenario
+
+    robot = example_robot(robot_name)
+    sc = default_scenario(robot).with_(duration=duration)
+    if scenario is not None:
+        sc = scenario_variant(robot, sc, scenario)
+    t0 = time.perf_counter()
+    ctrl = CONTROLLERS[controller](robot, sc)
+    setup = time.perf_counter() - t0
+    result = simulate_scenario(robot, ctrl, sc)
+    lat = step_latency(result, sc.dt)
+    assert lat is not None
+    return {
+        "robot": robot_name,
+        "controller": controller,
+        "scenario": scenario or sc.name,
+        "duration_s": duration,
+        "setup_s": setup,
+        **lat.to_dict(),
+    }
+
+
 def _child_env() -> dict[str, str]:
     env = dict(os.environ)
     root = str(Path(__file__).resolve().parents[1])
@@ -424,17 +473,27 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
             figures.append(_figure(name, times, "per step of a 5 s run (default arm scenario)"))
         rss, how = panda_rss(10.0)
         figures.append(_figure("panda_rss", [rss], how))
-    ns = range(1, 4) if quick else range(1, 8)
+    ns = range(1, 4) if quick else range(1, 21)
     scaling = step_vs_n(
         ns, 100 if quick else 2000, dense_max=2 if quick else 3, reference_max=3 if quick else 7
     )
     breakdown = loop_breakdown(1.0 if quick else 10.0)
+    latency = []
+    cases = [("ur5", "afismc", None)] if quick else [
+        (r, c, sc)
+        for sc in (None, "realistic")
+        for r in ("ur5", "panda")
+        for c in ("afismc", "afismc-prior")
+    ]
+    for robot_name, controller, scenario in cases:
+        latency.append(loop_latency(robot_name, controller, 1.0 if quick else 20.0, scenario))
     return {
         "machine": machine(),
         "quick": quick,
         "figures": figures,
         "loop_breakdown": breakdown,
         "step_vs_n": scaling,
+        "latency": latency,
     }
 
 
@@ -476,15 +535,18 @@ def format_bench(report: dict[str, Any]) -> str:
         )
     lines += [
         "",
-        "step cost against n [µs, median] (firing F̂ rules 4^n of 9^n)",
-        f"{'n':>2}{'compiled':>11}{'growth':>8}{'F̂ pass':>9}{'growth':>8}{'numpy ref':>11}"
+        "step cost and memory against n [µs, median] (structure 'auto' of a chain of n joints)",
+        f"{'n':>2} {'structure':<14}{'rules':>12}{'firing':>9}{'MiB':>9}{'setup s':>9}"
+        f"{'compiled':>10}{'growth':>8}{'F̂ pass':>9}{'growth':>8}{'numpy ref':>11}"
         f"{'ratio':>8}{'dense grid':>12}{'ratio':>9}",
     ]
     for row in report["step_vs_n"]:
         ref = row.get("reference_us", {}).get("median")
         dense = row.get("dense_us", {}).get("median")
         lines.append(
-            f"{row['n']:>2}{row['fast_us']['median']:>11.1f}"
+            f"{row['n']:>2} {row.get('structure', 'full'):<14}{row.get('rules', 0):>12,}"
+            f"{row.get('firing', 0):>9,}{row.get('mib', 0.0):>9.1f}{row.get('setup_s', 0.0):>9.2f}"
+            f"{row['fast_us']['median']:>10.1f}"
             f"{row.get('growth', float('nan')):>8.2f}"
             f"{row['f_pass_us']['median']:>9.2f}{row.get('f_pass_growth', float('nan')):>8.2f}"
             + (
@@ -494,7 +556,25 @@ def format_bench(report: dict[str, Any]) -> str:
             )
             + (f"{dense:>12.1f}{row['ratio_dense']:>9.1f}" if dense is not None else f"{'—':>12}")
         )
+    if report.get("latency"):
+        lines += ["", *format_latency(report["latency"])]
     return "\n".join(lines)
+
+
+def format_latency(rows: list[dict[str, Any]]) -> list[str]:
+    """The step-latency table: one line per robot × controller × scenario."""
+    lines = [
+        "step latency inside the closed loop [µs] (period 1 ms)",
+        f"{'robot':<7}{'controller':<14}{'scenario':<11}{'setup s':>8}{'median':>9}{'p99':>9}"
+        f"{'p99.9':>9}{'max':>9}{'over':>6}{'steps':>8}",
+    ]
+    for r in rows:
+        lines.append(
+            f"{r['robot']:<7}{r['controller']:<14}{r['scenario']:<11}{r['setup_s']:>8.2f}"
+            f"{r['median_us']:>9.1f}{r['p99_us']:>9.1f}{r['p999_us']:>9.1f}{r['max_us']:>9.0f}"
+            f"{r['over_period']:>6}{r['steps']:>8}"
+        )
+    return lines
 
 
 def write_bench(path: str | Path, report: dict[str, Any]) -> Path:

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controllers import AdaptiveFuzzyISMC
-from .fuzzy.consequents import DENSE_LIMIT
+from .controllers import design
+from .fuzzy import DEFAULT_MEMORY_BUDGET
+from .fuzzy import structure as fuzzy_structure
 from .robot import Robot
 from .runner import default_controllers
 from .scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING, default_scenario
@@ -21,6 +22,13 @@ def _bytes(n: float) -> str:
             return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
         n /= 1024
     return f"{n:.1f} TiB"
+
+
+def _span(values: object) -> str:
+    """``a`` or ``a–b``: the range of a gain over joints or entries."""
+    arr = np.asarray(values, dtype=float)
+    lo, hi = float(arr.min()), float(arr.max())
+    return f"{lo:.3g}" if np.isclose(lo, hi) else f"{lo:.3g}–{hi:.3g}"
 
 
 def describe(robot: Robot) -> str:
@@ -42,37 +50,36 @@ def describe(robot: Robot) -> str:
             f"{_limit(j.velocity, unit):>16}{_limit(j.effort, eff):>16}"
         )
     scenario = default_scenario(robot)
-    ctrl = AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration)
-    n = robot.n
+    # What for_robot would build, counted without allocating any consequent.
+    structure = fuzzy_structure.build(
+        "auto", design.joint_parents(robot), source=f"{robot.name}: afismc"
+    )
+    universes = design.universes_for(robot, scenario.reference, scenario.duration)
+    gains = design.gains_for(robot, universes).for_joints(robot.n)  # afismc's
     lines.append("")
     lines.append("fuzzy systems (three triangular sets per input: NEGATIVE, ZERO, POSITIVE):")
-    for label, system, inputs in (
-        (f"F̂: {n} systems f̂_i(q, q̇)", ctrl.f_hat, 2 * n),
-        (f"M̂: {n}×{n} systems m̂_ij(q)", ctrl.m_hat, n),
-    ):
-        rules = system.rule_base.n_rules
-        dense = rules * system.n_out * 8
-        stored = "dense" if system.table.dense else "sparse (rules stored when first fired)"
-        lines.append(
-            f"  {label}: {inputs} inputs, {rules:,} rules, {system.rule_base.n_active:,} fire "
-            f"per step; consequents {_bytes(dense)} if dense, {stored}"
-        )
-    u = ctrl.universes
+    lines.extend("  " + line for line in structure.describe())
+    u = universes
     lines.append(
         "  universes q: "
         + ", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in zip(u.q_lower, u.q_upper))
         + " rad"
     )
     lines.append("  universes q̇: " + ", ".join(f"±{b:.2f}" for b in u.dq_upper) + " rad/s")
-    g = ctrl.gains
+    g = gains
     lines.append(
-        f"  gains: c = {np.asarray(g.c)[0]:g}, k = {np.asarray(g.k)[0]:g}, "
-        f"Φ = {np.asarray(g.phi)[0]:g}, η = {np.asarray(g.eta)[0]:g}, γ_f = {g.gamma_f:.3g}, "
-        f"γ_m = {g.gamma_m:.3g}, γ_ρ = {g.gamma_rho:g}, M_f = {g.bound_f:.3g}, "
-        f"M_m = {g.bound_m:.3g} ({g.projection} projection), ρ dead zone {g.rho_deadzone:g}, "
-        f"ρ_max = {g.rho_max:.3g}, κ = {g.phi_sampling:g}"
+        f"  gains: c = {_span(g.c)}, k = {_span(g.k)}, Φ = {_span(g.phi)}, η = {_span(g.eta)}, "
+        f"γ_ρ = {g.gamma_rho:g}, ρ dead zone {g.rho_deadzone:g}, κ = {_span(g.phi_sampling)}"
     )
-    lines.append(f"  dense storage up to {DENSE_LIMIT:,} consequents")
+    lines.append(
+        f"  per joint: M_f = {_span(g.bound_f)}, γ_f = {_span(g.gamma_f)}, "
+        f"ρ_max = {_span(g.rho_max)}; per entry of M̂: M_m = {_span(g.bound_m)}, "
+        f"γ_m = {_span(g.gamma_m)} ({g.projection} projection)"
+    )
+    lines.append(
+        "  storage allocated before the run (no rule is created on the step); budget "
+        f"{_bytes(DEFAULT_MEMORY_BUDGET)} (--memory-budget)"
+    )
     lines.append("")
     lines.append(
         f"default scenario {scenario.name!r}: {scenario.duration:g} s at dt = {scenario.dt:g} s"

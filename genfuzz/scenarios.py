@@ -84,22 +84,8 @@ def arm_reference(robot: Robot, omega: float = OMEGA, ramp: float = RAMP) -> Sin
 
 
 def tip_point(robot: Robot) -> np.ndarray:
-    """The tip of the last joint's body, in that joint's frame [m], shape (3,).
-
-    The frame attached to the last joint farthest from it (e.g. a UR's
-    ``tool0``, the Panda's hand TCP when its fingers are locked).
-    """
-    last = robot.joints[-1].index
-    best = np.zeros(3)
-    for frame in robot.model.frames:
-        if frame.parentJoint == last:
-            p = np.array(frame.placement.translation)
-            if np.linalg.norm(p) > np.linalg.norm(best):
-                best = p
-    if not np.any(best):
-        com = np.array(robot.model.inertias[last].lever)
-        best = com
-    return best
+    """The tip of the last joint's body, in that joint's frame [m] (:meth:`Robot.tip_point`)."""
+    return robot.tip_point()
 
 
 def pick_and_place_payload(robot: Robot, duration: float) -> Payload:
@@ -204,6 +190,40 @@ def reference_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np
         ref = scenario.reference(float(t))
         peak = np.maximum(peak, np.abs(robot.inverse_dynamics(ref.q, ref.dq, ref.ddq)))
     return np.maximum(peak, max(1e-2 * float(peak.max()), 1e-6))
+
+
+def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> str | None:
+    """One line saying where the reference needs more than the effort limits, or None.
+
+    The nominal inverse dynamics along the reference, with the scenario's
+    payloads at their largest, against the URDF effort limits (when the
+    scenario saturates at them): a reference that needs more cannot be
+    tracked, whatever the controller.
+    """
+    if scenario.torque_limit != "urdf" or not np.any(np.isfinite(robot.effort_limit)):
+        return None
+    model = robot.copy()
+    if scenario.gravity is not None:
+        model.set_gravity(scenario.gravity)
+    for p in scenario.uncertainty.payloads:
+        j = p.joint if isinstance(p.joint, int) else robot.joint_names.index(p.joint)
+        heaviest = float(np.max(p.masses))
+        if heaviest > 0.0:
+            model.add_point_mass(j, heaviest, p.point)
+    peak = np.zeros(robot.n)
+    for t in np.linspace(0.0, scenario.duration, samples):
+        ref = scenario.reference(float(t))
+        peak = np.maximum(peak, np.abs(model.inverse_dynamics(ref.q, ref.dq, ref.ddq)))
+    over = peak / robot.effort_limit
+    worst = int(np.argmax(over))
+    if not over[worst] > 1.0:
+        return None
+    unit = robot.joint_units[worst][2] if hasattr(robot, "joint_units") else "N·m"
+    return (
+        f"{robot.name}: the reference needs up to {peak[worst]:.3g} {unit} on joint "
+        f"{robot.joint_names[worst]!r} (limit {robot.effort_limit[worst]:.3g} {unit}): it cannot "
+        "be tracked within the effort limits; choose another home or reference"
+    )
 
 
 def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:

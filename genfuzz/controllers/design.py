@@ -35,13 +35,11 @@ uncertainty), each default as documented here and in docs/design.md:
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from ..reference import Reference
 from ..robot import Robot
-from .afismc import AFISMCGains, Universes
+from .gains import AFISMCGains, Universes
 
 #: Relative margin added to each side of the reference's range.
 Q_MARGIN = 0.3
@@ -53,6 +51,10 @@ DQ_FACTOR = 1.5
 DQ_MIN = 0.3
 #: κ of the sampled boundary layer: its gain (ρ + η)/Φ stays at most κ/dt.
 PHI_SAMPLING = 0.4
+#: Without the prior, κ_i also ≤ KAPPA_BOX min M_ii / M_m,ii (:func:`sampled_layer`).
+KAPPA_BOX = 0.8
+#: ... and ≤ COUPLING / coupling_i.
+COUPLING = 1.0
 #: Samples of the nominal model used to size the bounds.
 BOUND_SAMPLES = 512
 
@@ -78,61 +80,159 @@ def universes_for(
     return Universes(q_lower, q_upper, -dq_half, dq_half, sets)
 
 
-def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> tuple[float, float]:
-    """(max |F_i|, max |M_ij|) of the nominal model over samples of the universes."""
+#: Learning rates per unit of bound: γ_f,i = F_RATE M_f,i, γ_m,ij = M_RATE M_m,ij [1/s].
+F_RATE = 50.0 / 40.0
+M_RATE = 0.05
+#: Floor of a bound of F̂ [rad/s²].
+F_FLOOR = 1.0
+#: Floor of the bound of m̂_ij, relative to sqrt(max M_ii · max M_jj).
+M_FLOOR = 0.05
+#: Floor of M̂'s diagonal consequents, relative to the nominal min M_ii (D12).
+M_FLOOR_DIAG = 0.5
+
+
+#: Payload the bounds must cover: this fraction of the arm's moving mass at the tip.
+DESIGN_PAYLOAD = 0.25
+
+
+def design_models(robot: Robot) -> list[Robot]:
+    """The nominal model, and the same arm carrying :data:`DESIGN_PAYLOAD` at its tip.
+
+    A payload changes F and M most on the last joints, whose own inertia is
+    small: bounds sized on the nominal model alone would forbid the
+    consequents the loaded arm needs (docs/design.md).
+    """
+    loaded = robot.copy()
+    loaded.add_point_mass(robot.n - 1, DESIGN_PAYLOAD * robot.total_mass(), robot.tip_point())
+    return [robot, loaded]
+
+
+def model_bounds(
+    robot: Robot, universes: Universes, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Extremes of the nominal (and loaded) model over samples of the universes.
+
+    Returns:
+        Per joint max |F_i| (n,) and per entry max |M_ij| (n, n) over
+        :func:`design_models`; per joint min M_ii (n,) and the coupling
+        max (M⁻¹)_ii M_ii (n,) (1 for a joint decoupled from the others) of
+        the nominal model; over :data:`BOUND_SAMPLES` uniform samples of the
+        universes.
+
+    """
+    bounds = _extremes(robot, universes, seed)
+    return bounds[0], bounds[1], bounds[2], bounds[3]
+
+
+def residual_bounds(
+    robot: Robot, universes: Universes, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint max |F_i − F₀,i| (n,) and per entry max |M_ij − M₀,ij| (n, n).
+
+    What the loaded arm of :func:`design_models` differs from the nominal
+    model by: what the residual systems of ``afismc-prior`` must cover.
+    """
+    bounds = _extremes(robot, universes, seed)
+    return bounds[4], bounds[5]
+
+
+def _extremes(robot: Robot, universes: Universes, seed: int) -> tuple[np.ndarray, ...]:
     rng = np.random.default_rng(seed)
-    f_max = m_max = 0.0
+    n = robot.n
+    f_max, m_max, m_min = np.zeros(n), np.zeros((n, n)), np.full(n, np.inf)
+    coupling = np.ones(n)
+    f_res, m_res = np.zeros(n), np.zeros((n, n))
+    nominal, loaded = design_models(robot)
     for _ in range(BOUND_SAMPLES):
         q = rng.uniform(universes.q_lower, universes.q_upper)
         dq = rng.uniform(universes.dq_lower, universes.dq_upper)
-        f_max = max(f_max, float(np.max(np.abs(robot.drift(q, dq)))))
-        m_max = max(m_max, float(np.max(np.abs(robot.mass_matrix(q)))))
-    return f_max, m_max
+        f0, m0 = nominal.drift(q, dq), nominal.mass_matrix(q)
+        f1, m1 = loaded.drift(q, dq), loaded.mass_matrix(q)
+        f_max = np.maximum(f_max, np.maximum(np.abs(f0), np.abs(f1)))
+        m_max = np.maximum(m_max, np.maximum(np.abs(m0), np.abs(m1)))
+        m_min = np.minimum(m_min, np.diag(m0))
+        coupling = np.maximum(coupling, np.diag(np.linalg.inv(m0)) * np.diag(m0))
+        f_res = np.maximum(f_res, np.abs(f1 - f0))
+        m_res = np.maximum(m_res, np.abs(m1 - m0))
+    return f_max, m_max, m_min, coupling, f_res, m_res
 
 
-def gains_for(robot: Robot, universes: Universes) -> AFISMCGains:
-    """Default gains for ``robot`` (see the module docstring)."""
-    f_max, m_max = model_bounds(robot, universes)
+def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMCGains:
+    """Default gains for ``robot`` (see the module docstring); ``prior`` for afismc-prior."""
+    f_max, m_max, m_min, coupling, f_res, m_res = _extremes(robot, universes, 0)
     phi = 0.05
-    bound_f = max(2.0 * f_max, 1.0)
-    bound_m = max(2.0 * m_max, 1e-3)
+    diag = np.diag(m_max)
+    m_floor = M_FLOOR * np.sqrt(np.outer(diag, diag))
+    if prior:  # the residual over the nominal model covers what the loaded arm differs by
+        bound_f = np.maximum(2.0 * f_res, F_FLOOR)  # (n,)
+        bound_m = np.maximum(2.0 * m_res, m_floor)  # (n, n)
+    else:
+        bound_f = np.maximum(2.0 * f_max, F_FLOOR)
+        bound_m = np.maximum(2.0 * m_max, m_floor)
     return AFISMCGains(
         c=8.0,
         k=8.0,
         phi=phi,
         eta=0.1,
-        gamma_f=50.0 * bound_f / 40.0,
-        gamma_m=0.5 * bound_m / 80.0,
+        gamma_f=F_RATE * bound_f,
+        gamma_m=M_RATE * bound_m,
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
-        phi_sampling=PHI_SAMPLING,
-        rho_max=bound_f,
+        phi_sampling=PHI_SAMPLING if prior else sampled_layer(m_min, np.diag(bound_m), coupling),
+        rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,
+        m_floor=M_FLOOR_DIAG * m_min,
         projection="rule",
         m_law="gradient",
     )
 
 
-def model_priors(
-    robot: Robot,
-) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
-    """Consequent priors from the nominal model, evaluated at rule centres.
+def sampled_layer(m_min: np.ndarray, m_bound: np.ndarray, coupling: np.ndarray) -> np.ndarray:
+    """κ_i of the sampled boundary layer without the prior (docs/deviations.md D15).
 
-    Returns:
-        ``(f_prior, m_prior)``: F̂'s maps centres (k, 2n) of (q, q̇) to
-        F = −M⁻¹(Cq̇ + G), shape (k, n); M̂'s maps centres (k, n) of q to
-        M(q) row-major, shape (k, n·n).
+    The layer's loop gain is κ (M⁻¹M̂)_ii: M̂'s box lets m̂_ii reach M_m,ii, up
+    to M_m,ii / min M_ii times the inertia, and a coupled joint's inverse
+    inertia exceeds 1/M_ii by up to the coupling factor. κ_i =
+    min(0.4, 0.8 min M_ii / M_m,ii, 1 / coupling_i), shape (n,).
+    """
+    return np.minimum(
+        PHI_SAMPLING, np.minimum(KAPPA_BOX * m_min / m_bound, COUPLING / np.maximum(coupling, 1.0))
+    )
+
+
+def joint_parents(robot: Robot) -> tuple[int, ...]:
+    """Parent of each joint in velocity order (−1: attached to the base), from the tree."""
+    index_of = {j.index: k for k, j in enumerate(robot.joints)}
+    parents = []
+    for j in robot.joints:
+        p = robot.model.parents[j.index]
+        while p > 0 and p not in index_of:  # a joint genfuzz does not control
+            p = robot.model.parents[p]
+        parents.append(index_of.get(p, -1))
+    return tuple(parents)
+
+
+class NominalModel:
+    """The nominal model of ``afismc-prior``, evaluated online (docs/deviations.md D11).
+
+    F₀(q, q̇) = −M₀⁻¹(C₀q̇ + G₀) by ABA and M₀(q) by CRBA on a private copy of
+    the nominal URDF model: what the fuzzy systems then correct.
+
+    Args:
+        robot: The nominal model (copied, never modified).
 
     """
-    model = robot.copy()
-    n = robot.n
 
-    def f_prior(centres: np.ndarray) -> np.ndarray:
-        return np.array([model.drift(c[:n], c[n:]) for c in centres])
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot.copy()
+        self.n = robot.n
 
-    def m_prior(centres: np.ndarray) -> np.ndarray:
-        return np.array([model.mass_matrix(c).ravel() for c in centres])
+    def drift(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """F₀(q, q̇) [rad/s²], shape (n,)."""
+        return self.robot.drift(q, dq)
 
-    return f_prior, m_prior
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M₀(q) [kg·m²], shape (n, n)."""
+        return self.robot.mass_matrix(q)
