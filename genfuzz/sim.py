@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from . import _checks
-from .controllers.controller import StepController
+from .controllers.controller import Controller, StepController
 from .exceptions import ConfigError, ControllerError, DivergenceError, InterruptedRun
 from .plants import PLANTS, PinocchioPlant, Plant, make_plant
 from .plants.pinocchio_plant import INTEGRATORS
@@ -161,6 +161,8 @@ def simulate(
     label = str(name or getattr(controller, "name", type(controller).__name__))
     rec = _Recorder(steps, robot, label, dt, duration, int(record_every), sensor is not None)
     telemetry = getattr(controller, "telemetry", None)
+    if getattr(type(controller), "telemetry", None) is Controller.telemetry:
+        telemetry = None  # the base's: always empty
     measured = rec.measured
     step = controller.step
     every = rec.every
