@@ -20,6 +20,8 @@ def arm(joint_type: str = "revolute", inertial: str = INERTIAL, extra: str = "")
 FILES: dict[str, str | bytes] = {
     "bad_study.toml": 'robot = "twolink.urdf"\ndurration = 3\n',
     "bad_gain.toml": "[controllers.pdg]\nkq = 1\n",
+    "bad_sensing.toml": 'robot = "twolink.urdf"\n[sensing]\nbits = 19\n',
+    "bad_delay.toml": 'robot = "twolink.urdf"\n[actuation]\ndelay = -1\n',
     "empty.urdf": "",
     "binary.urdf": b"\x7fELF\x02\x01\x01\x00\x00\x00",
     "latin1.urdf": "<robot name='caf\xe9'/>".encode("latin-1"),
