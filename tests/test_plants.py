@@ -1,5 +1,8 @@
 from __future__ import annotations
 
+import importlib.util
+import sys
+
 import numpy as np
 import pytest
 
@@ -168,7 +171,18 @@ def test_unknown_plant_name(twolink) -> None:
 
 
 # ------------------------------------------------------------------ MuJoCo
-mujoco = pytest.importorskip("mujoco")
+needs_mujoco = pytest.mark.skipif(
+    importlib.util.find_spec("mujoco") is None, reason="mujoco (genfuzz[mujoco]) not installed"
+)
+
+
+def test_mujoco_missing_names_the_extra(monkeypatch, twolink) -> None:
+    from genfuzz import PlantError
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    with pytest.raises(PlantError) as info:
+        MuJoCoPlant(twolink)
+    assert str(info.value) == "mujoco: not found, try: pip install 'genfuzz[mujoco]'"
 
 
 @pytest.fixture(scope="module")
@@ -176,6 +190,7 @@ def ur5():
     return load_robot("ur5")
 
 
+@needs_mujoco
 def test_mujoco_and_pinocchio_agree_on_a_free_swing(ur5) -> None:
     q0 = ur5.home + 0.3
     plants = [PinocchioPlant(ur5), MuJoCoPlant(ur5)]
@@ -191,6 +206,7 @@ def test_mujoco_and_pinocchio_agree_on_a_free_swing(ur5) -> None:
     assert plants[1].t == pytest.approx(2.0)
 
 
+@needs_mujoco
 def test_mujoco_payload_and_friction_match_pinocchio(twolink) -> None:
     """The same uncertainty on both engines: a time-varying (and negative) payload, friction."""
     unc = Uncertainty(
@@ -210,6 +226,7 @@ def test_mujoco_payload_and_friction_match_pinocchio(twolink) -> None:
     np.testing.assert_allclose(plants[0].q, plants[1].q, atol=1e-8)
 
 
+@needs_mujoco
 def test_mujoco_extras_change_the_motion(ur5) -> None:
     q0 = ur5.home
     free, damped = MuJoCoPlant(ur5), MuJoCoPlant(ur5, armature=0.1, damping=5.0, frictionloss=1.0)
@@ -220,6 +237,7 @@ def test_mujoco_extras_change_the_motion(ur5) -> None:
     assert np.linalg.norm(damped.dq) < 0.5 * np.linalg.norm(free.dq)
 
 
+@needs_mujoco
 def test_mujoco_locks_joints_where_pinocchio_does() -> None:
     panda = load_robot("panda")  # fingers locked
     assert panda.locked
@@ -232,6 +250,7 @@ def test_mujoco_locks_joints_where_pinocchio_does() -> None:
     assert "<visual" not in mujoco_urdf(panda) and "<collision" not in mujoco_urdf(panda)
 
 
+@needs_mujoco
 def test_mujoco_runs_the_closed_loop(ur5) -> None:
     ref = Sinusoid(amplitude=np.full(6, 0.1), offset=ur5.home)
     runs = [
