@@ -260,3 +260,12 @@ def test_mujoco_runs_the_closed_loop(ur5) -> None:
     assert np.max(np.abs(runs[0].e)) < 1e-4  # exact model: the zero-order hold's error only
     np.testing.assert_allclose(runs[0].q, runs[1].q, atol=1e-9)
     np.testing.assert_allclose(runs[0].tau, runs[1].tau, atol=1e-6)
+
+
+@needs_mujoco
+def test_mujoco_contacts_keep_the_collision_meshes(ur5) -> None:
+    off, on = MuJoCoPlant(ur5), MuJoCoPlant(ur5, contacts=True)
+    assert off.model.ngeom == 0 and on.model.ngeom > 0  # meshes found through package_dirs
+    on.reset(ur5.home, np.zeros(ur5.n))
+    on.advance(np.zeros(ur5.n), 1e-3)
+    assert np.all(np.isfinite(on.q))
