@@ -154,7 +154,18 @@ def simulate(
     sensor = None if sensing is None or sensing.ideal else sensing.sensor(robot, dt)
     actuator = None if actuation is None or actuation.ideal else actuation.actuator(n, dt)
 
+    f64 = np.dtype(np.float64)
     plant.reset(q, dq)
+    for attr in ("q", "dq"):
+        value = getattr(plant, attr)
+        if not (isinstance(value, np.ndarray) and value.dtype == f64 and value.shape == (n,)):
+            raise ConfigError(
+                f"plant.{attr}",
+                value,
+                "",
+                message=f"{type(plant).__name__}.{attr} must be a float64 array of shape ({n},), "
+                f"got {_describe(value)}",
+            )
     if sensor is not None:
         sensor.reset(q, dq)
     controller.reset()
@@ -173,7 +184,6 @@ def simulate(
         work[0] = limit
     tau_sat = work[1]
     shape = (n,)
-    f64 = np.dtype(np.float64)
     latency = rec.latency
     clock = _time.perf_counter
     k = 0
@@ -317,6 +327,13 @@ def _torque(value: Any, n: int, label: str, t: float, rec: _Recorder, k: int) ->
         result.message = str(exc)
         raise exc
     return np.ascontiguousarray(arr, dtype=float)
+
+
+def _describe(value: Any) -> str:
+    """Type, dtype and shape of ``value``, for a message."""
+    if isinstance(value, np.ndarray):
+        return f"{value.dtype} array of shape {value.shape}"
+    return type(value).__name__
 
 
 def _torque_limit(robot: Robot, torque_limit: Any) -> np.ndarray | None:

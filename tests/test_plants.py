@@ -163,6 +163,20 @@ def test_a_plant_must_fit_the_robot(twolink) -> None:
         simulate(twolink, Zero(2), Sinusoid(amplitude=[0, 0]), 0.1, plant=Pendulums("abc"))
 
 
+class ListPlant(Pendulums):
+    """A plant whose state is a list: refused before the first step."""
+
+    @property
+    def q(self):
+        return list(self._q)
+
+
+def test_a_plant_state_must_be_float_arrays(twolink) -> None:
+    with pytest.raises(ConfigError) as info:
+        simulate(twolink, Zero(2), Sinusoid(amplitude=[0, 0]), 0.1, plant=ListPlant("ab"))
+    assert str(info.value) == "ListPlant.q must be a float64 array of shape (2,), got list"
+
+
 def test_unknown_plant_name(twolink) -> None:
     with pytest.raises(ConfigError) as info:
         make_plant("bullet", twolink)
