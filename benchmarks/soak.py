@@ -65,6 +65,11 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
     minutes = result.t // 600.0  # per 10 minutes
     rss = np.array([m for _, m in memory])
     after_warmup = rss[len(rss) // 10 :]
+    n = robot.n
+    max_f = np.max(tel["theta_f_norm"], axis=0)  # (n,), per F̂ system
+    max_m = np.max(tel["theta_m_norm"], axis=0)  # (n·n,), per M̂ entry
+    bound_f = np.broadcast_to(np.asarray(controller.gains.bound_f, dtype=float), (n,))
+    bound_m = np.broadcast_to(np.asarray(controller.gains.bound_m, dtype=float), (n, n)).ravel()
     rho = tel["rho"]
     window = min(1800.0, scenario.duration / 2.0)  # [s]
     start = int(np.searchsorted(result.t, result.t[-1] - window))
@@ -79,10 +84,13 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
         "wall_s": wall,
         "steps": int(round(scenario.duration / scenario.dt)),
         "finite": bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau))),
-        "max_theta_f_norm": float(np.max(tel["theta_f_norm"])),
-        "bound_f": controller.gains.bound_f,
-        "max_theta_m_norm": float(np.max(tel["theta_m_norm"])),
-        "bound_m": controller.gains.bound_m,
+        "max_theta_f_norm": max_f.tolist(),
+        "bound_f": bound_f.tolist(),
+        "max_theta_m_norm": max_m.tolist(),
+        "bound_m": bound_m.tolist(),
+        "theta_within_bounds": bool(
+            np.all(max_f <= bound_f + 1e-9) and np.all(max_m <= bound_m + 1e-9)
+        ),
         "final_rho": rho[-1].tolist(),
         "rho_window_s": window,
         "rho_change_in_window": rho_change.tolist(),
@@ -107,8 +115,7 @@ def main() -> None:
     figures = soak(args.hours, scenario_name=args.scenario)
     checks = {
         "finite": figures["finite"],
-        "theta within bounds": figures["max_theta_f_norm"] <= figures["bound_f"] + 1e-9
-        and figures["max_theta_m_norm"] <= figures["bound_m"] + 1e-9,
+        "theta within bounds": figures["theta_within_bounds"],
         "rho flat": max(figures["rho_relative_change_in_window"]) <= RHO_DRIFT,
         "rss flat": figures["rss_mib_growth_after_10_percent"] < RSS_GROWTH,
     }

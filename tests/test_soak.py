@@ -17,8 +17,7 @@ def test_one_hour_of_the_paper_scenario() -> None:
     spec.loader.exec_module(soak)
     figures = soak.soak(hours=1.0)
     assert figures["finite"]
-    assert figures["max_theta_f_norm"] <= figures["bound_f"] + 1e-9
-    assert figures["max_theta_m_norm"] <= figures["bound_m"] + 1e-9
+    assert figures["theta_within_bounds"]
     assert figures["rss_mib_growth_after_10_percent"] < 20.0  # flat
     # Still tracking at the end of the hour.
     assert max(figures["max_abs_error_per_10_min"][-1]) < 0.1
@@ -32,6 +31,8 @@ def test_soak_script_runs_briefly(tmp_path, scenario) -> None:
     spec.loader.exec_module(soak)
     figures = soak.soak(hours=2.0 / 3600.0, record_every=10, scenario_name=scenario)
     assert figures["finite"] and figures["steps"] == 2000
+    assert figures["theta_within_bounds"] and len(figures["bound_f"]) == 2
+    assert len(figures["max_theta_m_norm"]) == len(figures["bound_m"]) == 4
     assert figures["scenario"] == (scenario or "paper")
     assert figures["rho_window_s"] == 1.0 and len(figures["rho_change_in_window"]) == 2
     assert figures["sensing"].startswith("encoders" if scenario else "ideal")
