@@ -424,6 +424,13 @@ def _check_state(q: np.ndarray, dq: np.ndarray, runaway: np.ndarray) -> int:  # 
     return status
 
 
+def _committed(shape: tuple[int, ...], dtype: Any = np.float64) -> np.ndarray:
+    """Zeros of ``shape``, every page written (resident now, not at its first sample)."""
+    arr = np.empty(shape, dtype=dtype)
+    arr.fill(0)
+    return arr
+
+
 class _Recorder:
     """Preallocated sample storage; ``result`` trims to what was stored."""
 
@@ -440,9 +447,11 @@ class _Recorder:
         self.every = every
         steps = -(-steps // every)  # samples kept
         shape = (steps, robot.n)
-        self.data = np.zeros((6, *shape))
+        # Buffers are written through at allocation (np.zeros leaves the pages to the first
+        # write): the run's memory is committed up front, and resident memory stays flat.
+        self.data = _committed((6, *shape))
         self.q, self.dq, self.q_des, self.dq_des, self.tau, self.tau_cmd = self.data
-        self.measured = np.zeros((2, *shape)) if measured else None  # q, q̇ the controller got
+        self.measured = _committed((2, *shape)) if measured else None  # q, q̇ the controller got
         self.telemetry: dict[str, np.ndarray] = {}
         self._views: dict[str, np.ndarray] = {}
         self.steps = steps
@@ -451,7 +460,7 @@ class _Recorder:
         self.dt = dt
         self.duration = duration
         self.saturated = 0
-        self.latency = np.zeros(steps * every, dtype=np.float32)  # [s] per controller step
+        self.latency = _committed((steps * every,), np.float32)  # [s] per controller step
         self.start = _time.perf_counter()
 
     def store_telemetry(self, row: int, telemetry: dict[str, np.ndarray]) -> None:
