@@ -39,8 +39,6 @@ TARGETS: dict[str, tuple[float, str, str]] = {
     "panda_rss": (200.0, "MB", "peak RSS, Panda, 10 s closed loop"),
 }
 
-_ROOT = Path(__file__).resolve().parents[1]
-
 
 def machine() -> dict[str, Any]:
     """CPU model, cores, Python and library versions."""
@@ -248,7 +246,7 @@ def paper_sim(
     from .sim import simulate
 
     sc = paper_scenario()
-    robot = Robot.from_urdf(_ROOT / "robots" / "twolink.urdf", gravity=sc.gravity)
+    robot = Robot.from_urdf(_twolink_urdf(), gravity=sc.gravity)
     loop: dict[str, Any] = {}
     if realistic:
         loop = {"sensing": REALISTIC_SENSING, "actuation": REALISTIC_ACTUATION}
@@ -321,7 +319,7 @@ def loop_breakdown(duration: float) -> list[dict[str, Any]]:
     from .sim import simulate
 
     sc = paper_scenario()
-    robot = Robot.from_urdf(_ROOT / "robots" / "twolink.urdf", gravity=sc.gravity)
+    robot = Robot.from_urdf(_twolink_urdf(), gravity=sc.gravity)
     rows = []
     makers = (("afismc", paper_controller), ("ctc", lambda: paper_computed_torque(robot)))
     for name, make in makers:
@@ -412,9 +410,16 @@ def _child_env() -> dict[str, str]:
     return env
 
 
+def _twolink_urdf() -> Path:
+    """The paper's arm, as the package ships it (a wheel has no ``robots/``)."""
+    from .robots.catalogue import OWN_ROBOTS
+
+    return OWN_ROBOTS / "twolink.urdf"
+
+
 def twolink_run(duration: float | None, repeats: int) -> list[float]:
     """Wall time [s] of ``python -m genfuzz run robots/twolink.urdf`` in a fresh process."""
-    urdf = _ROOT / "robots" / "twolink.urdf"
+    urdf = _twolink_urdf()
     times = []
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "genfuzz", "run", str(urdf), "--out", out, "--quiet"]
@@ -479,12 +484,16 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     )
     breakdown = loop_breakdown(1.0 if quick else 10.0)
     latency = []
-    cases = [("ur5", "afismc", None)] if quick else [
-        (r, c, sc)
-        for sc in (None, "realistic")
-        for r in ("ur5", "panda")
-        for c in ("afismc", "afismc-prior")
-    ]
+    cases = (
+        [("ur5", "afismc", None)]
+        if quick
+        else [
+            (r, c, sc)
+            for sc in (None, "realistic")
+            for r in ("ur5", "panda")
+            for c in ("afismc", "afismc-prior")
+        ]
+    )
     for robot_name, controller, scenario in cases:
         latency.append(loop_latency(robot_name, controller, 1.0 if quick else 20.0, scenario))
     return {

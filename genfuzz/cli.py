@@ -1,14 +1,15 @@
 """The ``genfuzz`` command line.
 
-Errors are one line on stderr, no traceback (``--debug`` shows it): exit code
-2 for bad usage, 1 for failures, 130 when interrupted.
+Errors are one line on stderr, no traceback (``genfuzz --debug …`` shows it):
+exit code 2 for bad usage, 1 for failures, 128 + the signal's number when
+interrupted (130 for Ctrl-C, 143 for SIGTERM), after writing what was simulated.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import shlex
-import shutil
 import sys
 import time
 import warnings
@@ -22,6 +23,7 @@ from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .config import RobotSpec as ConfigRobot
     from .config import Study
     from .robot import Robot
 
@@ -94,8 +96,30 @@ def parse_lock(text: str) -> dict[str, float]:
             raise ConfigError(
                 "--lock", text, "is malformed", message=f"--lock: value of {name!r} is not finite"
             )
+        if name in lock:
+            raise ConfigError(
+                "--lock", text, "is malformed", message=f"--lock: joint {name!r} is given twice"
+            )
         lock[name] = number
     return lock
+
+
+def parse_joints(text: str) -> list[str]:
+    """``PATTERN[,PATTERN...]`` → patterns (shell-style globs) of the joints to keep.
+
+    Raises:
+        ConfigError: An empty pattern.
+
+    """
+    patterns = [part.strip() for part in text.split(",")]
+    if not all(patterns):
+        raise ConfigError(
+            "--joints",
+            text,
+            "is malformed",
+            message=f"--joints: empty pattern in {text!r}, expected PATTERN[,PATTERN...]",
+        )
+    return patterns
 
 
 def _add_lock(parser: argparse.ArgumentParser) -> None:
@@ -104,6 +128,13 @@ def _add_lock(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="JOINT[=VALUE],...",
         help="hold joints fixed (value in rad or m, default 0); adds to a named robot's locks",
+    )
+    parser.add_argument(
+        "--joints",
+        default=None,
+        metavar="PATTERN[,PATTERN...]",
+        help="keep only these joints (shell-style patterns, e.g. 'arm_left_*'); "
+        "the others are locked at home",
     )
 
 
@@ -116,6 +147,42 @@ def _add_plant(parser: argparse.ArgumentParser) -> None:
         default="pinocchio",
         help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco])",
     )
+
+
+def _add_structure(parser: argparse.ArgumentParser) -> None:
+    from .fuzzy import STRUCTURES
+
+    parser.add_argument(
+        "--structure",
+        choices=STRUCTURES,
+        default=None,
+        help="fuzzy structure of afismc and afismc-prior (default auto: the paper's full "
+        "system where it fits the memory budget, else one per joint neighbourhood)",
+    )
+    parser.add_argument(
+        "--memory-budget",
+        type=_positive_float,
+        default=None,
+        metavar="MIB",
+        help="largest consequent memory of one fuzzy controller [MiB] (default 1024)",
+    )
+
+
+def _structure_gains(args: argparse.Namespace, study: Study) -> Study:
+    """``study`` with --structure and --memory-budget given to its fuzzy controllers."""
+    from .runner import ADAPTIVE
+
+    extra: dict[str, Any] = {}
+    if getattr(args, "structure", None):
+        extra["structure"] = args.structure
+    if getattr(args, "memory_budget", None):
+        extra["memory_budget"] = int(args.memory_budget * 2**20)
+    if not extra:
+        return study
+    controllers = {name: dict(gains) for name, gains in study.controllers.items()}
+    for name in ADAPTIVE:
+        controllers.setdefault(name, {}).update(extra)
+    return replace(study, controllers=controllers)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -158,6 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--reference", type=Path, default=None, help="CSV of t and q_d per joint to track"
     )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument(
+        "--warm-start",
+        type=Path,
+        default=None,
+        metavar="RUN_DIR",
+        help="start every adaptive controller from what it learned in an earlier run folder",
+    )
+    _add_structure(run)
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument(
         "--viz", action="store_true", help="animate the run in the browser (meshcat, 127.0.0.1)"
@@ -166,7 +241,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--speed", type=_positive_float, default=None, help="--viz playback speed (default 1)"
     )
     run.add_argument("--html", type=Path, default=None, help="write an HTML replay to this file")
-    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
@@ -177,17 +251,16 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     cmp.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     cmp.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    _add_lock(cmp)
     cmp.add_argument("--out", type=Path, default=Path("genfuzz-out/compare"), help="output folder")
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
     cmp.add_argument("--quiet", action="store_true", help="no progress display")
-    cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     cmp.set_defaults(func=cmd_compare)
 
     replay = sub.add_parser("replay", help="write the HTML replay of a finished run")
     replay.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="output folder of a run")
     replay.add_argument("--html", type=Path, required=True, help="HTML file to write")
-    replay.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     replay.set_defaults(func=cmd_replay)
 
     robots = sub.add_parser("robots", help="list the robots known by name")
@@ -217,17 +290,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@functools.lru_cache(maxsize=1)
+def _parser() -> argparse.ArgumentParser:
+    """:func:`build_parser`'s parser, built once per process (parsing does not change it)."""
+    return build_parser()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    from ._process import interrupted_exit_code, sigterm_interrupts
+
+    args = _parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        with _one_line_warnings():
+        with sigterm_interrupts(), _one_line_warnings():
             return int(args.func(args))
     except KeyboardInterrupt:
         print("genfuzz: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return interrupted_exit_code()
     except (ConfigError, DimensionError) as exc:
         if args.debug:
             raise
@@ -274,7 +354,18 @@ def _load(args: argparse.Namespace) -> Robot:
     from .robots import load_robot
 
     lock = parse_lock(args.lock) if args.lock else None
-    return load_robot(args.robot, lock=lock)
+    joints = parse_joints(args.joints) if args.joints is not None else None
+    return load_robot(args.robot, lock=lock, joints=joints)
+
+
+def _with_selection(args: argparse.Namespace, spec: ConfigRobot) -> ConfigRobot:
+    """``spec`` with ``--joints`` replacing its joints and ``--lock`` added to its locks."""
+    changes: dict[str, Any] = {}
+    if args.joints is not None:
+        changes["joints"] = tuple(parse_joints(args.joints))
+    if args.lock:
+        changes["lock"] = tuple({**dict(spec.lock), **parse_lock(args.lock)}.items())
+    return replace(spec, **changes) if changes else spec
 
 
 def _study(args: argparse.Namespace) -> Study:
@@ -305,23 +396,33 @@ def _scenario_names(args: argparse.Namespace, study: Study) -> list[str | None]:
 
 
 def _copy_config(args: argparse.Namespace, out: Path) -> None:
-    if args.config:
-        out.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(args.config, out / args.config.name)
+    """The study file into ``out`` (never over a user's file of that name)."""
+    from .report.folder import copy_into
+
+    if args.config and copy_into(args.config, out) is None and not _same(args.config, out):
+        print(f"note: {out / args.config.name} is not genfuzz's, left as it is", file=sys.stderr)
+
+
+def _same(config: Path, out: Path) -> bool:
+    try:
+        return (out / config.name).samefile(config)
+    except OSError:
+        return False
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
+    from ._process import interrupted_exit_code
     from .reference import CsvReference
-    from .runner import default_controllers, parse_controllers, run
+    from .runner import check_run_size, default_controllers, default_out, parse_controllers, run
     from .scenario import Scenario
-    from .scenarios import arm_scenario
+    from .scenarios import arm_scenario, effort_shortfall
 
     study = _study(args)
     if args.robot:
         robot = _load(args)
     elif len(study.robots) == 1:
-        robot = study.robots[0].load()
+        robot = _with_selection(args, study.robots[0]).load()
     else:
         raise ConfigError(
             "ROBOT",
@@ -334,6 +435,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = parse_controllers(
         args.controller or list(study.controllers) or ",".join(default_controllers(robot))
     )
+    study = _structure_gains(args, study)
     base: Scenario | None = None
     if args.reference is not None:
         reference = CsvReference(args.reference)
@@ -349,7 +451,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .plants import make_plant
 
         make_plant(args.plant, robot)  # mujoco installed, the URDF compiles: before any run
-    out = args.out or Path("genfuzz-out") / robot.name
+    out = args.out or default_out(robot)
     progress = None if args.quiet else ProgressBar(sys.stderr)
     if args.speed is not None and not args.viz:
         raise ConfigError("--speed", args.speed, "needs --viz", message="--speed needs --viz")
@@ -367,6 +469,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         for k, scenario_name in enumerate(scenario_names):
             scenario = study.scenario(robot, scenario_name, base)
+            check_run_size(robot.n, scenario)
+            for line in scenario.notes:
+                print(f"note: {robot.name}: {line}", file=sys.stderr)
+            shortfall = effort_shortfall(robot, scenario)
+            if shortfall is not None:
+                print(f"genfuzz: warning: {shortfall}", file=sys.stderr)
             if k == 0:
                 for joint in robot.joints:
                     if joint.effort == float("inf") and scenario.torque_limit == "urdf":
@@ -387,6 +495,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 progress=progress,
                 observer=viewer.observer if viewer else None,
                 plant=args.plant,
+                warm_start=args.warm_start,
             )
             print(format_table(report.summary))
             print(f"wrote {len(report.files)} files to {where}")
@@ -402,6 +511,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                 print(f"note: no sample to replay, {html} not written", file=sys.stderr)
             for message in report.errors:
                 print(f"genfuzz: error: {message}", file=sys.stderr)
+            for message in report.warnings:
+                print(f"genfuzz: warning: {message}", file=sys.stderr)
             failed = failed or bool(report.errors)
             if report.interrupted:
                 stopped = report.results[-1].stopped_at if report.results else 0.0
@@ -411,7 +522,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                     file=sys.stderr,
                 )
                 _copy_config(args, out)
-                return EXIT_INTERRUPTED
+                return interrupted_exit_code()
         _copy_config(args, out)
         if viewer is not None:
             print("meshcat: playing (Ctrl-C to stop)", flush=True)
@@ -433,7 +544,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .runner import CONTROLLERS, parse_controllers
 
     study = _study(args)
-    robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
+    robots = [_with_selection(args, r) for r in [RobotSpec(r) for r in args.robots] or study.robots]
     if not robots:
         raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
@@ -442,13 +553,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_jobs(jobs)
     if args.jobs is not None and args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "must be >= 1")
+    from .report.folder import check_output_folder, output_lock, record_written
+
+    check_compare_size(len(jobs))
+    check_output_folder(args.out, marker="compare.json")
     executor = SerialExecutor() if args.jobs == 1 else LocalProcessExecutor(args.jobs)
     display = None if args.quiet else JobProgress(sys.stderr, len(jobs))
     rows = compare(jobs, executor, display)
     command = "genfuzz " + " ".join(shlex.quote(a) for a in (args.argv or []))
-    files = write_outputs(
-        rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
-    )
+    with output_lock(args.out):
+        files = write_outputs(
+            rows, args.out, command=command, figure=not args.no_figures, markdown=args.markdown
+        )
+        record_written(args.out, [f.name for f in files if Path(f).parent == args.out])
     _copy_config(args, args.out)
     from .compare import markdown_table
 
@@ -461,6 +578,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return EXIT_FAILURE if diverged else EXIT_OK
+
+
+def check_compare_size(jobs: int) -> None:
+    """Refuse a comparison of more runs than :data:`genfuzz.limits.COMPARE_JOBS`."""
+    from . import limits
+
+    if jobs > limits.COMPARE_JOBS.value():
+        raise ConfigError(
+            "compare",
+            jobs,
+            "",
+            message=f"a comparison of {jobs} runs exceeds the {limits.COMPARE_JOBS.hint()}",
+        )
 
 
 class JobProgress:
@@ -562,19 +692,29 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def format_table(summary: dict) -> str:
-    """The per-controller, per-joint table printed by ``genfuzz run``."""
+    """The per-controller, per-joint table printed by ``genfuzz run``.
+
+    Errors are in each joint's unit (rad, or m for a prismatic joint) and
+    torques in N·m (or N); with both kinds of joint, a last column gives
+    each row's units.
+    """
+    from .robot import effort_unit, unit_label
+
     tail = summary["tail_s"]
     joints = summary["robot"]["joint_names"]
+    joint_units = summary["robot"].get("joint_units") or ["rad"] * len(joints)
+    mixed = len(set(joint_units)) > 1
+    pos = unit_label(joint_units)
+    eff = unit_label([effort_unit(u) for u in joint_units])
     cw = max([len("controller"), *(len(c) for c in summary["controllers"])]) + 2
     jw = max([len("joint"), *(len(j) for j in joints)]) + 2
     head = (
         f"{'controller':<{cw}}{'joint':<{jw}}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
-        f"{'max|τ|':>10}{'chatter':>10}{'peak rate':>11}{'wall':>8}"
+        f"{'max|τ|':>10}{'chatter':>12}{'peak rate':>13}{'wall':>8}" + ("  unit" if mixed else "")
     )
-    units = (
-        f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}"
-        f"{'[N·m/s]':>10}{'[N·m/s]':>11}{'[s]':>8}"
-    )
+    rate = unit_label([f"{effort_unit(u)}/s" for u in joint_units])
+    p, e, r = f"[{pos}]", f"[{eff}]", f"[{rate}]"
+    units = f"{'':<{cw + jw}}{p:>10}{p:>12}{p:>13}{e:>10}{r:>12}{r:>13}{'[s]':>8}"
     lines = [
         f"{summary['robot']['name']}: {summary['duration_s']:g} s at dt = "
         f"{summary['dt_s']:g} s, tail = last {tail:.3g} s",
@@ -585,11 +725,13 @@ def format_table(summary: dict) -> str:
     for name, m in summary["controllers"].items():
         for j, joint in enumerate(joints):
             wall = f"{m['wall_s']:8.2f}" if j == 0 else ""
+            unit = f"  {joint_units[j]}, {effort_unit(joint_units[j])}" if mixed else ""
             lines.append(
                 f"{name if j == 0 else '':<{cw}}{joint:<{jw}}{_num(m['rms_error'][j]):>10}"
                 f"{_num(m['rms_error_tail'][j]):>12}{_num(m['max_abs_error_tail'][j]):>13}"
-                f"{_num(m['max_abs_tau'][j], 1):>10}{_rate(m.get('chattering'), j):>10}"
-                f"{_rate(m.get('peak_torque_rate'), j):>11}{wall}"
+                f"{_num(m['max_abs_tau'][j], 1):>10}{_rate(m.get('chattering'), j):>12}"
+                f"{_rate(m.get('peak_torque_rate'), j):>13}"
+                + (f"{wall:>8}{unit}" if mixed else wall)
             )
         if m.get("saturated_steps"):
             lines.append(f"{'':<{cw}}torque saturated on {m['saturated_steps']} steps")

@@ -7,6 +7,7 @@ except a robot (here or on the command line)::
     robot = "robots/twolink.urdf"      # a URDF path (relative to this file) or a name;
                                        # a list of them for compare; or a table:
                                        # [robot] source = "ur5"  lock = { wrist_3_joint = 0.0 }
+                                       # [[robot]] source = "talos" joints = ["arm_left_*"]
     scenario = "payload"               # nominal | payload | friction | disturbance | all
                                        # (or a list); omitted: the robot's default scenario
     duration = 20.0                    # [s]
@@ -92,29 +93,40 @@ _UNCERTAINTY = ("payload", "friction", "disturbance")
 _PAYLOAD = ("joint", "times", "masses", "point")
 _FRICTION = ("viscous", "coulomb")
 _DISTURBANCE = ("amplitude", "omega", "phase")
-_ROBOT = ("source", "lock")
+_ROBOT = ("source", "lock", "joints")
 _SENSING = tuple(f.name for f in fields(Sensing))
 _ACTUATION = tuple(f.name for f in fields(Actuation))
 
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A robot to load: a URDF path or a known name, and joints to lock.
+    """A robot to load: a URDF path or a known name, and joints to lock or keep.
 
     Attributes:
         source: URDF path or robot name.
-        lock: Joints to hold, (name, position [rad or m]) pairs.
+        lock: Joints to hold, (name, position [rad or m]) pairs, each joint once.
+        joints: Shell-style patterns of the joints to keep (the others are
+            locked at home); all joints if empty.
 
     """
 
     source: str
     lock: tuple[tuple[str, float], ...] = ()
+    joints: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        names = [name for name, _ in self.lock]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise ConfigError("lock", twice[0], "", message=f"joint {twice[0]!r} is locked twice")
 
     def load(self) -> Robot:
         """The robot (:func:`genfuzz.robots.load_robot`)."""
         from .robots import load_robot
 
-        return load_robot(self.source, lock=dict(self.lock) or None)
+        return load_robot(
+            self.source, lock=dict(self.lock) or None, joints=list(self.joints) or None
+        )
 
 
 @dataclass(frozen=True)
@@ -130,7 +142,7 @@ class Study:
         controllers: Controller name → gain overrides, in run order (empty:
             the command line's or the defaults).
         tolerance: Settling band of the metrics [rad], or None for the default.
-        source: Where it came from (for messages).
+        source: Where it came from (for messages; empty for the command line's).
         text: The file's text.
 
     """
@@ -140,7 +152,7 @@ class Study:
     settings: Mapping[str, Any] = field(default_factory=dict)
     controllers: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     tolerance: float | None = None
-    source: str = "<study>"
+    source: str = ""
     text: str = ""
 
     def scenario(self, robot: Robot, name: str | None, base: Scenario | None = None) -> Scenario:
@@ -192,7 +204,7 @@ class Study:
                     f"controllers.{name}",
                     gains,
                     "",
-                    message=f"{self.source}: controllers.{name}: {exc}",
+                    message=f"{_prefix(self.source)}controllers.{name}: {exc}",
                 ) from None
         return built
 
@@ -200,41 +212,77 @@ class Study:
 def load_study(path: str | Path) -> Study:
     """Read and check a study file.
 
+    The file must be a regular UTF-8 file within :data:`genfuzz.limits.STUDY_MB`.
+
     Raises:
         ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
 
     """
-    import tomllib
+    from . import limits
+    from ._files import read_limited
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: the same parser, as a package
+        import tomli as tomllib  # type: ignore[no-redef]
 
     path = Path(path)
+
+    def refuse(where: Any, reason: str) -> ConfigError:
+        return ConfigError("--config", str(where), "", message=f"{where}: {reason}")
+
+    data = read_limited(path, limits.STUDY_MB, refuse)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError("--config", str(path), "", message=f"{path}: {exc.strerror}") from None
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise refuse(path, "not UTF-8 text") from None
     try:
-        data = tomllib.loads(text)
+        parsed = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(
-            "--config", str(path), "", message=f"{path}: invalid TOML: {exc}"
-        ) from None
-    return parse_study(data, source=str(path), base_dir=path.parent, text=text)
+        raise refuse(path, f"invalid TOML: {exc}") from None
+    except RecursionError:
+        raise refuse(path, "invalid TOML: nested too deeply") from None
+    return parse_study(parsed, source=str(path), base_dir=path.parent, text=text)
 
 
 def parse_study(
-    data: Mapping[str, Any], source: str = "<study>", base_dir: Path | None = None, text: str = ""
+    data: Mapping[str, Any], source: str = "", base_dir: Path | None = None, text: str = ""
 ) -> Study:
-    """Check the content of a study file (a TOML document as a dict); see the module doc."""
+    """Check the content of a study file (a TOML document as a dict); see the module doc.
+
+    ``source`` (the file) starts every message; none when empty.
+    """
     try:
         return _parse(data, source, base_dir or Path("."), text)
     except (ConfigError, DimensionError) as exc:
-        if str(exc).startswith(f"{source}: "):
+        if source and str(exc).startswith(f"{source}: "):
             raise
         raise _error(source, exc) from None
 
 
+def _prefix(source: str) -> str:
+    return f"{source}: " if source else ""
+
+
 def _error(source: str, exc: Exception) -> ConfigError:
     name = getattr(exc, "name", "config")
-    return ConfigError(name, getattr(exc, "value", None), "", message=f"{source}: {exc}")
+    message = f"{_prefix(source)}{exc}"
+    return ConfigError(name, getattr(exc, "value", None), "", message=message)
+
+
+def _number(key: str, value: Any) -> Any:
+    """``value`` if it is a TOML number or an array of them (nested), else ConfigError.
+
+    TOML has typed values: ``duration = "10"`` is text, refused here rather
+    than converted.
+    """
+    if isinstance(value, list):
+        for item in value:
+            _number(key, item)
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(key, value, "must be a number")
+    return value
 
 
 def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> Study:
@@ -253,14 +301,14 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> S
     settings: dict[str, Any] = {}
     for key in ("duration", "dt", "tail_fraction"):
         if key in data:
-            settings[key] = _checks.positive(key, data[key])
+            settings[key] = _checks.positive(key, _number(key, data[key]))
     if "gravity" in data:
-        settings["gravity"] = _checks.nonnegative("gravity", data["gravity"])
+        settings["gravity"] = _checks.nonnegative("gravity", _number("gravity", data["gravity"]))
     if "torque_limit" in data:
         settings["torque_limit"] = _torque_limit(data["torque_limit"])
     for key in ("q0", "dq0"):
         if key in data:
-            settings[key] = _checks.vector(key, data[key])
+            settings[key] = _checks.vector(key, _number(key, data[key]))
     if "reference" in data:
         settings["reference"] = _reference(_table("reference", data["reference"]))
     if "uncertainty" in data:
@@ -281,7 +329,7 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> S
                 raise ConfigError(f"{key}.{name}", table, "", message=f"{key}.{exc}") from None
     tolerance = None
     if "tolerance" in data:
-        tolerance = _checks.positive("tolerance", data["tolerance"])
+        tolerance = _checks.positive("tolerance", _number("tolerance", data["tolerance"]))
     controllers = _controllers(data.get("controllers", {}))
     return Study(robots, scenarios, settings, controllers, tolerance, source, text)
 
@@ -305,15 +353,27 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
     if value is None:
         return ()
     items = value if isinstance(value, list) else [value]
+    from . import limits
+
+    if len(items) > limits.STUDY_ROBOTS.value():
+        raise ConfigError(
+            "robot",
+            len(items),
+            "",
+            message=f"robot: {len(items)} robots exceed the {limits.STUDY_ROBOTS.hint()}",
+        )
     specs = []
     for i, item in enumerate(items):
         key = "robot" if not isinstance(value, list) else f"robot[{i}]"
         lock: dict[str, Any] = {}
+        joints: tuple[str, ...] = ()
         if isinstance(item, Mapping):
             _keys(f"{key}.", item, _ROBOT)
             if "source" not in item:
                 raise ConfigError(f"{key}.source", None, "", message=f"{key}.source is missing")
             lock = dict(_table(f"{key}.lock", item.get("lock", {})))
+            if "joints" in item:
+                joints = _patterns(f"{key}.joints", item["joints"])
             item = item["source"]
         if not isinstance(item, str) or not item:
             raise ConfigError(key, item, "must be a URDF path or a robot name")
@@ -322,10 +382,21 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
         specs.append(
             RobotSpec(
                 item,
-                tuple((str(j), _checks.finite(f"{key}.lock.{j}", v)) for j, v in lock.items()),
+                tuple(
+                    (str(j), _checks.finite(f"{key}.lock.{j}", _number(f"{key}.lock.{j}", v)))
+                    for j, v in lock.items()
+                ),
+                joints,
             )
         )
     return tuple(specs)
+
+
+def _patterns(key: str, value: Any) -> tuple[str, ...]:
+    """``joints = ["arm_*", ...]``: a non-empty list of non-empty strings."""
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        raise ConfigError(key, value, "must be a list of joint name patterns")
+    return tuple(value)
 
 
 def _torque_limit(value: Any) -> Any:
@@ -336,14 +407,16 @@ def _torque_limit(value: Any) -> Any:
     if isinstance(value, str):
         raise ConfigError("torque_limit", value, "must be 'urdf', 'none', a number or a list")
     if isinstance(value, list):
-        return _checks.positive_vector("torque_limit", value)
-    return _checks.positive("torque_limit", value)
+        return _checks.positive_vector("torque_limit", _number("torque_limit", value))
+    return _checks.positive("torque_limit", _number("torque_limit", value))
 
 
 def _reference(table: Mapping[str, Any]) -> Sinusoid:
     _keys("reference.", table, _REFERENCE)
     if "amplitude" not in table:
         raise ConfigError("reference.amplitude", None, "", message="reference.amplitude is missing")
+    for key, item in table.items():
+        _number(f"reference.{key}", item)
     amplitude = _checks.vector("reference.amplitude", np.atleast_1d(table["amplitude"]))
     n = amplitude.shape[0]
     return Sinusoid(
@@ -370,6 +443,9 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
                 raise ConfigError(
                     f"{key}.{required}", None, "", message=f"{key}.{required} is missing"
                 )
+        for field_ in ("times", "masses", "point"):
+            if field_ in item:
+                _number(f"{key}.{field_}", item[field_])
         joint = item["joint"]
         if isinstance(joint, bool) or not isinstance(joint, (int, str)):
             raise ConfigError(f"{key}.joint", joint, "must be a joint index or name")
@@ -383,6 +459,8 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
     if "friction" in table:
         f = _table("uncertainty.friction", table["friction"])
         _keys("uncertainty.friction.", f, _FRICTION)
+        for k, v in f.items():
+            _number(f"uncertainty.friction.{k}", v)
         friction = Friction(
             **{
                 k: _checks.nonnegative_vector(f"uncertainty.friction.{k}", np.atleast_1d(v))
@@ -393,6 +471,8 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
     if "disturbance" in table:
         d = _table("uncertainty.disturbance", table["disturbance"])
         _keys("uncertainty.disturbance.", d, _DISTURBANCE)
+        for k, v in d.items():
+            _number(f"uncertainty.disturbance.{k}", v)
         values = {
             k: _checks.vector(f"uncertainty.disturbance.{k}", np.atleast_1d(v))
             for k, v in d.items()

@@ -46,15 +46,21 @@ PAPER_KP = 50.0
 PAPER_KV = 20.0
 
 
-def paper_controller(**gain_overrides: object) -> AdaptiveFuzzyISMC:
+def paper_controller(
+    structure: str = "full", memory_budget: int | None = None, **gain_overrides: object
+) -> AdaptiveFuzzyISMC:
     """The fuzzy controller exactly as Section 5: two joints, zero consequents.
 
     Args:
+        structure: The paper's ``"full"`` system (``"local"`` for comparison).
+        memory_budget: Largest consequent memory [bytes].
         **gain_overrides: Changes to :data:`PAPER_GAINS` (e.g. ``m_law``).
 
     """
     gains = PAPER_GAINS.replace(**gain_overrides) if gain_overrides else PAPER_GAINS
-    return AdaptiveFuzzyISMC(2, gains, PAPER_UNIVERSES, name="afismc")
+    return AdaptiveFuzzyISMC(
+        2, gains, PAPER_UNIVERSES, structure=structure, memory_budget=memory_budget, name="afismc"
+    )
 
 
 def paper_computed_torque(robot: Robot) -> ComputedTorque:

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import tomllib
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
 
 from genfuzz import ConfigError, Robot, Sinusoid
 from genfuzz.config import RobotSpec, load_study, parse_study
@@ -106,8 +110,16 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
             "[[uncertainty.payload]]\njoint = 0\ntimes = [0, 1]",
             "uncertainty.payload[0].masses is missing",
         ),
-        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock"),
+        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock, joints"),
         ('robot = {source = "ur5", lock = {a = "x"}}', "robot.lock.a must be a number, got 'x'"),
+        (
+            'robot = {source = "ur5", joints = "wrist_*"}',
+            "robot.joints must be a list of joint name patterns, got 'wrist_*'",
+        ),
+        (
+            '[[robot]]\nsource = "ur5"\njoints = []',
+            "robot[0].joints must be a list of joint name patterns, got []",
+        ),
         (
             "[controllers.pid]",
             "controllers.pid: unknown controller 'pid'; controllers: " + ", ".join(CONTROLLERS),
@@ -140,7 +152,7 @@ def test_bad_study_for_the_robot(text, message, twolink: Robot) -> None:
 def test_unreadable_and_invalid_files(tmp_path) -> None:
     with pytest.raises(ConfigError) as info:
         load_study(tmp_path / "none.toml")
-    assert str(info.value) == f"{tmp_path / 'none.toml'}: No such file or directory"
+    assert str(info.value) == f"{tmp_path / 'none.toml'}: file not found"
     bad = tmp_path / "bad.toml"
     bad.write_text("duration = \n")
     with pytest.raises(ConfigError, match=r"bad.toml: invalid TOML: Invalid value \(at line 1"):
@@ -214,3 +226,50 @@ def test_bad_sensing_tables(text, message) -> None:
     with pytest.raises(ConfigError) as info:
         parse_study(tomllib.loads(text), source="study.toml")
     assert str(info.value) == f"study.toml: {message}"
+
+
+def test_python_3_10_reads_study_files_with_tomli(tmp_path, monkeypatch) -> None:
+    import sys
+
+    path = tmp_path / "s.toml"
+    path.write_text("duration = 2.0\n")
+    monkeypatch.setitem(sys.modules, "tomllib", None)  # as on 3.10: no tomllib
+    monkeypatch.setitem(sys.modules, "tomli", tomllib)  # the same parser, as a package
+    assert load_study(path).settings["duration"] == 2.0
+
+
+def test_the_command_lines_study_names_no_file(twolink: Robot) -> None:
+    from genfuzz.config import Study
+
+    study = Study(settings={"q0": np.zeros(3)})  # what --duration/--dt make: no file
+    with pytest.raises(ConfigError) as info:
+        study.scenario(twolink, None)
+    assert str(info.value) == "q0 must have shape (2,), got (3,)"
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('duration = "10"', "duration must be a number, got '10'"),
+        ('q0 = ["0.1", 0]', "q0 must be a number, got '0.1'"),
+        ('[reference]\namplitude = ["1"]', "reference.amplitude must be a number, got '1'"),
+        ("gravity = true", "gravity must be a number, got True"),
+    ],
+)
+def test_typed_values_are_not_converted(text, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_study(tomllib.loads(text), source="s.toml")
+    assert str(info.value) == f"s.toml: {message}"
+
+
+def test_robot_joints_and_locks() -> None:
+    study = parse_study(
+        tomllib.loads('[[robot]]\nsource = "ur5"\njoints = ["shoulder_*", "elbow_joint"]'),
+        source="study.toml",
+    )
+    spec = study.robots[0]
+    assert spec.joints == ("shoulder_*", "elbow_joint")
+    assert spec.load().joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
+    with pytest.raises(ConfigError) as info:
+        RobotSpec("ur5", (("elbow_joint", 0.0), ("elbow_joint", 1.0)))
+    assert str(info.value) == "joint 'elbow_joint' is locked twice"

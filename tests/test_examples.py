@@ -14,6 +14,7 @@ EXAMPLES = {
     "custom_controller.py": ["--duration", "2"],
     "custom_plant.py": ["--duration", "2"],
     "see_it.py": ["--duration", "1", "--html", "replay.html"],  # headless: the replay only
+    "one_arm.py": ["--duration", "1"],
 }
 
 

@@ -165,6 +165,24 @@ class AdaptiveFuzzyISMC(Controller):
         self.robot_name: str | None = None
         self._initial: tuple[np.ndarray, ...] | None = None
         self.reset()
+        if self.fast:
+            self._load_kernel()
+
+    def _load_kernel(self) -> None:
+        """Compile (or load from numba's cache) the step now, not on the first step.
+
+        A non-finite q makes the kernel return before it changes anything.
+        """
+        from . import _kernels
+
+        nan = np.full(self.n, np.nan)
+        z = np.zeros(self.n)
+        _kernels.afismc_step(
+            nan, z, z, z, z, z, self._gains, self.rho.copy(), self._scalars, self._rates,
+            self._rates_m, self._m_law, 1e-3, self._x, self.f_hat.kernel_state(),
+            self.m_hat.kernel_state(), False, self._f0, self._m0, self._fgain, self._mgain,
+            self._fy, self._my, self.torque_limit, self._hold.copy(), self._s, self._a, self._tau,
+        )  # fmt: skip
 
     @classmethod
     def for_robot(
@@ -246,6 +264,20 @@ class AdaptiveFuzzyISMC(Controller):
             self.rho = rho.copy()
             self._ie = ie.copy()
             self.s = s.copy()
+
+    def set_universes(self, universes: Universes) -> None:
+        """Rebuild F̂ and M̂ (same structure and bounds, zero) over other universes."""
+        if universes.n != self.n or universes.sets != self.universes.sets:
+            raise ConfigError("universes", universes.n, f"must cover {self.n} joints")
+        g, u = self.gains, universes
+        floor = self.m_hat.floor if self.m_hat.projection == "rule" else None
+        self.universes = universes
+        self.f_hat = FuzzyApproximator(self.structure.f, *u.f_bounds(), g.bound_f, g.projection)
+        self.m_hat = FuzzyApproximator(
+            self.structure.m, u.q_lower, u.q_upper, np.ravel(g.bound_m), g.projection, floor
+        )
+        self._initial = None
+        self.reset()
 
     def set_initial_state(
         self,

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from .. import _checks
 from ..exceptions import ConfigError
@@ -83,7 +82,15 @@ class PinocchioPlant(Plant):
         self._mode, self._W = work_array(self.n, self.uncertainty)
         self._cfg = robot.configuration if robot._continuous else None
         rows = tuple(self._W[:15])  # row views, made once
-        self._fast = (self.robot.model, self.robot.data, self._cfg, self._mode, self._W, rows)
+        self._fast = (
+            self.robot.model,
+            self.robot.data,
+            self._cfg,
+            self._mode,
+            self._W,
+            rows,
+            self.robot.dynamics_solver,  # pin.aba (or with mimic joints, the constrained one)
+        )
         self._q = np.zeros(self.n)
         self._dq = np.zeros(self.n)
         self._t = 0.0
@@ -124,9 +131,9 @@ class PinocchioPlant(Plant):
             tau = np.ascontiguousarray(tau, dtype=float)
         h = dt / self.substeps
         t0 = self._t
-        model, data, cfg, mode, W, rows = self._fast
+        model, data, cfg, mode, W, rows, aba = self._fast
         q, v, _, _, _, u1, q2, v2, u2, q3, v3, u3, q4, v4, u4 = rows
-        aba, stage = pin.aba, _kernels.stage
+        stage = _kernels.stage
         for i in range(self.substeps):
             t = t0 + i * h
             lo, hi = self._steady

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..result import SimResult
+from ..robot import effort_unit, unit_label
 from .files import atomic_open
 
 #: Most points drawn per line (series are decimated beyond).
@@ -35,15 +36,25 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def tracking_figure(result: SimResult, path: str | Path) -> Path:
+def _units(result: SimResult, units: Sequence[str] | None) -> list[str]:
+    """Position unit per joint, ``"rad"`` or ``"m"`` (all ``"rad"`` if not given)."""
+    return list(units) if units is not None else ["rad"] * result.n
+
+
+def tracking_figure(
+    result: SimResult, path: str | Path, units: Sequence[str] | None = None
+) -> Path:
     """Per joint: q with q_d, q̇ with q̇_d, and τ (the paper's Figs. 6–7).
 
     Where the controller saw another q̇ than the true one (sensing not
     ideal), the q̇ panel shows the measured q̇ too; where the drives applied
-    another τ than commanded, the τ panel shows the command too.
+    another τ than commanded, the τ panel shows the command too. ``units``:
+    each joint's position unit, ``"rad"`` or ``"m"`` (prismatic), for the
+    axis labels (``Robot.units``).
     """
     plt = _pyplot()
     n, k = result.n, _every(result)
+    units = _units(result, units)
     t = result.t[::k]
     fig, axes = plt.subplots(n, 3, figsize=(13, 1.9 * n + 1.0), sharex=True, squeeze=False)
     commanded = bool(np.any(result.tau_cmd != result.tau))
@@ -58,9 +69,9 @@ def tracking_figure(result: SimResult, path: str | Path) -> Path:
         if commanded:
             ax[2].plot(t, result.tau_cmd[::k, j], "C1-", lw=0.6, alpha=0.8, label="commanded")
         ax[2].plot(t, result.tau[::k, j], "C0-", lw=0.8, label="applied")
-        ax[0].set_ylabel(f"{name}\nq [rad]")
-        ax[1].set_ylabel("q̇ [rad/s]")
-        ax[2].set_ylabel("τ [N·m]")
+        ax[0].set_ylabel(f"{name}\nq [{units[j]}]")
+        ax[1].set_ylabel(f"q̇ [{units[j]}/s]")
+        ax[2].set_ylabel(f"τ [{effort_unit(units[j])}]")
     axes[0, 0].legend(loc="upper right", fontsize=8)
     if result.dq_meas is not None:
         axes[0, 1].legend(loc="upper right", fontsize=8)
@@ -75,17 +86,23 @@ def tracking_figure(result: SimResult, path: str | Path) -> Path:
     return _save(fig, Path(path))
 
 
-def adaptation_figure(result: SimResult, path: str | Path) -> Path:
-    """E per joint, and for an adaptive controller s, ρ, ‖θ_f‖ and ‖θ_m‖."""
+def adaptation_figure(
+    result: SimResult, path: str | Path, units: Sequence[str] | None = None
+) -> Path:
+    """E per joint, and for an adaptive controller s, ρ, ‖θ_f‖ and ‖θ_m‖.
+
+    ``units``: each joint's position unit (see :func:`tracking_figure`).
+    """
     plt = _pyplot()
     k = _every(result)
     t = result.t[::k]
+    label = unit_label(_units(result, units))
     panels: list[tuple[str, np.ndarray, Sequence[str]]] = [
-        ("e = q − q_d [rad]", result.e, result.joint_names)
+        (f"e = q − q_d [{label}]", result.e, result.joint_names)
     ]
     labels = {
         "s": "sliding variable s",
-        "rho": "adaptive bound ρ [rad/s²]",
+        "rho": f"adaptive bound ρ [{label}/s²]",
         "theta_f_norm": "‖θ_f,i‖",
         "theta_m_norm": "‖θ_m,ij‖",
     }
@@ -108,17 +125,23 @@ def adaptation_figure(result: SimResult, path: str | Path) -> Path:
     return _save(fig, Path(path))
 
 
-def error_comparison_figure(results: Sequence[SimResult], path: str | Path) -> Path:
-    """Tracking error of each joint, one line per controller."""
+def error_comparison_figure(
+    results: Sequence[SimResult], path: str | Path, units: Sequence[str] | None = None
+) -> Path:
+    """Tracking error of each joint, one line per controller.
+
+    ``units``: each joint's position unit (see :func:`tracking_figure`).
+    """
     plt = _pyplot()
     n = results[0].n
+    joint_units = _units(results[0], units)
     fig, axes = plt.subplots(n, 1, figsize=(10, 1.8 * n + 1.0), sharex=True, squeeze=False)
     for r in results:
         k = _every(r)
         for j in range(n):
             axes[j, 0].plot(r.t[::k], r.e[::k, j], lw=0.9, label=r.controller)
     for j, name in enumerate(results[0].joint_names):
-        axes[j, 0].set_ylabel(f"{name}\ne [rad]")
+        axes[j, 0].set_ylabel(f"{name}\ne [{joint_units[j]}]")
         axes[j, 0].grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
