@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from . import _checks
-from .controllers.controller import StepController
+from .controllers.controller import Controller, StepController
 from .exceptions import ConfigError, ControllerError, DivergenceError, InterruptedRun
 from .plants import PLANTS, PinocchioPlant, Plant, make_plant
 from .plants.pinocchio_plant import INTEGRATORS
@@ -154,13 +154,26 @@ def simulate(
     sensor = None if sensing is None or sensing.ideal else sensing.sensor(robot, dt)
     actuator = None if actuation is None or actuation.ideal else actuation.actuator(n, dt)
 
+    f64 = np.dtype(np.float64)
     plant.reset(q, dq)
+    for attr in ("q", "dq"):
+        value = getattr(plant, attr)
+        if not (isinstance(value, np.ndarray) and value.dtype == f64 and value.shape == (n,)):
+            raise ConfigError(
+                f"plant.{attr}",
+                value,
+                "",
+                message=f"{type(plant).__name__}.{attr} must be a float64 array of shape ({n},), "
+                f"got {_describe(value)}",
+            )
     if sensor is not None:
         sensor.reset(q, dq)
     controller.reset()
     label = str(name or getattr(controller, "name", type(controller).__name__))
     rec = _Recorder(steps, robot, label, dt, duration, int(record_every), sensor is not None)
     telemetry = getattr(controller, "telemetry", None)
+    if getattr(type(controller), "telemetry", None) is Controller.telemetry:
+        telemetry = None  # the base's: always empty
     measured = rec.measured
     step = controller.step
     every = rec.every
@@ -171,7 +184,6 @@ def simulate(
         work[0] = limit
     tau_sat = work[1]
     shape = (n,)
-    f64 = np.dtype(np.float64)
     latency = rec.latency
     clock = _time.perf_counter
     k = 0
@@ -317,6 +329,13 @@ def _torque(value: Any, n: int, label: str, t: float, rec: _Recorder, k: int) ->
     return np.ascontiguousarray(arr, dtype=float)
 
 
+def _describe(value: Any) -> str:
+    """Type, dtype and shape of ``value``, for a message."""
+    if isinstance(value, np.ndarray):
+        return f"{value.dtype} array of shape {value.shape}"
+    return type(value).__name__
+
+
 def _torque_limit(robot: Robot, torque_limit: Any) -> np.ndarray | None:
     if torque_limit is None:
         return None
@@ -405,6 +424,13 @@ def _check_state(q: np.ndarray, dq: np.ndarray, runaway: np.ndarray) -> int:  # 
     return status
 
 
+def _committed(shape: tuple[int, ...], dtype: Any = np.float64) -> np.ndarray:
+    """Zeros of ``shape``, every page written (resident now, not at its first sample)."""
+    arr = np.empty(shape, dtype=dtype)
+    arr.fill(0)
+    return arr
+
+
 class _Recorder:
     """Preallocated sample storage; ``result`` trims to what was stored."""
 
@@ -421,9 +447,11 @@ class _Recorder:
         self.every = every
         steps = -(-steps // every)  # samples kept
         shape = (steps, robot.n)
-        self.data = np.zeros((6, *shape))
+        # Buffers are written through at allocation (np.zeros leaves the pages to the first
+        # write): the run's memory is committed up front, and resident memory stays flat.
+        self.data = _committed((6, *shape))
         self.q, self.dq, self.q_des, self.dq_des, self.tau, self.tau_cmd = self.data
-        self.measured = np.zeros((2, *shape)) if measured else None  # q, q̇ the controller got
+        self.measured = _committed((2, *shape)) if measured else None  # q, q̇ the controller got
         self.telemetry: dict[str, np.ndarray] = {}
         self._views: dict[str, np.ndarray] = {}
         self.steps = steps
@@ -432,7 +460,7 @@ class _Recorder:
         self.dt = dt
         self.duration = duration
         self.saturated = 0
-        self.latency = np.zeros(steps * every, dtype=np.float32)  # [s] per controller step
+        self.latency = _committed((steps * every,), np.float32)  # [s] per controller step
         self.start = _time.perf_counter()
 
     def store_telemetry(self, row: int, telemetry: dict[str, np.ndarray]) -> None:

@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from genfuzz.bench import TARGETS, format_bench, run_bench
 from genfuzz.cli import main
 
 
 def test_quick_bench_report_shape() -> None:
     report = run_bench(quick=True)
-    assert set(report) == {"machine", "quick", "figures", "step_vs_n", "latency"}
+    assert set(report) == {"machine", "quick", "figures", "loop_breakdown", "step_vs_n", "latency"}
+    rows = report["loop_breakdown"]
+    assert [r["controller"] for r in rows] == ["afismc", "ctc"]
+    for r in rows:
+        parts = r["step_us"] + r["telemetry_us"] + r["reference_us"] + r["plant_us"] + r["loop_us"]
+        assert parts == pytest.approx(r["total_us"])
+        assert min(r["step_us"], r["reference_us"], r["plant_us"]) > 0
     assert {"cpu", "cores", "python", "numpy", "pinocchio", "numba"} <= set(report["machine"])
     names = [f["name"] for f in report["figures"]]
     assert names == ["paper_sim", "step_ur5", "step_panda"]
@@ -25,6 +33,7 @@ def test_quick_bench_report_shape() -> None:
     assert [r["structure"] for r in rows] == ["full"] * 3
     text = format_bench(report)
     assert "step cost and memory against n" in text and "step latency" in text
+    assert "a step of the paper scenario's loop" in text
     (lat,) = report["latency"]
     assert lat["robot"] == "ur5" and lat["steps"] == 1000
     assert lat["median_us"] <= lat["p99_us"] <= lat["p999_us"] <= lat["max_us"]

@@ -101,6 +101,16 @@ def test_progress_display_without_a_terminal() -> None:
     )
 
 
+def test_compare_runs_the_realistic_scenario() -> None:
+    """The realistic scenario's sensing reaches the loop: the same controller chatters more."""
+    rows = compare(
+        make_jobs([RobotSpec(str(TWOLINK))], ["payload", "realistic"], ["ctc"], STUDY),
+        SerialExecutor(),
+    )
+    assert [r["scenario"] for r in rows] == ["payload", "realistic"]
+    assert rows[1]["chattering_total"] > rows[0]["chattering_total"]
+
+
 def test_headers_carry_the_joints_units(tmp_path, write_urdf) -> None:
     from tests.conftest import chain_urdf
 

@@ -1,5 +1,8 @@
 from __future__ import annotations
 
+import importlib.util
+import sys
+
 import numpy as np
 import pytest
 
@@ -160,6 +163,20 @@ def test_a_plant_must_fit_the_robot(twolink) -> None:
         simulate(twolink, Zero(2), Sinusoid(amplitude=[0, 0]), 0.1, plant=Pendulums("abc"))
 
 
+class ListPlant(Pendulums):
+    """A plant whose state is a list: refused before the first step."""
+
+    @property
+    def q(self):
+        return list(self._q)
+
+
+def test_a_plant_state_must_be_float_arrays(twolink) -> None:
+    with pytest.raises(ConfigError) as info:
+        simulate(twolink, Zero(2), Sinusoid(amplitude=[0, 0]), 0.1, plant=ListPlant("ab"))
+    assert str(info.value) == "ListPlant.q must be a float64 array of shape (2,), got list"
+
+
 def test_unknown_plant_name(twolink) -> None:
     with pytest.raises(ConfigError) as info:
         make_plant("bullet", twolink)
@@ -168,7 +185,18 @@ def test_unknown_plant_name(twolink) -> None:
 
 
 # ------------------------------------------------------------------ MuJoCo
-mujoco = pytest.importorskip("mujoco")
+needs_mujoco = pytest.mark.skipif(
+    importlib.util.find_spec("mujoco") is None, reason="mujoco (genfuzz[mujoco]) not installed"
+)
+
+
+def test_mujoco_missing_names_the_extra(monkeypatch, twolink) -> None:
+    from genfuzz import PlantError
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    with pytest.raises(PlantError) as info:
+        MuJoCoPlant(twolink)
+    assert str(info.value) == "mujoco: not found, try: pip install 'genfuzz[mujoco]'"
 
 
 @pytest.fixture(scope="module")
@@ -176,6 +204,7 @@ def ur5():
     return load_robot("ur5")
 
 
+@needs_mujoco
 def test_mujoco_and_pinocchio_agree_on_a_free_swing(ur5) -> None:
     q0 = ur5.home + 0.3
     plants = [PinocchioPlant(ur5), MuJoCoPlant(ur5)]
@@ -191,6 +220,7 @@ def test_mujoco_and_pinocchio_agree_on_a_free_swing(ur5) -> None:
     assert plants[1].t == pytest.approx(2.0)
 
 
+@needs_mujoco
 def test_mujoco_payload_and_friction_match_pinocchio(twolink) -> None:
     """The same uncertainty on both engines: a time-varying (and negative) payload, friction."""
     unc = Uncertainty(
@@ -210,6 +240,7 @@ def test_mujoco_payload_and_friction_match_pinocchio(twolink) -> None:
     np.testing.assert_allclose(plants[0].q, plants[1].q, atol=1e-8)
 
 
+@needs_mujoco
 def test_mujoco_extras_change_the_motion(ur5) -> None:
     q0 = ur5.home
     free, damped = MuJoCoPlant(ur5), MuJoCoPlant(ur5, armature=0.1, damping=5.0, frictionloss=1.0)
@@ -220,6 +251,7 @@ def test_mujoco_extras_change_the_motion(ur5) -> None:
     assert np.linalg.norm(damped.dq) < 0.5 * np.linalg.norm(free.dq)
 
 
+@needs_mujoco
 def test_mujoco_locks_joints_where_pinocchio_does() -> None:
     panda = load_robot("panda")  # fingers locked
     assert panda.locked
@@ -232,6 +264,7 @@ def test_mujoco_locks_joints_where_pinocchio_does() -> None:
     assert "<visual" not in mujoco_urdf(panda) and "<collision" not in mujoco_urdf(panda)
 
 
+@needs_mujoco
 def test_mujoco_runs_the_closed_loop(ur5) -> None:
     ref = Sinusoid(amplitude=np.full(6, 0.1), offset=ur5.home)
     runs = [
@@ -241,3 +274,12 @@ def test_mujoco_runs_the_closed_loop(ur5) -> None:
     assert np.max(np.abs(runs[0].e)) < 1e-4  # exact model: the zero-order hold's error only
     np.testing.assert_allclose(runs[0].q, runs[1].q, atol=1e-9)
     np.testing.assert_allclose(runs[0].tau, runs[1].tau, atol=1e-6)
+
+
+@needs_mujoco
+def test_mujoco_contacts_keep_the_collision_meshes(ur5) -> None:
+    off, on = MuJoCoPlant(ur5), MuJoCoPlant(ur5, contacts=True)
+    assert off.model.ngeom == 0 and on.model.ngeom > 0  # meshes found through package_dirs
+    on.reset(ur5.home, np.zeros(ur5.n))
+    on.advance(np.zeros(ur5.n), 1e-3)
+    assert np.all(np.isfinite(on.q))
