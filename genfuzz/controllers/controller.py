@@ -5,6 +5,7 @@ from __future__ import annotations
 import abc
 from typing import NamedTuple, Protocol, runtime_checkable
 
+import numba as nb
 import numpy as np
 
 from .. import _checks
@@ -48,6 +49,26 @@ class TrackingError(NamedTuple):
     """Integral ∫₀ᵗ e dt [rad·s], shape (n,) (rectangle rule, up to this instant)."""
 
 
+_F64 = np.dtype(np.float64)
+
+
+@nb.njit(cache=True, nogil=True)
+def _all_finite(
+    q: np.ndarray, dq: np.ndarray, q_des: np.ndarray, dq_des: np.ndarray, ddq_des: np.ndarray
+) -> bool:
+    """Whether every entry of the five step inputs is finite (one pass, no allocation)."""
+    for i in range(q.shape[0]):
+        if not (
+            np.isfinite(q[i])
+            and np.isfinite(dq[i])
+            and np.isfinite(q_des[i])
+            and np.isfinite(dq_des[i])
+            and np.isfinite(ddq_des[i])
+        ):
+            return False
+    return True
+
+
 class Controller(abc.ABC):
     """Base of the genfuzz controllers.
 
@@ -69,6 +90,8 @@ class Controller(abc.ABC):
             raise ConfigError("n", n, "must be a positive integer")
         self.n = int(n)
         self._ie = np.zeros(self.n)
+        z = np.zeros(self.n)
+        _all_finite(z, z, z, z, z)  # compiled (or loaded from the cache) now, not on a step
         #: 1 where ∫e integrates this step, 0 where a subclass holds it (anti-windup).
         self._ie_gate: np.ndarray | None = None
 
@@ -99,18 +122,21 @@ class Controller(abc.ABC):
         if not (isinstance(dt, (float, int)) and 0.0 < dt < float("inf")):
             raise ConfigError("dt", dt, "must be a finite number > 0")
         n = self.n
-        q = _checks.state("q", q, n)
-        dq = _checks.state("dq", dq, n)
-        q_des = _checks.state("q_des", q_des, n)
-        dq_des = _checks.state("dq_des", dq_des, n)
-        ddq_des = _checks.state("ddq_des", ddq_des, n)
-        if not (
-            np.isfinite(q).all()
-            and np.isfinite(dq).all()
-            and np.isfinite(q_des).all()
-            and np.isfinite(dq_des).all()
-            and np.isfinite(ddq_des).all()
-        ):
+        shape = (n,)
+        arr, f64 = np.ndarray, _F64
+        if not (  # already float vectors of shape (n,): nothing to convert
+            type(q) is arr and q.dtype == f64 and q.shape == shape
+            and type(dq) is arr and dq.dtype == f64 and dq.shape == shape
+            and type(q_des) is arr and q_des.dtype == f64 and q_des.shape == shape
+            and type(dq_des) is arr and dq_des.dtype == f64 and dq_des.shape == shape
+            and type(ddq_des) is arr and ddq_des.dtype == f64 and ddq_des.shape == shape
+        ):  # fmt: skip
+            q = _checks.state("q", q, n)
+            dq = _checks.state("dq", dq, n)
+            q_des = _checks.state("q_des", q_des, n)
+            dq_des = _checks.state("dq_des", dq_des, n)
+            ddq_des = _checks.state("ddq_des", ddq_des, n)
+        if not _all_finite(q, dq, q_des, dq_des, ddq_des):
             for name, value in (
                 ("q", q), ("dq", dq), ("q_des", q_des), ("dq_des", dq_des), ("ddq_des", ddq_des)
             ):  # fmt: skip

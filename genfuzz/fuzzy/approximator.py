@@ -100,6 +100,8 @@ class FuzzyApproximator:
             v += rules * k
             s += k
         self._pack = self._make_pack()
+        #: The output each entry of the Σθ² array belongs to.
+        self._sumsq_output = np.array([o for g in groups for o in g.outputs], dtype=np.int64)
         self._y = np.zeros(self.n_outputs)
 
     @property
@@ -181,10 +183,13 @@ class FuzzyApproximator:
         return int(self._values.nbytes)
 
     def norms(self) -> np.ndarray:
-        """‖θ_j‖ per output over every group and rule, shape (n_outputs,)."""
-        sq = np.zeros(self.n_outputs)
-        for system, g in zip(self._systems, self.approximation.groups):
-            sq[list(g.outputs)] += np.maximum(system.table._sumsq, 0.0)
+        """‖θ_j‖ per output over every group and rule, shape (n_outputs,).
+
+        From the sums of squares the passes keep (no pass over the consequents).
+        """
+        sq = np.bincount(
+            self._sumsq_output, weights=np.maximum(self._sumsq, 0.0), minlength=self.n_outputs
+        )
         return np.sqrt(sq)
 
     def max_abs(self) -> float:
