@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
+from .studies.cli import add_commands as add_study_commands
+from .studies.cli import add_gains_option, apply_gains
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import Study
@@ -155,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--html", type=Path, default=None, help="write an HTML replay to this file")
     run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    add_gains_option(run)
     run.set_defaults(func=cmd_run)
 
     cmp = sub.add_parser("compare", help="controllers × scenarios × robots, side by side")
@@ -170,7 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
     cmp.add_argument("--quiet", action="store_true", help="no progress display")
     cmp.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    add_gains_option(cmp)
     cmp.set_defaults(func=cmd_compare)
+    add_study_commands(sub)
 
     replay = sub.add_parser("replay", help="write the HTML replay of a finished run")
     replay.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="output folder of a run")
@@ -322,6 +327,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = parse_controllers(
         args.controller or list(study.controllers) or ",".join(default_controllers(robot))
     )
+    study = apply_gains(args, study, names)
     base: Scenario | None = None
     if args.reference is not None:
         reference = CsvReference(args.reference)
@@ -412,8 +418,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """``genfuzz compare``."""
     from .compare import check_jobs, compare, make_jobs, write_outputs
     from .config import RobotSpec
-    from .executor import LocalProcessExecutor, SerialExecutor
     from .runner import CONTROLLERS, parse_controllers
+    from .studies.executor import LocalProcessExecutor, SerialExecutor
 
     study = _study(args)
     robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
@@ -421,6 +427,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
     scenarios = _scenario_names(args, study)
+    study = apply_gains(args, study, names)
     jobs = make_jobs(robots, scenarios, names, study)
     check_jobs(jobs)
     if args.jobs is not None and args.jobs < 1:

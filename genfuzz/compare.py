@@ -2,7 +2,7 @@
 
 Each (robot, scenario, controller) is one independent :class:`Job`, run by
 :func:`run_job` through :func:`genfuzz.runner.simulate_scenario` and measured
-by :func:`genfuzz.metrics.compute_metrics`; an :class:`~genfuzz.executor.Executor`
+by :func:`genfuzz.metrics.compute_metrics`; an :class:`~genfuzz.studies.executor.Executor`
 spreads them over processes. The rows are written as ``compare.json``,
 ``compare.csv``, ``compare.md`` and ``compare.png``.
 """
@@ -19,11 +19,11 @@ from typing import Any
 
 from . import __version__
 from .config import RobotSpec, Study
-from .executor import Executor, SerialExecutor
 from .metrics import DEFAULT_TOLERANCE, compute_metrics
 from .report import atomic_open, write_json
 from .robot import Robot
 from .runner import run_one, with_gravity
+from .studies.executor import Executor, SerialExecutor
 
 #: A row of ``compare.json``: robot, scenario, controller, then the metrics.
 Row = dict[str, Any]

@@ -136,6 +136,10 @@ class InterruptedRun(SimulationError):
         super().__init__(f"interrupted at t = {time:.3f} s", result)
 
 
+class ClusterError(GenfuzzError):
+    """The cluster that runs a study cannot be reached, or was lost during it."""
+
+
 class VizError(GenfuzzError):
     """The robot cannot be drawn, or the viewer cannot be started."""
 

@@ -1,4 +1,4 @@
-"""Comparisons and their executors (genfuzz/compare.py, genfuzz/executor.py)."""
+"""Comparisons and their executors (genfuzz/compare.py, genfuzz/studies/executor.py)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from genfuzz import ConfigError
 from genfuzz.compare import compare, make_jobs, markdown_table, summarize, write_outputs
 from genfuzz.config import RobotSpec, Study
-from genfuzz.executor import LocalProcessExecutor, SerialExecutor
+from genfuzz.studies.executor import LocalProcessExecutor, SerialExecutor
 from tests.conftest import TWOLINK
 
 STUDY = Study(settings={"duration": 0.4}, controllers={"smc": {"k": 10.0}})

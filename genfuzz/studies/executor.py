@@ -1,0 +1,300 @@
+"""Where independent runs execute: one small interface, four engines.
+
+:class:`Executor` is all a comparison or a study needs: :meth:`~Executor.as_completed`
+runs a picklable top-level function over picklable jobs and yields
+``(job index, result)`` as each finishes; :meth:`~Executor.map` collects them
+in job order. Results never depend on the executor.
+
+- :class:`SerialExecutor`: one job after the other, in this process;
+- :class:`LocalProcessExecutor`: a pool of processes on this machine
+  (``concurrent.futures``; what ``genfuzz compare`` uses);
+- :class:`DaskExecutor`: a ``dask.distributed`` cluster, either a
+  ``LocalCluster`` it starts (processes, one thread each) or one that already
+  runs (``tcp://HOST:PORT``). A worker that dies mid-job has its job run again
+  elsewhere (Dask's ``allowed-failures``), and a job that raises is retried
+  ``retries`` times.
+
+:func:`make_executor` turns a ``--scheduler`` value into one of them.
+"""
+
+from __future__ import annotations
+
+import abc
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from types import TracebackType
+from typing import Any, TypeVar
+
+from ..exceptions import ClusterError, ConfigError
+
+J = TypeVar("J")
+R = TypeVar("R")
+
+#: Called as each job finishes: (job index, job, result).
+Done = Callable[[int, J, R], None]
+
+#: ``--scheduler`` values besides ``tcp://HOST:PORT``.
+SCHEDULERS = ("local", "processes", "serial")
+
+
+class Executor(abc.ABC):
+    """Runs a function over jobs; usable as a context manager (``close`` on exit)."""
+
+    #: Short description for messages and reports (e.g. ``"dask tcp://…, 2 workers"``).
+    description: str = ""
+
+    @abc.abstractmethod
+    def as_completed(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[tuple[int, R]]:
+        """Yield ``(index, fn(jobs[index]))`` as each job finishes, in any order.
+
+        Closing the iterator early (``break``, an exception, Ctrl-C) cancels
+        the jobs not yet finished.
+        """
+
+    @property
+    def workers(self) -> int:
+        """Number of jobs that run at once."""
+        return 1
+
+    def map(
+        self, fn: Callable[[J], R], jobs: Sequence[J], done: Done[J, R] | None = None
+    ) -> list[R]:
+        """Results of ``fn`` over ``jobs`` in job order, calling ``done`` as each finishes."""
+        results: dict[int, R] = {}
+        for i, result in self.as_completed(fn, jobs):
+            results[i] = result
+            if done is not None:
+                done(i, jobs[i], result)
+        return [results[i] for i in range(len(jobs))]
+
+    def close(self) -> None:
+        """Release what the executor holds (processes, a cluster connection)."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+class SerialExecutor(Executor):
+    """One job after the other, in this process."""
+
+    description = "serial"
+
+    def as_completed(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[tuple[int, R]]:
+        """``(i, fn(job))`` in job order."""
+        for i, job in enumerate(jobs):
+            yield i, fn(job)
+
+
+class LocalProcessExecutor(Executor):
+    """Jobs in a pool of worker processes on this machine (``concurrent.futures``).
+
+    Args:
+        workers: Number of processes; ``os.cpu_count()`` if None.
+
+    Raises:
+        ConfigError: ``workers`` is not a positive integer.
+
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        self._workers = _worker_count(workers)
+        self.description = f"{self._workers} local processes"
+
+    @property
+    def workers(self) -> int:
+        """Number of processes."""
+        return self._workers
+
+    def as_completed(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[tuple[int, R]]:
+        """As each job finishes; the first failure is raised (the others are cancelled)."""
+        pool = ProcessPoolExecutor(max_workers=min(self._workers, max(len(jobs), 1)))
+        try:
+            pending: dict[Future[R], int] = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield pending.pop(future), future.result()
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
+
+
+class DaskExecutor(Executor):
+    """Jobs on a ``dask.distributed`` cluster.
+
+    Args:
+        address: ``"local"`` to start a ``LocalCluster`` on this machine
+            (processes, one thread each), or a scheduler address
+            (``tcp://HOST:PORT``) to join a cluster that already runs.
+        workers: Worker processes of the local cluster; ``os.cpu_count()`` if
+            None (ignored when joining a cluster).
+        retries: Times a job that raised is run again before its error counts.
+        timeout: Seconds to wait for the scheduler to answer.
+
+    Only plain data travels: the function is pickled by reference (its module
+    must be importable on the workers, i.e. genfuzz installed there) and the
+    jobs are frozen dataclasses of strings and numbers.
+
+    Raises:
+        ConfigError: ``workers`` is not a positive integer.
+        ClusterError: dask.distributed is missing, or the scheduler does not answer.
+
+    """
+
+    def __init__(
+        self,
+        address: str = "local",
+        workers: int | None = None,
+        *,
+        retries: int = 2,
+        timeout: float = 30.0,
+    ) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:  # pragma: no cover - the extra is part of [test]
+            raise ClusterError(
+                "dask.distributed not found, try: pip install 'genfuzz[study]'"
+            ) from None
+        self.address = address
+        self.retries = retries
+        self._cluster: Any = None
+        if address == "local":
+            n = _worker_count(workers)
+            self._cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=40,  # logging.ERROR: workers restarting is reported by genfuzz
+            )
+            self.client = Client(self._cluster, timeout=timeout)
+            self.description = f"dask LocalCluster, {n} workers × 1 thread"
+        else:
+            try:
+                self.client = Client(address, timeout=timeout)
+            except (OSError, TimeoutError) as exc:
+                raise ClusterError(
+                    f"cannot reach the Dask scheduler at {address}: {_reason(exc)}"
+                ) from None
+            self.description = f"dask {address}, {self.workers} workers"
+
+    @property
+    def workers(self) -> int:
+        """Threads the cluster offers now (at least 1)."""
+        try:
+            info = self.client.scheduler_info()
+        except Exception:  # a lost scheduler: nothing runs at once
+            return 1
+        return max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
+
+    def as_completed(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[tuple[int, R]]:
+        """As each job finishes on the cluster.
+
+        Raises:
+            ClusterError: The scheduler was lost, or a job failed on every
+                worker it was given to (e.g. each one was killed running it).
+
+        """
+        from distributed import as_completed
+
+        futures = {}
+        try:
+            for i, job in enumerate(jobs):
+                future = self.client.submit(fn, job, pure=False, retries=self.retries)
+                futures[future] = i
+            for future in as_completed(list(futures)):
+                i = futures.pop(future)
+                try:
+                    result = future.result()
+                except Exception as exc:
+                    raise self._failure(exc) from None
+                yield i, result
+        finally:
+            if futures:
+                try:
+                    self.client.cancel(list(futures), force=True)
+                except Exception:  # the scheduler may be gone already
+                    pass
+
+    def _failure(self, exc: Exception) -> Exception:
+        from distributed import KilledWorker
+
+        if isinstance(exc, KilledWorker):
+            return ClusterError(f"a job was running on each worker that died: {exc}")
+        if self.client.status != "running" or type(exc).__name__ in (
+            "CancelledError",
+            "FutureCancelledError",
+            "CommClosedError",
+        ):
+            return ClusterError(f"lost the Dask scheduler at {self.where}: {_reason(exc)}")
+        return exc
+
+    @property
+    def where(self) -> str:
+        """The scheduler's address."""
+        return self._cluster.scheduler_address if self._cluster is not None else self.address
+
+    def close(self) -> None:
+        """Disconnect; stop the local cluster if this executor started it."""
+        try:
+            self.client.close(timeout=10)
+        except Exception:  # closing a lost connection
+            pass
+        if self._cluster is not None:
+            try:
+                self._cluster.close(timeout=20)
+            except Exception:
+                pass
+            self._cluster = None
+
+
+def make_executor(scheduler: str = "local", workers: int | None = None) -> Executor:
+    """The executor of a ``--scheduler`` value.
+
+    Args:
+        scheduler: ``"local"`` (a Dask ``LocalCluster``), ``"processes"`` (a
+            process pool without Dask), ``"serial"`` (this process), or
+            ``tcp://HOST:PORT`` (a running Dask scheduler).
+        workers: Worker processes for ``local`` and ``processes``.
+
+    Raises:
+        ConfigError: An unknown value.
+        ClusterError: The scheduler does not answer.
+
+    """
+    if scheduler == "serial":
+        return SerialExecutor()
+    if scheduler == "processes":
+        return LocalProcessExecutor(workers)
+    if scheduler == "local" or scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+        return DaskExecutor(scheduler, workers)
+    raise ConfigError(
+        "--scheduler",
+        scheduler,
+        "",
+        message=f"--scheduler: unknown value {scheduler!r}; give local, processes, serial "
+        "or tcp://HOST:PORT",
+    )
+
+
+def _worker_count(workers: int | None) -> int:
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError("workers", workers, "must be a positive integer")
+    return workers
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return text

@@ -1,0 +1,143 @@
+"""One sample of a study: the drawn parameters made into a scenario and a nominal model.
+
+:func:`make_sample` is a pure function of (study, robot, sample index): it
+draws the parameters (:meth:`MonteCarloStudy.draw`) and applies them to the
+base scenario (the file's, or the robot's default) and to a copy of the
+robot (the model error). The plant is always the true robot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from ..robot import Robot
+from ..scenario import Scenario
+from ..scenarios import scenario_variant, tip_point
+from ..uncertainty import Disturbance, Friction, Payload
+from .model_error import perturbed
+from .spec import MonteCarloStudy
+
+#: Pick-up time when the study samples a mass but not a time and the base has
+#: no payload, as a fraction of the duration.
+PICK_FRACTION = 0.25
+#: Default pick-up ramp [s].
+PICK_RAMP = 0.5
+
+
+@dataclass(frozen=True)
+class Sample:
+    """What one sample runs.
+
+    Attributes:
+        index: Sample index.
+        params: Parameter name → value drawn (a float, or a list per joint).
+        scenario: The sampled scenario (the plant's uncertainty, q0, sensing …).
+        nominal: The model the controllers are built from (the robot with
+            the sampled model error; the robot itself if none).
+
+    """
+
+    index: int
+    params: dict[str, Any]
+    scenario: Scenario
+    nominal: Robot
+
+
+def make_sample(study: MonteCarloStudy, robot: Robot, base: Scenario, index: int) -> Sample:
+    """Sample ``index`` of ``study`` on ``robot`` around ``base``.
+
+    Args:
+        study: The study.
+        robot: The true robot (the plant), with the scenario's gravity.
+        base: The base scenario for ``robot``.
+        index: Sample index, 0 ≤ index.
+
+    """
+    p = study.draw(index, robot.n)
+    u = base.uncertainty
+    changes: dict[str, Any] = {}
+    if any(k.startswith("payload.") for k in p):
+        changes["payloads"] = (_payload(robot, base, p),)
+    if any(k.startswith("friction.") for k in p):
+        changes["friction"] = _friction(robot, base, p)
+    if any(k.startswith("disturbance.") for k in p):
+        changes["disturbance"] = _disturbance(robot, base, p)
+    scenario = base.with_(uncertainty=replace(u, **changes))
+    if "initial.offset" in p:
+        scenario = scenario.with_(q0=_clip(robot, base.q0 + np.asarray(p["initial.offset"])))
+    for group in ("sensing", "actuation"):
+        fields = {k.split(".", 1)[1]: v for k, v in p.items() if k.startswith(group + ".")}
+        if fields:
+            current = getattr(scenario, group)
+            if any(f.name == "seed" for f in dataclasses.fields(current)):
+                fields["seed"] = _seed(study.seed, index, group)
+            scenario = scenario.with_(**{group: replace(current, **fields)})
+    nominal = robot
+    if "model_error.mass" in p or "model_error.inertia" in p:
+        nominal = perturbed(robot, p.get("model_error.mass"), p.get("model_error.inertia"))
+    return Sample(index, p, scenario, nominal)
+
+
+def scalar_params(params: dict[str, Any]) -> dict[str, float]:
+    """One number per parameter, for tables and scatter plots.
+
+    A per-joint parameter becomes its RMS over joints (``name`` + ``".rms"``).
+    """
+    out: dict[str, float] = {}
+    for name, value in params.items():
+        if isinstance(value, list):
+            out[f"{name}.rms"] = float(np.sqrt(np.mean(np.square(value)))) if value else 0.0
+        else:
+            out[name] = float(value)
+    return out
+
+
+def _payload(robot: Robot, base: Scenario, p: dict[str, Any]) -> Payload:
+    old = base.uncertainty.payloads[0] if base.uncertainty.payloads else None
+    if old is not None and len(old.times) >= 2:
+        t0, ramp = float(old.times[-2]), float(old.times[-1] - old.times[-2])
+        mass, joint, point = float(old.masses[-1]), old.joint, old.point
+    else:
+        t0, ramp = PICK_FRACTION * base.duration, PICK_RAMP
+        mass, joint, point = 0.0, robot.n - 1, tip_point(robot)
+    t0 = p.get("payload.time", t0)
+    ramp = p.get("payload.ramp", ramp)
+    mass = p.get("payload.mass", mass)
+    if t0 <= 0.0:
+        return Payload(joint, times=(0.0, ramp), masses=(0.0, mass), point=point)
+    return Payload(joint, times=(0.0, t0, t0 + ramp), masses=(0.0, 0.0, mass), point=point)
+
+
+def _friction(robot: Robot, base: Scenario, p: dict[str, Any]) -> Friction:
+    viscous = np.zeros(robot.n)
+    coulomb = np.zeros(robot.n)
+    if "friction.scale" in p:
+        ref = scenario_variant(robot, base, "friction").uncertainty.friction
+        assert ref is not None
+        viscous = viscous + p["friction.scale"] * ref.viscous
+        coulomb = coulomb + p["friction.scale"] * ref.coulomb
+    viscous = viscous + p.get("friction.viscous", 0.0)
+    coulomb = coulomb + p.get("friction.coulomb", 0.0)
+    return Friction(viscous=viscous, coulomb=coulomb)
+
+
+def _disturbance(robot: Robot, base: Scenario, p: dict[str, Any]) -> Disturbance:
+    ref = scenario_variant(robot, base, "disturbance").uncertainty.disturbance
+    assert ref is not None
+    amplitude = p.get("disturbance.scale", 1.0) * ref.amplitude
+    omega = np.full(robot.n, p["disturbance.omega"]) if "disturbance.omega" in p else ref.omega
+    return Disturbance(amplitude=amplitude, omega=omega, phase=ref.phase)
+
+
+def _clip(robot: Robot, q: np.ndarray) -> np.ndarray:
+    return np.clip(q, robot.lower, robot.upper)
+
+
+def _seed(seed: int, index: int, group: str) -> int:
+    from .spec import sample_rng
+
+    return int(sample_rng(seed, index, f"{group}.seed").integers(2**31))

@@ -1,0 +1,293 @@
+"""Run a Monte Carlo study: plan its tasks, run the missing ones, report.
+
+``genfuzz study FILE --out DIR`` is :func:`run_study`: every (robot,
+sample, controller) is a :class:`~genfuzz.studies.task.Task`; those whose row
+is not yet in ``DIR/rows.jsonl`` go to an
+:class:`~genfuzz.studies.executor.Executor`, and each row is stored the
+moment it comes back. Once all are there, the statistics, figures and the
+report are written from the rows on disk.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError, DimensionError, OutputError
+from ..report import atomic_open, write_json
+from ..runner import CONTROLLERS, parse_controllers, with_gravity
+from .executor import Executor
+from .sample import make_sample
+from .spec import MonteCarloStudy
+from .statistics import summarize_rows
+from .store import ROWS, Key, RowStore
+from .task import RobotRef, Row, Task, make_task, run_task
+
+#: Called as each row arrives: (rows done, rows to do, the row).
+OnRow = Callable[[int, int, Row], None]
+
+
+@dataclass
+class Plan:
+    """The tasks of a study and their keys, in (robot, sample, controller) order.
+
+    Attributes:
+        study: The study.
+        robots: Robot references and the names their rows carry.
+        controllers: Controller names.
+        samples: Sample indices.
+        tasks: One per (robot, sample, controller).
+        keys: The row key of each task.
+
+    """
+
+    study: MonteCarloStudy
+    robots: list[tuple[RobotRef, str]]
+    controllers: list[str]
+    samples: list[int]
+    tasks: list[Task] = field(default_factory=list)
+    keys: list[Key] = field(default_factory=list)
+
+
+@dataclass
+class StudyRun:
+    """What :func:`run_study` did.
+
+    Attributes:
+        out: The study folder.
+        rows: Every row of the plan, in plan order.
+        stats: Statistics per robot × controller.
+        computed: Rows computed by this call.
+        reused: Rows found in ``rows.jsonl``.
+        wall_s: Wall time spent computing [s].
+        files: Files written.
+
+    """
+
+    out: Path
+    rows: list[Row]
+    stats: list[dict[str, Any]]
+    computed: int
+    reused: int
+    wall_s: float
+    files: list[Path] = field(default_factory=list)
+
+
+def plan_study(
+    study: MonteCarloStudy,
+    *,
+    controllers: Sequence[str] | None = None,
+    samples: Sequence[int] | None = None,
+    gains: dict[str, dict[str, Any]] | None = None,
+) -> Plan:
+    """The tasks of ``study``, each controller and gain checked on sample 0.
+
+    Args:
+        study: The study.
+        controllers: Controller names instead of the file's.
+        samples: Sample indices instead of ``range(study.samples)``.
+        gains: Controller name → gains instead of the file's.
+
+    Raises:
+        ConfigError: No robot, two robots of one name, a bad gain, or a
+            setting that does not fit a robot.
+
+    """
+    if not study.config.robots:
+        raise ConfigError(
+            "robot", None, "", message=f"{study.source}: a study needs robot = … (names or URDFs)"
+        )
+    names = parse_controllers(list(controllers or study.controllers))
+    indices = list(range(study.samples)) if samples is None else list(samples)
+    gains = gains or {}
+    robots: list[tuple[RobotRef, str]] = []
+    for spec in study.config.robots:
+        ref = RobotRef.from_spec(spec)
+        robot = ref.load()
+        if robot.name in [name for _, name in robots]:
+            raise ConfigError(
+                "robot", robot.name, "", message=f"{study.source}: robot {robot.name!r} twice"
+            )
+        robots.append((ref, robot.name))
+        _check(study, robot, names, gains)
+    plan = Plan(study, robots, names, indices)
+    for ref, name in robots:
+        for i in indices:
+            for c in names:
+                task = make_task(study, ref, c, i, gains.get(c))
+                plan.tasks.append(task)
+                plan.keys.append((name, c, i, task.hash))
+    return plan
+
+
+def _check(
+    study: MonteCarloStudy, robot: Any, names: Sequence[str], gains: dict[str, dict[str, Any]]
+) -> None:
+    """Build the base scenario and each controller once, so bad settings fail before any run."""
+    scenarios = study.config.scenarios
+    base = study.config.scenario(robot, scenarios[0] if scenarios else None)
+    sample = make_sample(study, with_gravity(robot, base), base, 0)
+    nominal = with_gravity(sample.nominal, sample.scenario)
+    for c in names:
+        g = gains.get(c, study.gains(c))
+        try:
+            CONTROLLERS[c](nominal, sample.scenario, **g)
+        except (ConfigError, DimensionError) as exc:
+            raise ConfigError(
+                f"controllers.{c}", g, "", message=f"{study.source}: controllers.{c}: {exc}"
+            ) from None
+
+
+def check_study_folder(out: Path) -> None:
+    """Refuse a file, or a non-empty folder that holds no study rows.
+
+    Raises:
+        OutputError: ``out`` cannot hold this study.
+
+    """
+    if out.exists() and not out.is_dir():
+        raise OutputError(out, "exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / ROWS).exists():
+        raise OutputError(
+            out, f"exists and is not a genfuzz study folder (no {ROWS}); choose another --out"
+        )
+
+
+def compute(
+    plan: Plan, store: RowStore, executor: Executor, on_row: OnRow | None = None
+) -> tuple[int, float]:
+    """Run the plan's tasks whose rows ``store`` lacks, storing each row as it arrives.
+
+    Returns:
+        (rows computed, wall time [s]).
+
+    """
+    missing = [t for t, k in zip(plan.tasks, plan.keys) if k not in store]
+    start = time.perf_counter()
+    done = 0
+    for _, row in executor.as_completed(run_task, missing):
+        store.append(row)
+        done += 1
+        if on_row is not None:
+            on_row(done, len(missing), row)
+    return done, time.perf_counter() - start
+
+
+def run_study(
+    plan: Plan,
+    out: str | Path,
+    executor: Executor,
+    *,
+    on_row: OnRow | None = None,
+    figures: bool = True,
+    command: str = "",
+    source_file: str | Path | None = None,
+) -> StudyRun:
+    """Compute what ``out/rows.jsonl`` lacks, then write the statistics, figures and report.
+
+    An interruption (Ctrl-C, SIGTERM as KeyboardInterrupt, a
+    :class:`~genfuzz.exceptions.ClusterError`) propagates after every
+    finished row is on disk; the same call again computes only the rest.
+
+    Args:
+        plan: What to run (:func:`plan_study`).
+        out: The study folder.
+        executor: Where the tasks run.
+        on_row: Called as each row arrives.
+        figures: Whether to draw the figures.
+        command: The command line, quoted in the report.
+        source_file: The study file, copied into ``out``.
+
+    """
+    out = Path(out)
+    check_study_folder(out)
+    with RowStore(out) as store:
+        if source_file is not None:
+            shutil.copyfile(source_file, out / Path(source_file).name)
+        reused = sum(k in store for k in plan.keys)
+        computed, wall = compute(plan, store, executor, on_row)
+        rows = [store.rows[k] for k in plan.keys]
+    run = StudyRun(out, rows, summarize_rows(rows, plan.study.seed), computed, reused, wall)
+    run.files = write_report(plan, run, command=command, figures=figures, executor=executor)
+    return run
+
+
+def write_report(
+    plan: Plan, run: StudyRun, *, command: str = "", figures: bool = True, executor: Any = None
+) -> list[Path]:
+    """Write ``study.json``, ``study.md`` and the figures (``spread_*``, ``sensitivity_*``)."""
+    from .figures import sensitivity_figure, spread_figure
+    from .report import markdown_report
+
+    out = run.out
+    files: list[Path] = []
+    pictures: list[tuple[str, str]] = []
+    if figures:
+        for _, name in plan.robots:
+            rows = [r for r in run.rows if r["robot"] == name]
+            path = spread_figure(
+                rows,
+                out / f"spread_{name}.png",
+                f"{name}: spread over "
+                f"{len(plan.samples)} samples (box: quartiles, whiskers: 5–95 %)",
+            )
+            files.append(path)
+            pictures.append((f"{name}: spread per controller", path.name))
+            sens = sensitivity_figure(
+                rows,
+                out / f"sensitivity_{name}.png",
+                f"{name}: tail RMS error against each sampled parameter",
+            )
+            if sens is not None:
+                files.append(sens)
+                pictures.append((f"{name}: error against each parameter", sens.name))
+    study = plan.study
+    description = [
+        f"{len(plan.samples)} samples (seed {study.seed}) × controllers "
+        f"{', '.join(plan.controllers)} × robots {', '.join(n for _, n in plan.robots)}; "
+        f"{run.rows[0]['duration_s']:g} s simulated each"
+        if run.rows
+        else "no rows",
+        "sampled: "
+        + ("; ".join(f"`{name}` ~ {d.describe()}" for name, d in study.distributions) or "nothing"),
+    ]
+    throughput = ""
+    if run.computed:
+        rate = run.computed / run.wall_s if run.wall_s > 0 else float("inf")
+        where = getattr(executor, "description", "") or ""
+        throughput = (
+            f"this call computed {run.computed} runs in {run.wall_s:.1f} s "
+            f"({rate:.2f} runs/s, {rate / max(len(plan.controllers), 1):.2f} samples/s"
+            f"{', ' + where if where else ''}); {run.reused} rows were already in {ROWS}"
+        )
+    elif run.reused:
+        throughput = f"all {run.reused} rows were already in {ROWS} (nothing computed)"
+    data = {
+        "source": study.source,
+        "command": command,
+        "samples": len(plan.samples),
+        "seed": study.seed,
+        "controllers": plan.controllers,
+        "robots": [name for _, name in plan.robots],
+        "distributions": {
+            name: {"kind": d.kind, "args": list(d.args)} for name, d in study.distributions
+        },
+        "hashes": sorted({k[3] for k in plan.keys}),
+        "computed": run.computed,
+        "reused": run.reused,
+        "wall_s": run.wall_s,
+        "statistics": run.stats,
+    }
+    files.append(write_json(out / "study.json", data))
+    text = markdown_report(
+        run.stats, command=command, description=description, figures=pictures,
+        throughput=throughput,
+    )  # fmt: skip
+    with atomic_open(out / "study.md") as fh:
+        fh.write(text)
+    files.append(out / "study.md")
+    return files
