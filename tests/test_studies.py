@@ -382,3 +382,31 @@ def test_a_killed_worker_does_not_fail_the_study(tmp_path: Path, cluster: Cluste
     ref = study_cli(str(study), "--out", str(serial), "--scheduler", "serial", "--no-figures")
     assert ref.returncode == 0, ref.stderr
     assert comparable(rows_of(out)) == comparable(rows_of(serial))
+
+
+def test_a_lost_scheduler_keeps_the_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
+    study = tiny(tmp_path, samples=10, duration=3.0)
+    out = tmp_path / "out"
+    with Cluster(tmp_path / "dask", workers=("w1",)) as cluster:
+        args = [str(study), "--out", str(out), "--scheduler", cluster.address, "--no-figures"]
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "genfuzz", "study", *args, "--quiet"],
+            env=env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        _wait_for_rows(out, 2, proc)
+        cluster.kill("scheduler")
+        _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1
+    lines = err.strip().splitlines()
+    assert lines[0].startswith(f"genfuzz: error: lost the Dask scheduler at {cluster.address}: ")
+    assert lines[1].startswith(f"genfuzz: interrupted; {out / ROWS} keeps its finished rows (")
+    assert len(lines) == 2  # no traceback, no Dask log
+    kept = rows_of(out)
+    assert 2 <= len(kept) < 20
+    again = study_cli(str(study), "--out", str(out), "--scheduler", "serial", "--no-figures")
+    assert again.returncode == 0, again.stderr
+    assert f"computed {20 - len(kept)} runs" in again.stdout
+    assert rows_of(out)[: len(kept)] == kept

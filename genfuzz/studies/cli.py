@@ -95,6 +95,20 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def quiet_dask_logs() -> None:
+    """Dask's own log lines (a lost connection's traceback) off: genfuzz says what happened."""
+    import logging
+
+    try:
+        import distributed  # noqa: F401 - its logging configuration first, then ours over it
+    except ImportError:  # pragma: no cover - the serial and process executors need no Dask
+        return
+
+    names = [n for n in logging.root.manager.loggerDict if n.startswith(("distributed", "tornado"))]
+    for name in ["distributed", "distributed.client", "tornado", *names]:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
 @contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt here, so it stops a study as Ctrl-C does."""
@@ -180,6 +194,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     progress = None if args.quiet else RowProgress(sys.stderr)
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
+        quiet_dask_logs()
         try:
             run = run_study(
                 plan,
@@ -195,7 +210,11 @@ def cmd_study(args: argparse.Namespace) -> int:
             return EXIT_INTERRUPTED
         except ClusterError as exc:
             print(f"genfuzz: error: {exc}", file=sys.stderr)
-            _interrupted(args.out, len(plan.tasks), "rerun the same command (with a cluster)")
+            _interrupted(
+                args.out,
+                len(plan.tasks),
+                "rerun the same command once the cluster is back (or with --scheduler local)",
+            )
             return EXIT_FAILURE
         finally:
             executor.close()
@@ -228,6 +247,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
+        quiet_dask_logs()
         try:
             report = run_tune(
                 args.robot,

@@ -127,13 +127,7 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
 
 def default_gains(study: MonteCarloStudy, controller: str) -> dict[str, Any]:
     """The tunable gains of ``controller`` as its factory builds them for the nominal robot."""
-    if controller not in TUNABLE:
-        raise ConfigError(
-            "--controller",
-            controller,
-            "",
-            message=f"--controller: cannot tune {controller!r}; tunable: {', '.join(TUNABLE)}",
-        )
+    _check_tunable(controller)
     robot = RobotRef.from_spec(study.config.robots[0]).load()
     names = study.config.scenarios
     base = study.config.scenario(robot, names[0] if names else None)
@@ -144,6 +138,16 @@ def default_gains(study: MonteCarloStudy, controller: str) -> dict[str, Any]:
         value = np.asarray(getattr(source, name), dtype=float)
         out[name] = float(value.flat[0]) if np.all(value == value.flat[0]) else value.tolist()
     return out
+
+
+def _check_tunable(controller: str) -> None:
+    if controller not in TUNABLE:
+        raise ConfigError(
+            "--controller",
+            controller,
+            "",
+            message=f"--controller: cannot tune {controller!r}; tunable: {', '.join(TUNABLE)}",
+        )
 
 
 def scaled(defaults: dict[str, Any], factors: dict[str, float]) -> dict[str, Any]:
@@ -223,6 +227,7 @@ def run_tune(
     from .gains import write_gains
 
     out = Path(out)
+    _check_tunable(controller)
     study = tuning_study(robot, config, samples)
     plan_study(study, controllers=[controller], samples=[0])  # checks robot, gains, settings
     ref = RobotRef.from_spec(study.config.robots[0])
