@@ -52,4 +52,13 @@ FILES: dict[str, str | bytes] = {
     "columns.csv": "t,joint1,joint2\n0,0,0\n1,0\n",
     "backwards.csv": "t,joint1,joint2\n0,0,0\n2,0,0\n1,0,0\n",
     "one_joint.csv": "t,joint1\n0,0\n1,0\n",
+    "mc_no_table.toml": 'robot = "twolink"\n',
+    "mc_no_robot.toml": "[study]\nsamples = 2\n",
+    "mc_ok.toml": 'robot = "twolink"\nduration = 0.1\n[controllers.ctc]\n[study]\nsamples = 1\n',
+    "mc_key.toml": 'robot = "twolink"\n[study]\n[study.payload]\nweight = 1\n',
+    "mc_distribution.toml": (
+        'robot = "twolink"\n[study]\n[study.payload]\nmass = { gauss = [0, 1] }\n'
+    ),
+    "mc_range.toml": 'robot = "twolink"\n[study]\n[study.friction]\nscale = { normal = [1, 1] }\n',
+    "bad_gains.toml": 'robot = "ur5"\n[controllers.ctc]\nkp = 1\n',
 }

@@ -242,9 +242,10 @@ def _interrupted(out: Path, total: int, hint: str = "rerun the same command") ->
 def cmd_tune(args: argparse.Namespace) -> int:
     """``genfuzz tune``."""
     from .executor import make_executor
-    from .tune import run_tune
+    from .tune import check_tune, run_tune
 
     out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
+    check_tune(args.robot, args.controller, args.config, args.samples)  # before any cluster
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
         quiet_dask_logs()

@@ -174,7 +174,7 @@ class DaskExecutor(Executor):
                 n_workers=n,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # a free port: never a clash with another cluster
                 silence_logs=40,  # logging.ERROR: workers restarting is reported by genfuzz
             )
             self.client = Client(self._cluster, timeout=timeout)

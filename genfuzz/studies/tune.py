@@ -125,6 +125,22 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
     return replace(study, config=replace(study.config, robots=(RobotSpec(robot),)), samples=samples)
 
 
+def check_tune(
+    robot: str, controller: str, config: str | Path | None, samples: int
+) -> MonteCarloStudy:
+    """The tuning study, with the controller, robot, gains and settings checked.
+
+    Raises:
+        ConfigError: An untunable controller, a bad study file or gain.
+        RobotError: The robot cannot be loaded.
+
+    """
+    _check_tunable(controller)
+    study = tuning_study(robot, config, samples)
+    plan_study(study, controllers=[controller], samples=[0])
+    return study
+
+
 def default_gains(study: MonteCarloStudy, controller: str) -> dict[str, Any]:
     """The tunable gains of ``controller`` as its factory builds them for the nominal robot."""
     _check_tunable(controller)
@@ -227,9 +243,7 @@ def run_tune(
     from .gains import write_gains
 
     out = Path(out)
-    _check_tunable(controller)
-    study = tuning_study(robot, config, samples)
-    plan_study(study, controllers=[controller], samples=[0])  # checks robot, gains, settings
+    study = check_tune(robot, controller, config, samples)
     ref = RobotRef.from_spec(study.config.robots[0])
     robot_name = ref.load().name
     defaults = default_gains(study, controller)
