@@ -132,7 +132,7 @@ def test_distributions_draw_inside_their_support() -> None:
         ),
         ({"normal": [0]}, "x.normal: expected 2 numbers, got 1"),
         ({"loguniform": [0, 1]}, "x.loguniform: low must be > 0, got 0"),
-        ("a", "x: expected a number or one of { uniform | normal | loguniform | choice = [...] }"),
+        ([1], "x: expected a number or one of { uniform | normal | loguniform | choice = [...] }"),
     ],
 )
 def test_bad_distributions(value, message: str) -> None:
@@ -152,6 +152,7 @@ def test_bad_distributions(value, message: str) -> None:
             "[study.friction]\nscale = { uniform = [-1, 1] }\n",
             "<study>: study.friction.scale: must be >= 0, can be -1",
         ),
+        ('[study.payload]\nmass = "heavy"\n', "<study>: study.payload.mass: expected numbers"),
         (
             "[study.model_error]\nmass = 1.5\n",
             "<study>: study.model_error.mass must be in [0, 1) (a fraction), got 1.5",
@@ -410,3 +411,48 @@ def test_a_lost_scheduler_keeps_the_rows_and_a_rerun_finishes(tmp_path: Path) ->
     assert again.returncode == 0, again.stderr
     assert f"computed {20 - len(kept)} runs" in again.stdout
     assert rows_of(out)[: len(kept)] == kept
+
+
+def test_sensing_fields_are_sampled_into_the_scenario_of_a_version_that_has_them() -> None:
+    """The sensing path, on a stand-in for Scenario.sensing (frozen dataclass, seeded)."""
+    import dataclasses
+
+    from genfuzz.studies.distributions import Distribution
+    from genfuzz.studies.sample import coerce, make_sample
+    from genfuzz.studies.spec import _field_names
+    from genfuzz.uncertainty import Uncertainty
+
+    @dataclasses.dataclass(frozen=True)
+    class Sensing:
+        q_noise_std: float = 0.0
+        delay: int = 0
+        velocity: str = "measured"
+        seed: int = 0
+
+    @dataclasses.dataclass(frozen=True)
+    class Base:
+        uncertainty: Uncertainty = dataclasses.field(default_factory=Uncertainty)
+        sensing: Sensing = dataclasses.field(default_factory=Sensing)
+        q0: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+        duration: float = 1.0
+
+        def with_(self, **changes):
+            return dataclasses.replace(self, **changes)
+
+    assert _field_names("sensing", Base) == ("q_noise_std", "delay", "velocity")
+    assert coerce(Sensing(), "delay", 2.4) == 2 and coerce(Sensing(), "q_noise_std", 0.1) == 0.1
+    study = dataclasses.replace(
+        parse('robot = "twolink"\n[study]\n'),
+        distributions=(
+            ("sensing.delay", Distribution("uniform", (0.0, 3.0))),
+            ("sensing.q_noise_std", Distribution("uniform", (1e-4, 1e-3))),
+            ("sensing.velocity", Distribution("choice", ("tracker", "difference"))),
+        ),
+    )
+    robot = load_robot("twolink")
+    a = make_sample(study, robot, Base(), 5).scenario.sensing
+    b = make_sample(study, robot, Base(), 5).scenario.sensing
+    c = make_sample(study, robot, Base(), 6).scenario.sensing
+    assert a == b and a != c
+    assert isinstance(a.delay, int) and 0 <= a.delay <= 3 and 1e-4 <= a.q_noise_std <= 1e-3
+    assert a.velocity in ("tracker", "difference") and a.seed != 0 and a.seed != c.seed

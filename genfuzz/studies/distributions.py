@@ -34,12 +34,13 @@ class Distribution:
     Attributes:
         kind: ``"fixed"``, ``"uniform"``, ``"normal"``, ``"loguniform"`` or ``"choice"``.
         args: ``(value,)``, ``(low, high)``, ``(mean, std)``, ``(low, high)``
-            or the choices.
+            or the choices (numbers, or strings for a setting such as
+            ``velocity``).
 
     """
 
     kind: str
-    args: tuple[float, ...]
+    args: tuple[Any, ...]
 
     def sample(self, rng: np.random.Generator, size: int | None = None) -> Any:
         """One draw (a float), or ``size`` independent draws (an array)."""
@@ -53,18 +54,24 @@ class Distribution:
         if self.kind == "loguniform":
             low, high = math.log(self.args[0]), math.log(self.args[1])
             return np.exp(rng.uniform(low, high, size))
-        choices = np.asarray(self.args)
-        return choices[rng.integers(len(choices), size=size)]
+        picks = rng.integers(len(self.args), size=size)
+        if size is None:
+            return self.args[int(picks)]
+        return np.array([self.args[int(i)] for i in picks])
 
     @property
     def bounds(self) -> tuple[float, float]:
-        """Smallest and largest value it can take (±inf for a normal)."""
+        """Smallest and largest value it can take (±inf for a normal; nan for strings)."""
+        if any(isinstance(a, str) for a in self.args):
+            return (math.nan, math.nan)
         if self.kind == "normal":
             return (-math.inf, math.inf) if self.args[1] > 0 else (self.args[0], self.args[0])
         return min(self.args), max(self.args)
 
     def describe(self) -> str:
         """E.g. ``U(0, 3)``, ``N(1, 0.2)``, ``1.5``."""
+        if any(isinstance(a, str) for a in self.args):
+            return " | ".join(str(a) for a in self.args)
         if self.kind == "fixed":
             return f"{self.args[0]:g}"
         short = {"uniform": "U", "normal": "N", "loguniform": "logU", "choice": "one of "}
@@ -85,6 +92,8 @@ def parse_distribution(key: str, value: Any) -> Distribution:
     """
     if _number(value):
         return Distribution("fixed", (float(value),))
+    if isinstance(value, str):  # a setting such as Sensing.velocity = "tracker"
+        return Distribution("fixed", (value,))
     if not isinstance(value, Mapping) or len(value) != 1:
         raise ConfigError(
             key,
@@ -100,6 +109,13 @@ def parse_distribution(key: str, value: Any) -> Distribution:
             "",
             message=f"{key}: unknown distribution {kind!r}; distributions: {', '.join(KINDS)}",
         )
+    if (
+        kind == "choice"
+        and isinstance(args, list)
+        and args
+        and all(isinstance(a, str) for a in args)
+    ):
+        return Distribution(kind, tuple(args))
     if not isinstance(args, list) or not args or not all(_number(a) for a in args):
         raise ConfigError(key, args, "", message=f"{key}.{kind}: expected a list of numbers")
     xs = tuple(float(a) for a in args)

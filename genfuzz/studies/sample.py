@@ -73,6 +73,7 @@ def make_sample(study: MonteCarloStudy, robot: Robot, base: Scenario, index: int
         fields = {k.split(".", 1)[1]: v for k, v in p.items() if k.startswith(group + ".")}
         if fields:
             current = getattr(scenario, group)
+            fields = {k: coerce(current, k, v) for k, v in fields.items()}
             if any(f.name == "seed" for f in dataclasses.fields(current)):
                 fields["seed"] = _seed(study.seed, index, group)
             scenario = scenario.with_(**{group: replace(current, **fields)})
@@ -82,6 +83,25 @@ def make_sample(study: MonteCarloStudy, robot: Robot, base: Scenario, index: int
     return Sample(index, p, scenario, nominal)
 
 
+def coerce(config: Any, name: str, value: Any) -> Any:
+    """``value`` in the type of field ``name`` of the dataclass ``config``.
+
+    A draw is a float; an integer field (``delay`` [samples], ``counts_per_rev``)
+    gets it rounded, a boolean one its truth; anything else is passed as drawn.
+    """
+    field = {f.name: f for f in dataclasses.fields(config)}[name]
+    current = getattr(config, name)
+    annotation = str(field.type)
+    if isinstance(current, bool) or annotation == "bool":
+        return bool(value)
+    integer = isinstance(current, int) or (
+        current is None and "int" in annotation and "float" not in annotation
+    )
+    if integer and isinstance(value, float):
+        return int(round(value))
+    return value
+
+
 def scalar_params(params: dict[str, Any]) -> dict[str, float]:
     """One number per parameter, for tables and scatter plots.
 
@@ -89,6 +109,8 @@ def scalar_params(params: dict[str, Any]) -> dict[str, float]:
     """
     out: dict[str, float] = {}
     for name, value in params.items():
+        if isinstance(value, str):  # a setting drawn among strings: not on an axis
+            continue
         if isinstance(value, list):
             out[f"{name}.rms"] = float(np.sqrt(np.mean(np.square(value)))) if value else 0.0
         else:

@@ -142,7 +142,8 @@ class MonteCarloStudy:
             if name in PER_JOINT:
                 values[name] = [float(x) for x in dist.sample(rng, n)]
             else:
-                values[name] = float(dist.sample(rng))
+                value = dist.sample(rng)
+                values[name] = value if isinstance(value, str) else float(value)
         return values
 
 
@@ -275,6 +276,8 @@ def _parse_table(table: Any) -> tuple[int, int, tuple[tuple[str, Distribution], 
                 dist = Distribution("uniform", (-x, x))
             else:
                 dist = parse_distribution(where, value)
+            if group not in ("sensing", "actuation") and any(isinstance(a, str) for a in dist.args):
+                raise ConfigError(where, value, "", message=f"{where}: expected numbers")
             _check_range(where, f"{group}.{key}", dist)
             distributions[f"{group}.{key}"] = dist
     return samples, seed, tuple(sorted(distributions.items()))
@@ -294,9 +297,9 @@ def _check_range(where: str, name: str, dist: Distribution) -> None:
         )
 
 
-def _field_names(group: str) -> tuple[str, ...]:
+def _field_names(group: str, scenario: type = Scenario) -> tuple[str, ...]:
     """Fields of Scenario.sensing / Scenario.actuation, where this genfuzz has them."""
-    fields = {f.name: f for f in dataclasses.fields(Scenario)}
+    fields = {f.name: f for f in dataclasses.fields(scenario)}
     if group not in fields:
         raise ConfigError(
             f"study.{group}",
