@@ -237,6 +237,8 @@ def test_serial_study_writes_rows_and_report(tmp_path: Path) -> None:
     assert all(a == b for a, b in by_sample.values())
     for r in rows:
         assert r["tail_rms_error"] > 0 and r["chattering"] > 0 and r["peak_torque"] > 0
+        assert abs(r["x"]["model_error.mass.total"]) <= 0.2  # Σδm/Σm of δ in ±20 %
+        assert r["x"]["initial.offset.rms"] > 0
         assert r["diverged"] is False and len(r["joint"]["rms_error_tail"]) == 2
     stats = json.loads((out / "study.json").read_text())["statistics"]
     assert [(s["controller"], s["samples"]) for s in stats] == [("ctc", 4), ("smc", 4)]
@@ -379,6 +381,8 @@ def test_a_killed_worker_does_not_fail_the_study(tmp_path: Path, cluster: Cluste
             proc.kill()
         cluster.start_worker("w1")
     assert proc.returncode == 0, err
+    log = (cluster.folder / "scheduler.log").read_text()
+    assert "Remove worker" in log and "name: w1" in log  # it did lose a worker mid-study
     serial = tmp_path / "serial"
     ref = study_cli(str(study), "--out", str(serial), "--scheduler", "serial", "--no-figures")
     assert ref.returncode == 0, ref.stderr

@@ -93,8 +93,10 @@ def sensitivity_figure(
                 ax.plot(x[~ok], np.full((~ok).sum(), top), "rx", ms=5)
             _binned_median(ax, x, y, colours[c])
         ax.set_yscale("log")
-        unit = UNITS.get(name.removesuffix(".rms"), "")
-        label = name.replace(".rms", " (RMS over joints)")
+        unit = UNITS.get(name.removesuffix(".rms").removesuffix(".total"), "")
+        label = name.replace(".rms", " (RMS over joints)").replace(
+            ".mass.total", ".mass (of the moving mass)"
+        )
         ax.set_xlabel(f"{label} [{unit}]" if unit else label)
         ax.set_ylabel("tail RMS e [rad]")
         ax.grid(alpha=0.3, which="both")

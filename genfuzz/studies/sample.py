@@ -102,16 +102,21 @@ def coerce(config: Any, name: str, value: Any) -> Any:
     return value
 
 
-def scalar_params(params: dict[str, Any]) -> dict[str, float]:
+def scalar_params(params: dict[str, Any], robot: Robot | None = None) -> dict[str, float]:
     """One number per parameter, for tables and scatter plots.
 
-    A per-joint parameter becomes its RMS over joints (``name`` + ``".rms"``).
+    A per-joint parameter becomes its RMS over joints (``name`` + ``".rms"``);
+    with ``robot``, the link mass error becomes the error of the moving mass,
+    Σ δ_j m_j / Σ m_j (``"model_error.mass.total"``), the one gravity feels.
     """
     out: dict[str, float] = {}
     for name, value in params.items():
         if isinstance(value, str):  # a setting drawn among strings: not on an axis
             continue
-        if isinstance(value, list):
+        if name == "model_error.mass" and robot is not None:
+            masses = np.array([robot.model.inertias[j + 1].mass for j in range(len(value))])
+            out[f"{name}.total"] = float(np.dot(value, masses) / masses.sum())
+        elif isinstance(value, list):
             out[f"{name}.rms"] = float(np.sqrt(np.mean(np.square(value)))) if value else 0.0
         else:
             out[name] = float(value)

@@ -143,7 +143,7 @@ def run_task(task: Task) -> Row:
         "sample": task.sample,
         "hash": task.hash,
         "params": sample.params,
-        "x": scalar_params(sample.params),
+        "x": scalar_params(sample.params, true),
         "tail_rms_error": tail if tail is not None and math.isfinite(tail) else None,
         "max_error_tail": whole["max_error_tail"],
         "chattering": whole["chattering_total"],
