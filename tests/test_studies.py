@@ -460,3 +460,33 @@ def test_sensing_fields_are_sampled_into_the_scenario_of_a_version_that_has_them
     assert a == b and a != c
     assert isinstance(a.delay, int) and 0 <= a.delay <= 3 and 1e-4 <= a.q_noise_std <= 1e-3
     assert a.velocity in ("tracker", "difference") and a.seed != 0 and a.seed != c.seed
+
+
+@pytest.mark.parametrize("scheduler", ["local", "processes"])
+def test_ctrl_c_on_a_terminal_is_one_line(tmp_path: Path, scheduler: str) -> None:
+    """A terminal's Ctrl-C reaches the whole process group, workers included."""
+    import os
+
+    study = tiny(tmp_path, samples=10, duration=3.0)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "genfuzz", "study", str(study), "--out", str(out),
+         "--scheduler", scheduler, "--workers", "2", "--quiet", "--no-figures"],
+        env=env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        _wait_for_rows(out, 2, proc)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130
+    assert err.strip().splitlines() == [
+        f"genfuzz: interrupted; {out / ROWS} keeps its finished rows ({len(rows_of(out))} in "
+        "the file, 20 in this study): rerun the same command to compute only the missing ones"
+    ]

@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import abc
 import os
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from types import TracebackType
 from typing import Any, TypeVar
 
@@ -116,7 +118,9 @@ class LocalProcessExecutor(Executor):
 
     def as_completed(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[tuple[int, R]]:
         """As each job finishes; the first failure is raised (the others are cancelled)."""
-        pool = ProcessPoolExecutor(max_workers=min(self._workers, max(len(jobs), 1)))
+        pool = ProcessPoolExecutor(
+            max_workers=min(self._workers, max(len(jobs), 1)), initializer=_ignore_sigint
+        )
         try:
             pending: dict[Future[R], int] = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
             while pending:
@@ -170,13 +174,14 @@ class DaskExecutor(Executor):
         self._cluster: Any = None
         if address == "local":
             n = _worker_count(workers)
-            self._cluster = LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",  # a free port: never a clash with another cluster
-                silence_logs=40,  # logging.ERROR: workers restarting is reported by genfuzz
-            )
+            with _sigint_ignored():  # the workers inherit it: Ctrl-C is the client's to handle
+                self._cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",  # a free port: never a clash with another cluster
+                    silence_logs=40,  # logging.ERROR: workers restarting is reported by genfuzz
+                )
             self.client = Client(self._cluster, timeout=timeout)
             self.description = f"dask LocalCluster, {n} workers × 1 thread"
         else:
@@ -285,6 +290,30 @@ def make_executor(scheduler: str = "local", workers: int | None = None) -> Execu
         message=f"--scheduler: unknown value {scheduler!r}; give local, processes, serial "
         "or tcp://HOST:PORT",
     )
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while processes are started, so that they inherit it ignored.
+
+    A terminal's Ctrl-C reaches the whole process group: the client stops the
+    study and then the cluster; workers that took the signal themselves would
+    die first, each printing a traceback.
+    """
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: nothing to change
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C is the parent's to handle: it cancels the jobs and shuts the pool down.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _worker_count(workers: int | None) -> int:
