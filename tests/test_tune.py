@@ -119,3 +119,30 @@ def test_an_untunable_controller(capsys) -> None:
         "genfuzz: error: --controller: cannot tune 'nope'; tunable: afismc, afismc-prior, smc, "
         "ctc, slotine-li, pdg"
     )
+
+
+def test_a_study_takes_gains_from_the_command_line_and_its_file(tmp_path: Path) -> None:
+    from tests.test_studies import tiny
+
+    study = tiny(tmp_path, samples=1)
+    gains = write_gains(tmp_path / "gains.toml", {"smc": {"k": 40.0}})
+    base = ["study", str(study), "--scheduler", "serial", "--quiet", "--no-figures"]
+    rows = {}
+    for name, extra in {"file": [], "cli": ["--gains", str(gains)]}.items():
+        assert main([*base, "--out", str(tmp_path / name), *extra]) == 0
+        rows[name] = {
+            r["controller"]: r
+            for r in map(json.loads, (tmp_path / name / ROWS).read_text().splitlines())
+        }
+    assert rows["file"]["ctc"] == {**rows["cli"]["ctc"], "wall_s": rows["file"]["ctc"]["wall_s"]}
+    assert rows["file"]["smc"]["hash"] != rows["cli"]["smc"]["hash"]  # k = 15 → 40
+    assert rows["file"]["smc"]["chattering"] != rows["cli"]["smc"]["chattering"]
+    # [study] gains = "gains.toml" in the file does the same as --gains
+    text = study.read_text().replace("seed = 3\n", 'seed = 3\ngains = "gains.toml"\n')
+    study.write_text(text)
+    assert main([*base, "--out", str(tmp_path / "inline")]) == 0
+    inline = {
+        r["controller"]: r
+        for r in map(json.loads, (tmp_path / "inline" / ROWS).read_text().splitlines())
+    }
+    assert inline["smc"]["hash"] == rows["cli"]["smc"]["hash"]
