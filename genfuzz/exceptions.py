@@ -190,6 +190,10 @@ class MuJoCoNotFound(PlantError):
         super().__init__("mujoco", "not found, try: pip install 'genfuzz[mujoco]'")
 
 
+class ClusterError(GenfuzzError):
+    """The cluster that runs a study cannot be reached, or was lost during it."""
+
+
 class VizError(GenfuzzError):
     """The robot cannot be drawn, or the viewer cannot be started."""
 

@@ -326,7 +326,7 @@ def test_workers_die_with_their_parent(pool) -> None:
     )
     if pool == "compare":  # the executor's own pool, as compare builds it
         code = (
-            "from genfuzz.executor import LocalProcessExecutor\n"
+            "from genfuzz.studies.executor import LocalProcessExecutor\n"
             "import threading\n"
             "ex = LocalProcessExecutor(2)\n"
             "def spy():\n"
