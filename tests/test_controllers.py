@@ -285,3 +285,31 @@ def test_sampled_boundary_layer_widens_with_rho(fast: bool) -> None:
     widened = -0.5 * 0.05 - 5.0 * (s / (5.0 * dt / 0.4))
     assert taus[0.0][0] == pytest.approx(fixed)
     assert taus[0.4][0] == pytest.approx(widened)
+
+
+def test_step_allocations_do_not_grow_with_the_rule_count() -> None:
+    """Issue 14: after warm-up, 1 000 steps allocate the same, however many rules exist."""
+    import tracemalloc
+
+    def peak_and_net(sets: int) -> tuple[int, int, int]:
+        n = 3
+        ctrl = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0, sets=sets))
+        rules = ctrl.structure.n_rules
+        rng = np.random.default_rng(0)
+        states = [rng.uniform(-1.2, 1.2, size=(5, n)) for _ in range(1100)]
+        for k in range(100):  # warm-up: kernels loaded, cells visited
+            ctrl.step(*states[k], 1e-3)
+        tracemalloc.start()
+        tracemalloc.reset_peak()
+        before = tracemalloc.get_traced_memory()[0]
+        for k in range(100, 1100):
+            ctrl.step(*states[k], 1e-3)
+        now, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        return rules, peak - before, now - before
+
+    small = peak_and_net(3)  # 3^6 + 3^3 rules
+    large = peak_and_net(9)  # 9^6 + 9^3 rules: 729 times as many
+    assert large[0] > 500 * small[0]
+    assert large[1] < 64 * 1024 and large[1] < 2 * small[1] + 4096  # peak: a few arrays
+    assert abs(large[2]) < 4096 and abs(small[2]) < 4096  # nothing kept per step
