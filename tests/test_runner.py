@@ -365,3 +365,15 @@ def test_a_symbolic_link_as_output_folder_is_refused(tmp_path, twolink) -> None:
         f"{tmp_path / 'link'}: is a symbolic link; give the folder it points to "
         f"{'(' + str(tmp_path / 'real') + ')'}"
     )
+
+
+def test_the_current_folder_as_output_is_refused(tmp_path, twolink, monkeypatch) -> None:
+    out = tmp_path / "out"
+    run(twolink, paper_scenario().with_(duration=0.05), ["ctc"], out, figures=False)
+    monkeypatch.chdir(out)
+    for given in (Path("."), Path(""), out, tmp_path):
+        with pytest.raises(OutputError) as info:
+            run(twolink, paper_scenario().with_(duration=0.05), ["ctc"], given, figures=False)
+        assert str(info.value) == (
+            f"{given}: is the current folder or holds it; choose a folder inside it as --out"
+        )

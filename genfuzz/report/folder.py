@@ -109,6 +109,14 @@ def check_output_folder(out: Path, marker: str = "summary.json", names: Iterable
         )
     if out.exists() and not out.is_dir():
         raise OutputError(out, "exists and is not a folder")
+    try:
+        holds_cwd = Path.cwd().resolve().is_relative_to(out.resolve())
+    except OSError:
+        holds_cwd = False
+    if out.is_dir() and holds_cwd:
+        raise OutputError(
+            out, "is the current folder or holds it; choose a folder inside it as --out"
+        )
     if out.is_dir():
         if os.path.ismount(out):
             raise OutputError(out, "is a mount point; choose a folder inside it as --out")
