@@ -298,6 +298,8 @@ def staged_folder(out: Path, keep: Iterable[str] = ()) -> Iterator[Path]:
             for entry in out.iterdir():
                 if entry.name in ours or entry.name == MANIFEST or entry.name in written:
                     continue
+                if _STAGING.match(entry.name) or entry.resolve() == staging.resolve():
+                    continue  # never a staging folder (nor this one) into itself
                 _link_tree(entry, staging / entry.name)
         write_manifest(staging, written | set(keep))
         _chmod_like_mkdir(staging)
