@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import array
 import math
 import re
 from dataclasses import dataclass, field
@@ -177,6 +178,10 @@ class CsvReference(Reference):
         )
 
 
+#: Memory per CSV cell [bytes]: the value, the spline's 4 coefficients and
+#: its two derivatives' 3 + 2 (scipy's PPoly arrays, float64).
+_BYTES_PER_CELL = 8 * (1 + 4 + 3 + 2)
+
 #: A number in a reference CSV: decimal, optional exponent, white space around
 #: allowed; ``nan``/``inf`` are read (then refused as not finite). No ``_``,
 #: hex or non-ASCII digits, which Python's ``float`` would take.
@@ -201,8 +206,10 @@ def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
     check_input_file(path, limits.CSV_MB, ReferenceFileError)
     max_rows = int(limits.CSV_ROWS.value())
     header: list[str] | None = None
-    data: list[list[float]] = []
+    data = array.array("d")  # row-major values, 8 bytes each
+    rows = 0
     lines: list[int] = []
+    budget = limits.RUN_MB.value() * 1e6  # [bytes]
     try:
         with open(path, encoding="utf-8-sig", newline="") as fh:
             for line, row in enumerate(csv.reader(fh), start=1):
@@ -218,11 +225,19 @@ def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
                             f"header must be 't' then one column per joint, got {shown!r}",
                         )
                     continue
-                if len(data) >= max_rows:
+                if rows >= max_rows:
                     raise ReferenceFileError(
                         path, f"more than {max_rows} rows: over the {limits.CSV_ROWS.hint()}"
                     )
-                data.append(_csv_row(path, line, row, header))
+                if (rows + 1) * len(header) * _BYTES_PER_CELL > budget:
+                    raise ReferenceFileError(
+                        path,
+                        f"{rows + 1} rows × {len(header)} columns would take "
+                        f"{(rows + 1) * len(header) * _BYTES_PER_CELL / 1e6:.4g} MB to "
+                        f"interpolate, over the {limits.RUN_MB.hint()}",
+                    )
+                data.extend(_csv_row(path, line, row, header))
+                rows += 1
                 lines.append(line)
     except UnicodeDecodeError:
         raise ReferenceFileError(path, "not UTF-8 text") from None
@@ -232,9 +247,9 @@ def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
         raise ReferenceFileError(path, f"cannot read: {exc.strerror}") from None
     if header is None:
         raise ReferenceFileError(path, "file is empty")
-    if len(data) < 2:
+    if rows < 2:
         raise ReferenceFileError(path, "needs at least two rows of samples")
-    arr = np.array(data)
+    arr = np.frombuffer(data, dtype=float).reshape(rows, len(header))
     t = arr[:, 0]
     steps = np.diff(t)
     if np.any(steps <= 0):

@@ -138,3 +138,20 @@ def test_positions_too_large_to_interpolate(tmp_path) -> None:
         f"{path}: positions too large or too steep to interpolate (|q_d| up to 1e+308, "
         "time steps down to 0.001 s)"
     )
+
+
+def test_a_reference_too_wide_to_interpolate_stops_being_read(tmp_path, monkeypatch) -> None:
+    path = tmp_path / "wide.csv"
+    path.write_text(
+        "t,"
+        + ",".join(f"j{i}" for i in range(99))
+        + "\n"
+        + "".join(f"{i}," + ",".join(["0"] * 99) + "\n" for i in range(20))
+    )
+    monkeypatch.setenv("GENFUZZ_MAX_RUN_MB", "0.1")  # 100 columns × 80 bytes: 12 rows
+    with pytest.raises(ReferenceFileError) as info:
+        CsvReference(path)
+    assert str(info.value) == (
+        f"{path}: 13 rows × 100 columns would take 0.104 MB to interpolate, over the limit "
+        "of 0.1 MB (set GENFUZZ_MAX_RUN_MB to raise it)"
+    )
