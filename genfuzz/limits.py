@@ -83,7 +83,8 @@ RUN_MB = Limit(
     "GENFUZZ_MAX_RUN_MB",
     1024,
     "MB",
-    "memory of the time series one run records, estimated before simulating (see the notes)",
+    "memory of the time series one run records, and of a reference CSV's spline, "
+    "estimated before simulating or while reading (see the notes)",
 )
 #: Controller steps of one run.
 STEPS = Limit(
