@@ -438,12 +438,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
     scenarios = _scenario_names(args, study)
     jobs = make_jobs(robots, scenarios, names, study)
+    check_compare_size(len(jobs))
     check_jobs(jobs)
     if args.jobs is not None and args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "must be >= 1")
+    from .compare import _robot
     from .report.folder import check_output_folder, output_lock, record_written
+    from .runner import check_run_size
 
-    check_compare_size(len(jobs))
+    for spec, name in dict.fromkeys((j.robot, j.scenario) for j in jobs):
+        robot = _robot(spec)  # loaded once by check_jobs
+        check_run_size(robot.n, study.scenario(robot, name))  # before any worker allocates
     check_output_folder(args.out, marker="compare.json")
     executor = SerialExecutor() if args.jobs == 1 else LocalProcessExecutor(args.jobs)
     display = None if args.quiet else JobProgress(sys.stderr, len(jobs))
