@@ -20,7 +20,9 @@ ctc``) under a step guard of 1e5 (``GENFUZZ_MAX_STEPS``: the documented
 guard is what bounds a run's time); then a sampled subset (10 of each kind) runs end to end in fresh
 ``python -m genfuzz`` processes under ``RLIMIT_AS`` and a 20 s timeout, their
 peak memory taken from ``wait4``. The generator is seeded: a failure names
-the kind and index, and ``FUZZ_SEED`` / ``FUZZ_COUNT`` reproduce or widen it.
+the kind and index, and ``FUZZ_SEED`` / ``FUZZ_COUNT`` reproduce or widen it. Measured: 55–70 s for
+the three kinds in the full suite on the shared 2-core machine (load 7),
+well inside the 2-minute bound.
 """
 
 from __future__ import annotations
@@ -487,5 +489,7 @@ def test_fuzz(area, kind) -> None:
         f"\nfuzz {kind}: {COUNT} inputs in-process in {middle - start:.1f} s, exit codes {codes}; "
         f"{END_TO_END} end to end in {end - middle:.1f} s"
     )
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # this process, all inputs
+    assert peak <= MAX_BYTES, f"in-process peak {peak / 2**30:.2f} GB"
     assert sum(codes.values()) == COUNT >= 2000 or "FUZZ_COUNT" in os.environ
     assert len(codes) >= 2  # the generator makes both valid and invalid inputs
