@@ -1,4 +1,4 @@
-"""``genfuzz bench``: the performance figures of issue 5, measured on this machine.
+"""``genfuzz bench``: the performance figures of issues 5 and 11, measured on this machine.
 
 Each figure is timed over repeats after a warm-up (numba's on-disk cache is
 loaded, or compiled once, in the warm-up, not in the repeats; the end-to-end
@@ -27,16 +27,17 @@ import numpy as np
 
 from .controllers import AdaptiveFuzzyISMC, Universes
 
-#: Targets of issue 5: name → (target, unit, description).
+#: Targets of issues 5 and 11: name → (target, unit, description).
 TARGETS: dict[str, tuple[float, str, str]] = {
-    "paper_sim": (1.0, "s", "paper scenario, afismc + ctc, 60 s at 1 kHz, simulation only"),
-    "twolink_run": (3.0, "s", "genfuzz run robots/twolink.urdf, end to end (fresh process)"),
+    "paper_sim": (2.5, "s", "paper scenario, afismc + ctc, 60 s at 1 kHz, one loop on Pinocchio"),
+    "twolink_run": (5.0, "s", "genfuzz run robots/twolink.urdf, end to end (fresh process)"),
     "step_ur5": (50.0, "µs", "AdaptiveFuzzyISMC step, UR5 (n = 6)"),
     "step_panda": (150.0, "µs", "AdaptiveFuzzyISMC step, Panda (n = 7)"),
-    "step_panda_run": (150.0, "µs", "the same, on the states of a closed-loop Panda run"),
+    "step_ur5_loop": (50.0, "µs", "afismc-prior step inside the closed loop, UR5, arm scenario"),
+    "step_panda_loop": (150.0, "µs", "the same, Panda"),
+    "realistic_ratio": (1.2, "×", "paper scenario afismc + ctc, realistic sensing / ideal"),
     "panda_rss": (200.0, "MB", "peak RSS, Panda, 10 s closed loop"),
 }
-
 
 
 def machine() -> dict[str, Any]:
@@ -173,32 +174,47 @@ class DenseStep:
 
 
 def _f_pass_times(ctrl: AdaptiveFuzzyISMC, repeats: int) -> list[float]:
-    """Wall time [µs] of the compiled F̂ evaluate-and-adapt pass alone (2^(2n) rules)."""
+    """Wall time [µs] of the compiled F̂ evaluate-and-adapt pass alone (its firing rules)."""
     from .fuzzy import _kernels
 
     f = ctrl.f_hat
-    table = f.table
-    args = (
-        f._cell, f._runs, f._xi, table._values, table.dense, f._gain, 1e-9, table.bound,
-        f._projection, table._sumsq, f.n_proj_rows, f._y, f._acc, True,
-    )  # fmt: skip
-    _kernels.adapt(*args)
+    pack = f.kernel_state()
+    lo, hi = ctrl.universes.f_bounds()
+    _kernels.locate(0.3 * lo + 0.7 * hi, pack)
+    gain, y = np.full(ctrl.n, 1e-9), np.zeros(ctrl.n)
+    _kernels.adapt(pack, gain, 1e-9, y, True)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        _kernels.adapt(*args)
+        _kernels.adapt(pack, gain, 1e-9, y, True)
         times.append((time.perf_counter() - t0) * 1e6)
     return times
 
 
 def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list[dict[str, Any]]:
-    """Median step cost [µs] for each n: compiled, numpy reference, dense full grid."""
+    """Step cost [µs] and memory for each n: compiled (``"auto"`` structure), reference, dense.
+
+    The structure is the one ``for_robot`` picks for a serial chain of n joints
+    at the default memory budget: the paper's full system up to 7 joints, one
+    system per joint neighbourhood past it.
+    """
     rows = []
     for n in ns:
-        fast = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0))
-        row: dict[str, Any] = {"n": n, "firing_f": 4**n, "rules_f": 9**n}
+        t0 = time.perf_counter()
+        fast = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), structure="auto")
+        setup = time.perf_counter() - t0
+        st = fast.structure
+        row: dict[str, Any] = {
+            "n": n,
+            "structure": st.label,
+            "rules": st.n_rules,
+            "firing": st.step_work,
+            "mib": st.nbytes / 2**20,
+            "setup_s": setup,
+        }
         row["fast_us"] = _stats(step_times(fast.step, n, steps, warmup=20))
         row["f_pass_us"] = _stats(_f_pass_times(fast, 200))
+        del fast
         if n <= reference_max:
             ref = AdaptiveFuzzyISMC(n, universes=Universes.symmetric(n, 1.0, 1.0), fast=False)
             k = max(5, steps // (4 ** max(0, n - 3)))
@@ -217,19 +233,28 @@ def step_vs_n(ns: range, steps: int, dense_max: int, reference_max: int) -> list
 
 
 # ---------------------------------------------------------------- whole runs
-def paper_sim(duration: float, repeats: int) -> tuple[list[float], list[float]]:
-    """Wall time [s] of the paper scenario with both controllers (after a warm-up)."""
+def paper_sim(
+    duration: float, repeats: int, realistic: bool = False
+) -> tuple[list[float], list[float]]:
+    """Wall and CPU time [s] of the paper scenario with both controllers (after a warm-up).
+
+    With ``realistic``, under the ``realistic`` scenario's sensing and actuation.
+    """
     from .paper import paper_computed_torque, paper_controller, paper_scenario
     from .robot import Robot
+    from .scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING
     from .sim import simulate
 
     sc = paper_scenario()
     robot = Robot.from_urdf(_twolink_urdf(), gravity=sc.gravity)
+    loop: dict[str, Any] = {}
+    if realistic:
+        loop = {"sensing": REALISTIC_SENSING, "actuation": REALISTIC_ACTUATION}
 
     def once(d: float) -> tuple[float, float]:
         t0, c0 = time.perf_counter(), time.process_time()
         for ctrl in (paper_controller(), paper_computed_torque(robot)):
-            simulate(robot, ctrl, sc.reference, d, q0=sc.q0, uncertainty=sc.uncertainty)
+            simulate(robot, ctrl, sc.reference, d, q0=sc.q0, uncertainty=sc.uncertainty, **loop)
         return time.perf_counter() - t0, time.process_time() - c0
 
     once(0.05)  # warm-up: numba cache
@@ -237,31 +262,83 @@ def paper_sim(duration: float, repeats: int) -> tuple[list[float], list[float]]:
     return [w for w, _ in runs], [c for _, c in runs]
 
 
-def scenario_step_times(robot_name: str, duration: float, steps: int) -> list[float]:
-    """Step cost [µs] on the states of a closed-loop run of the default arm scenario.
+def realistic_ratio(duration: float, repeats: int) -> tuple[list[float], str]:
+    """CPU time of :func:`paper_sim` with realistic sensing over without, per repeat (paired)."""
+    ratios, ideal_cpu = [], []
+    for _ in range(repeats):
+        ideal = paper_sim(duration, 1)[1][0]
+        real = paper_sim(duration, 1, realistic=True)[1][0]
+        ratios.append(real / ideal)
+        ideal_cpu.append(ideal)
+    return ratios, f"{duration:g} s each, CPU time (ideal median {np.median(ideal_cpu):.3g} s)"
 
-    The run (``genfuzz run``'s scenario and ``for_robot`` controller) gives
-    the states, chattering included; a fresh controller is then stepped
-    through them and timed (its tables fill as in the run).
-    """
+
+class _TimedStep:
+    """A controller whose ``step`` is timed (for the step cost inside the closed loop)."""
+
+    def __init__(self, controller: Any) -> None:
+        self.controller = controller
+        self.n = controller.n
+        self.name = controller.name
+        self.times: list[float] = []
+        self.telemetry = getattr(controller, "telemetry", None)
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.times = []
+
+    def step(self, *args: Any) -> np.ndarray:
+        t0 = time.perf_counter()
+        tau = self.controller.step(*args)
+        self.times.append((time.perf_counter() - t0) * 1e6)
+        return tau  # type: ignore[no-any-return]
+
+
+def loop_step_times(robot_name: str, duration: float) -> list[float]:
+    """Step cost [µs] of ``afismc-prior`` inside the closed loop on the default arm scenario."""
+    from .runner import CONTROLLERS
     from .scenarios import default_scenario
-    from .sim import simulate
+    from .sim import simulate_scenario
 
     robot = example_robot(robot_name)
     sc = default_scenario(robot).with_(duration=duration)
-    ctrl = controller_for(robot)
-    res = simulate(
-        robot, ctrl, sc.reference, sc.duration, q0=sc.q0, uncertainty=sc.uncertainty,
-        torque_limit=sc.torque_limit,
-    )  # fmt: skip
-    fresh = controller_for(robot)
-    times = []
-    ddq = np.zeros(robot.n)
-    for k in range(min(steps, res.t.size)):
-        t0 = time.perf_counter()
-        fresh.step(res.q[k], res.dq[k], res.q_des[k], res.dq_des[k], ddq, res.dt)
-        times.append((time.perf_counter() - t0) * 1e6)
-    return times
+    timed = _TimedStep(CONTROLLERS["afismc-prior"](robot, sc))
+    simulate_scenario(robot, timed, sc)  # type: ignore[arg-type]
+    return timed.times
+
+
+def loop_latency(
+    robot_name: str, controller: str, duration: float, scenario: str | None = None
+) -> dict[str, Any]:
+    """Set-up time and step latency of ``controller`` inside the closed loop.
+
+    The robot's default scenario over ``duration`` (or the named variant,
+    e.g. ``"realistic"``), single process; the latency is the loop's own
+    timing of each ``step`` (:func:`genfuzz.metrics.step_latency`).
+    """
+    from .metrics import step_latency
+    from .runner import CONTROLLERS
+    from .scenarios import default_scenario, scenario_variant
+    from .sim import simulate_scenario
+
+    robot = example_robot(robot_name)
+    sc = default_scenario(robot).with_(duration=duration)
+    if scenario is not None:
+        sc = scenario_variant(robot, sc, scenario)
+    t0 = time.perf_counter()
+    ctrl = CONTROLLERS[controller](robot, sc)
+    setup = time.perf_counter() - t0
+    result = simulate_scenario(robot, ctrl, sc)
+    lat = step_latency(result, sc.dt)
+    assert lat is not None
+    return {
+        "robot": robot_name,
+        "controller": controller,
+        "scenario": scenario or sc.name,
+        "duration_s": duration,
+        "setup_s": setup,
+        **lat.to_dict(),
+    }
 
 
 def _child_env() -> dict[str, str]:
@@ -327,23 +404,43 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     figures.append(_figure("paper_sim", wall, (note + "; " if note else "") + cpu_note))
     if not quick:
         figures.append(_figure("twolink_run", twolink_run(None, min(reps, 3))))
+        ratios, how = realistic_ratio(20.0, min(reps, 3))
+        figures.append(_figure("realistic_ratio", ratios, how))
     for name, robot_name in (("step_ur5", "ur5"), ("step_panda", "panda")):
         robot = example_robot(robot_name)
         ctrl = controller_for(robot)
         times = step_times(ctrl.step, robot.n, 200 if quick else 5000, warmup=50)
         figures.append(_figure(name, times, "per step along a 1 kHz trajectory"))
     if not quick:
-        times = scenario_step_times("panda", 3.0, 3000)
-        figures.append(
-            _figure("step_panda_run", times, "states of a closed-loop run (default scenario)")
-        )
+        for name, robot_name in (("step_ur5_loop", "ur5"), ("step_panda_loop", "panda")):
+            times = loop_step_times(robot_name, 5.0)
+            figures.append(_figure(name, times, "per step of a 5 s run (default arm scenario)"))
         rss, how = panda_rss(10.0)
         figures.append(_figure("panda_rss", [rss], how))
-    ns = range(1, 4) if quick else range(1, 8)
+    ns = range(1, 4) if quick else range(1, 21)
     scaling = step_vs_n(
         ns, 100 if quick else 2000, dense_max=2 if quick else 3, reference_max=3 if quick else 7
     )
-    return {"machine": machine(), "quick": quick, "figures": figures, "step_vs_n": scaling}
+    latency = []
+    cases = (
+        [("ur5", "afismc", None)]
+        if quick
+        else [
+            (r, c, sc)
+            for sc in (None, "realistic")
+            for r in ("ur5", "panda")
+            for c in ("afismc", "afismc-prior")
+        ]
+    )
+    for robot_name, controller, scenario in cases:
+        latency.append(loop_latency(robot_name, controller, 1.0 if quick else 20.0, scenario))
+    return {
+        "machine": machine(),
+        "quick": quick,
+        "figures": figures,
+        "step_vs_n": scaling,
+        "latency": latency,
+    }
 
 
 def format_bench(report: dict[str, Any]) -> str:
@@ -353,25 +450,28 @@ def format_bench(report: dict[str, Any]) -> str:
         f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, "
         f"pinocchio {m['pinocchio']}, numba {m['numba']} (load {m['load_average_1min']})",
         "",
-        f"{'figure':<13}{'target':>10}{'min':>10}{'median':>10}{'max':>10}"
+        f"{'figure':<16}{'target':>10}{'min':>10}{'median':>10}{'max':>10}"
         f"  {'unit':<4} {'met':<4} note",
     ]
     for f in report["figures"]:
         lines.append(
-            f"{f['name']:<13}{f['target']:>10.4g}{f['min']:>10.4g}{f['median']:>10.4g}"
+            f"{f['name']:<16}{f['target']:>10.4g}{f['min']:>10.4g}{f['median']:>10.4g}"
             f"{f['max']:>10.4g}  {f['unit']:<4} {'yes' if f['met'] else 'NO':<4} {f['note']}"
         )
     lines += [
         "",
-        "step cost against n [µs, median] (firing F̂ rules 4^n of 9^n)",
-        f"{'n':>2}{'compiled':>11}{'growth':>8}{'F̂ pass':>9}{'growth':>8}{'numpy ref':>11}"
+        "step cost and memory against n [µs, median] (structure 'auto' of a chain of n joints)",
+        f"{'n':>2} {'structure':<14}{'rules':>12}{'firing':>9}{'MiB':>9}{'setup s':>9}"
+        f"{'compiled':>10}{'growth':>8}{'F̂ pass':>9}{'growth':>8}{'numpy ref':>11}"
         f"{'ratio':>8}{'dense grid':>12}{'ratio':>9}",
     ]
     for row in report["step_vs_n"]:
         ref = row.get("reference_us", {}).get("median")
         dense = row.get("dense_us", {}).get("median")
         lines.append(
-            f"{row['n']:>2}{row['fast_us']['median']:>11.1f}"
+            f"{row['n']:>2} {row.get('structure', 'full'):<14}{row.get('rules', 0):>12,}"
+            f"{row.get('firing', 0):>9,}{row.get('mib', 0.0):>9.1f}{row.get('setup_s', 0.0):>9.2f}"
+            f"{row['fast_us']['median']:>10.1f}"
             f"{row.get('growth', float('nan')):>8.2f}"
             f"{row['f_pass_us']['median']:>9.2f}{row.get('f_pass_growth', float('nan')):>8.2f}"
             + (
@@ -381,7 +481,25 @@ def format_bench(report: dict[str, Any]) -> str:
             )
             + (f"{dense:>12.1f}{row['ratio_dense']:>9.1f}" if dense is not None else f"{'—':>12}")
         )
+    if report.get("latency"):
+        lines += ["", *format_latency(report["latency"])]
     return "\n".join(lines)
+
+
+def format_latency(rows: list[dict[str, Any]]) -> list[str]:
+    """The step-latency table: one line per robot × controller × scenario."""
+    lines = [
+        "step latency inside the closed loop [µs] (period 1 ms)",
+        f"{'robot':<7}{'controller':<14}{'scenario':<11}{'setup s':>8}{'median':>9}{'p99':>9}"
+        f"{'p99.9':>9}{'max':>9}{'over':>6}{'steps':>8}",
+    ]
+    for r in rows:
+        lines.append(
+            f"{r['robot']:<7}{r['controller']:<14}{r['scenario']:<11}{r['setup_s']:>8.2f}"
+            f"{r['median_us']:>9.1f}{r['p99_us']:>9.1f}{r['p999_us']:>9.1f}{r['max_us']:>9.0f}"
+            f"{r['over_period']:>6}{r['steps']:>8}"
+        )
+    return lines
 
 
 def write_bench(path: str | Path, report: dict[str, Any]) -> Path:

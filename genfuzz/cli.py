@@ -23,6 +23,7 @@ from . import __version__
 from .exceptions import ConfigError, DimensionError, GenfuzzError, ReferenceFileError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .config import RobotSpec as ConfigRobot
     from .config import Study
     from .robot import Robot
 
@@ -95,8 +96,30 @@ def parse_lock(text: str) -> dict[str, float]:
             raise ConfigError(
                 "--lock", text, "is malformed", message=f"--lock: value of {name!r} is not finite"
             )
+        if name in lock:
+            raise ConfigError(
+                "--lock", text, "is malformed", message=f"--lock: joint {name!r} is given twice"
+            )
         lock[name] = number
     return lock
+
+
+def parse_joints(text: str) -> list[str]:
+    """``PATTERN[,PATTERN...]`` → patterns (shell-style globs) of the joints to keep.
+
+    Raises:
+        ConfigError: An empty pattern.
+
+    """
+    patterns = [part.strip() for part in text.split(",")]
+    if not all(patterns):
+        raise ConfigError(
+            "--joints",
+            text,
+            "is malformed",
+            message=f"--joints: empty pattern in {text!r}, expected PATTERN[,PATTERN...]",
+        )
+    return patterns
 
 
 def _add_lock(parser: argparse.ArgumentParser) -> None:
@@ -106,6 +129,60 @@ def _add_lock(parser: argparse.ArgumentParser) -> None:
         metavar="JOINT[=VALUE],...",
         help="hold joints fixed (value in rad or m, default 0); adds to a named robot's locks",
     )
+    parser.add_argument(
+        "--joints",
+        default=None,
+        metavar="PATTERN[,PATTERN...]",
+        help="keep only these joints (shell-style patterns, e.g. 'arm_left_*'); "
+        "the others are locked at home",
+    )
+
+
+def _add_plant(parser: argparse.ArgumentParser) -> None:
+    from .plants import PLANTS
+
+    parser.add_argument(
+        "--plant",
+        choices=PLANTS,
+        default="pinocchio",
+        help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco])",
+    )
+
+
+def _add_structure(parser: argparse.ArgumentParser) -> None:
+    from .fuzzy import STRUCTURES
+
+    parser.add_argument(
+        "--structure",
+        choices=STRUCTURES,
+        default=None,
+        help="fuzzy structure of afismc and afismc-prior (default auto: the paper's full "
+        "system where it fits the memory budget, else one per joint neighbourhood)",
+    )
+    parser.add_argument(
+        "--memory-budget",
+        type=_positive_float,
+        default=None,
+        metavar="MIB",
+        help="largest consequent memory of one fuzzy controller [MiB] (default 1024)",
+    )
+
+
+def _structure_gains(args: argparse.Namespace, study: Study) -> Study:
+    """``study`` with --structure and --memory-budget given to its fuzzy controllers."""
+    from .runner import ADAPTIVE
+
+    extra: dict[str, Any] = {}
+    if getattr(args, "structure", None):
+        extra["structure"] = args.structure
+    if getattr(args, "memory_budget", None):
+        extra["memory_budget"] = int(args.memory_budget * 2**20)
+    if not extra:
+        return study
+    controllers = {name: dict(gains) for name, gains in study.controllers.items()}
+    for name in ADAPTIVE:
+        controllers.setdefault(name, {}).update(extra)
+    return replace(study, controllers=controllers)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -135,9 +212,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--scenario",
         default=None,
-        help="nominal, payload, friction, disturbance, comma-separated, or all "
+        help="nominal, payload, friction, disturbance, realistic, comma-separated, or all "
         "(default: the robot's default scenario)",
     )
+    _add_plant(run)
     run.add_argument("--config", type=Path, default=None, help="study file (TOML)")
     run.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     run.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
@@ -147,6 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--reference", type=Path, default=None, help="CSV of t and q_d per joint to track"
     )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument(
+        "--warm-start",
+        type=Path,
+        default=None,
+        metavar="RUN_DIR",
+        help="start every adaptive controller from what it learned in an earlier run folder",
+    )
+    _add_structure(run)
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument(
         "--viz", action="store_true", help="animate the run in the browser (meshcat, 127.0.0.1)"
@@ -165,6 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     cmp.add_argument("--dt", type=_positive_float, default=None, help="controller period [s]")
     cmp.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    _add_lock(cmp)
     cmp.add_argument("--out", type=Path, default=Path("genfuzz-out/compare"), help="output folder")
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")
     cmp.add_argument("--no-figures", action="store_true", help="skip the bar chart")
@@ -267,7 +354,18 @@ def _load(args: argparse.Namespace) -> Robot:
     from .robots import load_robot
 
     lock = parse_lock(args.lock) if args.lock else None
-    return load_robot(args.robot, lock=lock)
+    joints = parse_joints(args.joints) if args.joints is not None else None
+    return load_robot(args.robot, lock=lock, joints=joints)
+
+
+def _with_selection(args: argparse.Namespace, spec: ConfigRobot) -> ConfigRobot:
+    """``spec`` with ``--joints`` replacing its joints and ``--lock`` added to its locks."""
+    changes: dict[str, Any] = {}
+    if args.joints is not None:
+        changes["joints"] = tuple(parse_joints(args.joints))
+    if args.lock:
+        changes["lock"] = tuple({**dict(spec.lock), **parse_lock(args.lock)}.items())
+    return replace(spec, **changes) if changes else spec
 
 
 def _study(args: argparse.Namespace) -> Study:
@@ -318,13 +416,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .reference import CsvReference
     from .runner import check_run_size, default_controllers, default_out, parse_controllers, run
     from .scenario import Scenario
-    from .scenarios import arm_scenario
+    from .scenarios import arm_scenario, effort_shortfall
 
     study = _study(args)
     if args.robot:
         robot = _load(args)
     elif len(study.robots) == 1:
-        robot = study.robots[0].load()
+        robot = _with_selection(args, study.robots[0]).load()
     else:
         raise ConfigError(
             "ROBOT",
@@ -337,6 +435,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = parse_controllers(
         args.controller or list(study.controllers) or ",".join(default_controllers(robot))
     )
+    study = _structure_gains(args, study)
     base: Scenario | None = None
     if args.reference is not None:
         reference = CsvReference(args.reference)
@@ -348,6 +447,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
         base = arm_scenario(robot, args.duration or max(reference.t_end, 1.0), reference=reference)
     scenario_names = _scenario_names(args, study)
+    if args.plant != "pinocchio":
+        from .plants import make_plant
+
+        make_plant(args.plant, robot)  # mujoco installed, the URDF compiles: before any run
     out = args.out or default_out(robot)
     progress = None if args.quiet else ProgressBar(sys.stderr)
     if args.speed is not None and not args.viz:
@@ -367,6 +470,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         for k, scenario_name in enumerate(scenario_names):
             scenario = study.scenario(robot, scenario_name, base)
             check_run_size(robot.n, scenario)
+            for line in scenario.notes:
+                print(f"note: {robot.name}: {line}", file=sys.stderr)
+            shortfall = effort_shortfall(robot, scenario)
+            if shortfall is not None:
+                print(f"genfuzz: warning: {shortfall}", file=sys.stderr)
             if k == 0:
                 for joint in robot.joints:
                     if joint.effort == float("inf") and scenario.torque_limit == "urdf":
@@ -386,6 +494,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                 figures=not args.no_figures,
                 progress=progress,
                 observer=viewer.observer if viewer else None,
+                plant=args.plant,
+                warm_start=args.warm_start,
             )
             print(format_table(report.summary))
             print(f"wrote {len(report.files)} files to {where}")
@@ -401,6 +511,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                 print(f"note: no sample to replay, {html} not written", file=sys.stderr)
             for message in report.errors:
                 print(f"genfuzz: error: {message}", file=sys.stderr)
+            for message in report.warnings:
+                print(f"genfuzz: warning: {message}", file=sys.stderr)
             failed = failed or bool(report.errors)
             if report.interrupted:
                 stopped = report.results[-1].stopped_at if report.results else 0.0
@@ -432,7 +544,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .runner import CONTROLLERS, parse_controllers
 
     study = _study(args)
-    robots = [RobotSpec(r) for r in args.robots] or list(study.robots)
+    robots = [_with_selection(args, r) for r in [RobotSpec(r) for r in args.robots] or study.robots]
     if not robots:
         raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))
@@ -585,35 +697,72 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def format_table(summary: dict) -> str:
-    """The per-controller, per-joint table printed by ``genfuzz run``."""
+    """The per-controller, per-joint table printed by ``genfuzz run``.
+
+    Errors are in each joint's unit (rad, or m for a prismatic joint) and
+    torques in N·m (or N); with both kinds of joint, a last column gives
+    each row's units.
+    """
+    from .robot import effort_unit, unit_label
+
     tail = summary["tail_s"]
     joints = summary["robot"]["joint_names"]
+    joint_units = summary["robot"].get("joint_units") or ["rad"] * len(joints)
+    mixed = len(set(joint_units)) > 1
+    pos = unit_label(joint_units)
+    eff = unit_label([effort_unit(u) for u in joint_units])
     cw = max([len("controller"), *(len(c) for c in summary["controllers"])]) + 2
     jw = max([len("joint"), *(len(j) for j in joints)]) + 2
     head = (
         f"{'controller':<{cw}}{'joint':<{jw}}{'rms e':>10}{'rms e tail':>12}{'max|e| tail':>13}"
-        f"{'max|τ|':>10}{'wall':>8}"
+        f"{'max|τ|':>10}{'chatter':>12}{'peak rate':>13}{'wall':>8}" + ("  unit" if mixed else "")
     )
-    units = f"{'':<{cw + jw}}{'[rad]':>10}{'[rad]':>12}{'[rad]':>13}{'[N·m]':>10}{'[s]':>8}"
+    rate = unit_label([f"{effort_unit(u)}/s" for u in joint_units])
+    p, e, r = f"[{pos}]", f"[{eff}]", f"[{rate}]"
+    units = f"{'':<{cw + jw}}{p:>10}{p:>12}{p:>13}{e:>10}{r:>12}{r:>13}{'[s]':>8}"
     lines = [
         f"{summary['robot']['name']}: {summary['duration_s']:g} s at dt = "
         f"{summary['dt_s']:g} s, tail = last {tail:.3g} s",
+        *_loop_lines(summary),
         head,
         units,
     ]
     for name, m in summary["controllers"].items():
         for j, joint in enumerate(joints):
             wall = f"{m['wall_s']:8.2f}" if j == 0 else ""
+            unit = f"  {joint_units[j]}, {effort_unit(joint_units[j])}" if mixed else ""
             lines.append(
                 f"{name if j == 0 else '':<{cw}}{joint:<{jw}}{_num(m['rms_error'][j]):>10}"
                 f"{_num(m['rms_error_tail'][j]):>12}{_num(m['max_abs_error_tail'][j]):>13}"
-                f"{_num(m['max_abs_tau'][j], 1):>10}{wall}"
+                f"{_num(m['max_abs_tau'][j], 1):>10}{_rate(m.get('chattering'), j):>12}"
+                f"{_rate(m.get('peak_torque_rate'), j):>13}"
+                + (f"{wall:>8}{unit}" if mixed else wall)
             )
         if m.get("saturated_steps"):
             lines.append(f"{'':<{cw}}torque saturated on {m['saturated_steps']} steps")
         if m["diverged"]:
             lines.append(f"{'':<{cw}}DIVERGED: {m['message']}")
     return "\n".join(lines)
+
+
+def _loop_lines(summary: dict) -> list[str]:
+    """The plant, sensing and actuation of a run, where they are not the defaults."""
+    lines = []
+    if summary.get("plant", "pinocchio") != "pinocchio":
+        lines.append(f"plant: {summary['plant']}")
+    for key in ("sensing", "actuation"):
+        text = summary.get(key, "")
+        if text and not text.startswith("ideal"):
+            lines.append(f"{key}: {text}")
+    return lines
+
+
+def _rate(values: list[float] | None, j: int) -> str:
+    """A rate [N·m/s] of joint ``j`` with three significant figures (— if absent)."""
+    if not values or values[j] is None or values[j] != values[j]:
+        return "—"
+    x = float(values[j])
+    return f"{x:.3g}" if x < 1e4 else f"{x:.2e}"
 
 
 def _num(x: float | None, digits: int = 4) -> str:

@@ -7,6 +7,7 @@ except a robot (here or on the command line)::
     robot = "robots/twolink.urdf"      # a URDF path (relative to this file) or a name;
                                        # a list of them for compare; or a table:
                                        # [robot] source = "ur5"  lock = { wrist_3_joint = 0.0 }
+                                       # [[robot]] source = "talos" joints = ["arm_left_*"]
     scenario = "payload"               # nominal | payload | friction | disturbance | all
                                        # (or a list); omitted: the robot's default scenario
     duration = 20.0                    # [s]
@@ -30,6 +31,17 @@ except a robot (here or on the command line)::
     friction = { viscous = 0.5, coulomb = 0.2 }
     disturbance = { amplitude = 1.0, omega = 2.0, phase = 0.0 }
 
+    [sensing]                          # what the controllers see (genfuzz.Sensing; default ideal)
+    counts_per_rev = 524288            # encoder counts per revolution (19 bits)
+    velocity = "tracker"               # measured | difference | tracker
+    cutoff_hz = 50.0
+    delay = 1                          # [samples]; also q_noise_std, q_bias, dq_noise_std, seed,
+                                       # linear_resolution
+    [actuation]                        # what the drives do (genfuzz.Actuation; default ideal)
+    delay = 1                          # [samples]
+    time_constant = 0.0005             # [s]
+    rate_limit = 5000.0                # [N·m/s], a number or a list
+
     [controllers.ctc]                  # controllers to run, in order, with gain overrides
     kp = 50
     kv = 20
@@ -43,7 +55,7 @@ and the key.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +68,7 @@ from .reference import Sinusoid
 from .robot import Robot
 from .scenario import Scenario
 from .scenarios import parse_scenarios, scenario_variant
+from .sensing import Actuation, Sensing
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 
 _TOP = (
@@ -71,6 +84,8 @@ _TOP = (
     "tolerance",
     "reference",
     "uncertainty",
+    "sensing",
+    "actuation",
     "controllers",
 )
 _REFERENCE = ("amplitude", "omega", "phase", "offset", "ramp")
@@ -78,27 +93,40 @@ _UNCERTAINTY = ("payload", "friction", "disturbance")
 _PAYLOAD = ("joint", "times", "masses", "point")
 _FRICTION = ("viscous", "coulomb")
 _DISTURBANCE = ("amplitude", "omega", "phase")
-_ROBOT = ("source", "lock")
+_ROBOT = ("source", "lock", "joints")
+_SENSING = tuple(f.name for f in fields(Sensing))
+_ACTUATION = tuple(f.name for f in fields(Actuation))
 
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A robot to load: a URDF path or a known name, and joints to lock.
+    """A robot to load: a URDF path or a known name, and joints to lock or keep.
 
     Attributes:
         source: URDF path or robot name.
-        lock: Joints to hold, (name, position [rad or m]) pairs.
+        lock: Joints to hold, (name, position [rad or m]) pairs, each joint once.
+        joints: Shell-style patterns of the joints to keep (the others are
+            locked at home); all joints if empty.
 
     """
 
     source: str
     lock: tuple[tuple[str, float], ...] = ()
+    joints: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        names = [name for name, _ in self.lock]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise ConfigError("lock", twice[0], "", message=f"joint {twice[0]!r} is locked twice")
 
     def load(self) -> Robot:
         """The robot (:func:`genfuzz.robots.load_robot`)."""
         from .robots import load_robot
 
-        return load_robot(self.source, lock=dict(self.lock) or None)
+        return load_robot(
+            self.source, lock=dict(self.lock) or None, joints=list(self.joints) or None
+        )
 
 
 @dataclass(frozen=True)
@@ -148,7 +176,11 @@ class Study:
                 base = replace(base, **self.settings)
             except (ConfigError, DimensionError) as exc:
                 raise _error(self.source, exc) from None
-        return scenario_variant(robot, base, name) if name else base
+        if not name:
+            return base
+        variant = scenario_variant(robot, base, name)
+        loop = {k: self.settings[k] for k in ("sensing", "actuation") if k in self.settings}
+        return replace(variant, **loop) if loop else variant  # the file's tables win
 
     def build_controllers(
         self, robot: Robot, scenario: Scenario, names: list[str]
@@ -286,6 +318,15 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Path, text: str) -> S
             )
         settings["uncertainty"] = _uncertainty(_table("uncertainty", data["uncertainty"]))
         settings["name"] = "custom"
+    for key, cls, keys in (("sensing", Sensing, _SENSING), ("actuation", Actuation, _ACTUATION)):
+        if key in data:
+            table = _table(key, data[key])
+            _keys(f"{key}.", table, keys)
+            try:
+                settings[key] = cls(**table)
+            except (ConfigError, DimensionError) as exc:
+                name = getattr(exc, "name", key)
+                raise ConfigError(f"{key}.{name}", table, "", message=f"{key}.{exc}") from None
     tolerance = None
     if "tolerance" in data:
         tolerance = _checks.positive("tolerance", _number("tolerance", data["tolerance"]))
@@ -325,11 +366,14 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
     for i, item in enumerate(items):
         key = "robot" if not isinstance(value, list) else f"robot[{i}]"
         lock: dict[str, Any] = {}
+        joints: tuple[str, ...] = ()
         if isinstance(item, Mapping):
             _keys(f"{key}.", item, _ROBOT)
             if "source" not in item:
                 raise ConfigError(f"{key}.source", None, "", message=f"{key}.source is missing")
             lock = dict(_table(f"{key}.lock", item.get("lock", {})))
+            if "joints" in item:
+                joints = _patterns(f"{key}.joints", item["joints"])
             item = item["source"]
         if not isinstance(item, str) or not item:
             raise ConfigError(key, item, "must be a URDF path or a robot name")
@@ -342,9 +386,17 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
                     (str(j), _checks.finite(f"{key}.lock.{j}", _number(f"{key}.lock.{j}", v)))
                     for j, v in lock.items()
                 ),
+                joints,
             )
         )
     return tuple(specs)
+
+
+def _patterns(key: str, value: Any) -> tuple[str, ...]:
+    """``joints = ["arm_*", ...]``: a non-empty list of non-empty strings."""
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        raise ConfigError(key, value, "must be a list of joint name patterns")
+    return tuple(value)
 
 
 def _torque_limit(value: Any) -> Any:

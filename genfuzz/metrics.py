@@ -26,7 +26,11 @@ class Metrics:
         max_abs_tau: max |τ| applied [N·m].
         rms_tau: RMS of τ [N·m].
         effort: Control effort ∫ τ² dt [N²·m²·s].
-        chattering: Total variation of τ per second, Σ|Δτ| / T [N·m/s].
+        chattering: Total variation of the applied τ per second, Σ_k |τ_{k+1} − τ_k| / T
+            [N·m/s] (T the span of the samples): what shakes the arm.
+        peak_torque_rate: max_k |τ_{k+1} − τ_k| / dt [N·m/s], the largest torque
+            slew between two samples (with ``record_every`` > 1 the samples
+            kept: a lower bound).
         settling_time: First time after which |e| stays within the tolerance
             [s] (None if it never does).
         tolerance: The band of ``settling_time`` [rad].
@@ -44,6 +48,7 @@ class Metrics:
     rms_tau: list[float]
     effort: list[float]
     chattering: list[float]
+    peak_torque_rate: list[float]
     settling_time: list[float | None]
     tolerance: float
     tail_s: float
@@ -71,9 +76,11 @@ def compute_metrics(
     tail = result.t >= end - tail_s - 1e-9 * max(end, 1.0)
     span = result.t.size * dt
     if result.t.size >= 2:
-        chattering = np.abs(np.diff(tau, axis=0)).sum(axis=0) / span
+        steps = np.abs(np.diff(tau, axis=0))  # (T − 1, n) [N·m]
+        chattering = steps.sum(axis=0) / span
+        peak_rate = steps.max(axis=0) / dt
     else:
-        chattering = np.zeros(n)
+        chattering = peak_rate = np.zeros(n)
     return Metrics(
         rms_error=_rms(e),
         rms_error_tail=_rms(e[tail]),
@@ -83,6 +90,7 @@ def compute_metrics(
         rms_tau=_rms(tau),
         effort=[float(x) for x in (tau**2).sum(axis=0) * dt] if tau.size else [0.0] * n,
         chattering=[float(x) for x in chattering],
+        peak_torque_rate=[float(x) for x in peak_rate],
         settling_time=settling_time(result, tolerance),
         tolerance=tolerance,
         tail_s=tail_s,
@@ -124,3 +132,59 @@ def _max_abs(x: np.ndarray) -> list[float]:
     if x.shape[0] == 0:
         return [float("nan")] * x.shape[1]
     return [float(v) for v in np.max(np.abs(x), axis=0)]
+
+
+@dataclass(frozen=True)
+class Latency:
+    """Wall time of the controller's steps inside a closed loop, against its period.
+
+    Attributes:
+        median_us: Median step [µs].
+        p99_us: 99th percentile [µs].
+        p999_us: 99.9th percentile [µs].
+        max_us: Longest step [µs].
+        over_period: Steps that took longer than the period (a missed deadline
+            on hardware).
+        steps: Steps timed.
+        period_s: The period [s].
+
+    """
+
+    median_us: float
+    p99_us: float
+    p999_us: float
+    max_us: float
+    over_period: int
+    steps: int
+    period_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a JSON-ready dict."""
+        return asdict(self)
+
+
+def step_latency(result: SimResult, period: float | None = None) -> Latency | None:
+    """Step latency statistics of ``result`` (None if it timed no step).
+
+    Args:
+        result: A run of :func:`genfuzz.simulate`.
+        period: The deadline [s]; the controller period ``result.dt /
+            record_every`` is not known here, so the caller passes it (the
+            scenario's dt); ``result.dt`` if None.
+
+    """
+    lat = result.step_latency
+    if lat is None or lat.size == 0:
+        return None
+    period = float(result.dt if period is None else period)
+    us = lat.astype(np.float64) * 1e6
+    p50, p99, p999 = np.percentile(us, [50.0, 99.0, 99.9])
+    return Latency(
+        median_us=float(p50),
+        p99_us=float(p99),
+        p999_us=float(p999),
+        max_us=float(us.max()),
+        over_period=int(np.count_nonzero(lat > period)),
+        steps=int(lat.size),
+        period_s=period,
+    )

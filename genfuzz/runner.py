@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +30,8 @@ from .controllers import (
     SlidingMode,
     SlotineLi,
 )
-from .exceptions import ConfigError, DivergenceError, InterruptedRun
-from .metrics import compute_metrics
+from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
+from .metrics import compute_metrics, step_latency
 from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
 from .report import (
     adaptation_figure,
@@ -136,6 +137,8 @@ class RunReport:
         errors: Messages of controllers that diverged.
         interrupted: Whether Ctrl-C or SIGTERM stopped the run (what was simulated is
             written).
+        warnings: One line per controller whose step ever took longer than the
+            controller period (on hardware, a missed deadline).
 
     """
 
@@ -145,6 +148,7 @@ class RunReport:
     files: list[Path] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     interrupted: bool = False
+    warnings: list[str] = field(default_factory=list)
 
 
 def run(
@@ -156,6 +160,8 @@ def run(
     figures: bool = True,
     progress: Callable[[str], Progress | None] | None = None,
     observer: Callable[[str], Observer | None] | None = None,
+    plant: str = "pinocchio",
+    warm_start: str | Path | None = None,
 ) -> RunReport:
     """Run ``scenario`` on ``robot`` with each controller and write the files.
 
@@ -168,39 +174,91 @@ def run(
         progress: Given a controller name, returns a progress callback.
         observer: Given a controller name, returns an observer of its samples
             (``simulate``'s ``observer``), e.g. a live viewer's.
+        plant: The engine, one of :data:`genfuzz.plants.PLANTS` (a fresh
+            plant per controller).
+        warm_start: An earlier run folder: every adaptive controller starts
+            from the learned state it saved there (``<name>.state.npz``).
 
     Returns:
-        The results, the summary and the files written.
+        The results, the summary and the files written; each adaptive
+        controller's learned state is written as ``<name>.state.npz``
+        (docs/state.md).
+
+    Raises:
+        StateFileError: ``warm_start`` lacks, or holds an unusable, state of
+            an adaptive controller (checked before any run).
 
     """
     robot = with_gravity(robot, scenario)
     check_run_size(robot.n, scenario)
+    factories: dict[str, Callable[[], Controller]]
     if isinstance(controllers, Mapping):
-        built = dict(controllers)
+        factories = {name: partial(_given, c) for name, c in controllers.items()}
+        adaptive = [name for name, c in controllers.items() if hasattr(c, "save")]
     else:
-        built = {
-            name: CONTROLLERS[name](robot, scenario) for name in parse_controllers(controllers)
-        }
+        names = parse_controllers(controllers)
+        factories = {name: partial(CONTROLLERS[name], robot, scenario) for name in names}
+        adaptive = [name for name in names if name in ADAPTIVE]
     out = Path(out)
-    check_output_folder(out, names=run_file_names(list(built), figures))
+    check_output_folder(out, names=run_file_names(list(factories), figures, adaptive))
+    states = None
+    if warm_start is not None:
+        states = {name: state_file(warm_start, name) for name in adaptive}
+        for name, path in states.items():  # every file checked before any run
+            if not path.is_file():
+                raise StateFileError(
+                    f"{path}: no learned state of {name!r} in {warm_start} (run it there first)"
+                )
     with output_lock(out):
-        return _run_locked(robot, scenario, built, out, figures, progress, observer)
+        return _run_locked(
+            robot, scenario, factories, out, figures, progress, observer, plant, states
+        )
+
+
+def _given(controller: Controller) -> Controller:
+    return controller
+
+
+#: Controllers of :data:`CONTROLLERS` whose learned state a run folder keeps.
+ADAPTIVE = ("afismc", "afismc-prior")
+
+
+def latency_warnings() -> bool:
+    """Whether runs warn about steps over the period (``GENFUZZ_LATENCY_WARNING=0``: not).
+
+    On a shared or loaded machine the operating system's scheduling alone
+    makes steps miss 1 ms; the test suite turns the warning off.
+    """
+    return os.environ.get("GENFUZZ_LATENCY_WARNING", "1").strip() != "0"
+
+
+def state_file(folder: str | Path, name: str) -> Path:
+    """Where a run folder keeps the learned state of controller ``name``."""
+    return Path(folder) / f"{name}.state.npz"
 
 
 def _run_locked(
     robot: Robot,
     scenario: Scenario,
-    built: dict[str, Controller],
+    factories: dict[str, Callable[[], Controller]],
     out: Path,
     figures: bool,
     progress: Callable[[str], Progress | None] | None,
     observer: Callable[[str], Observer | None] | None,
+    plant: str = "pinocchio",
+    states: dict[str, Path] | None = None,
 ) -> RunReport:
+    from .controllers import state as state_files
+
     results: list[SimResult] = []
     errors: list[str] = []
+    warnings: list[str] = []
+    learned: dict[str, bytes] = {}
     interrupted = False
-    for name in list(built):
-        controller = built.pop(name)  # freed after its run: one learned state at a time
+    for name, factory in factories.items():
+        controller = factory()  # built just before its run: one learned state at a time
+        if states is not None and name in states:
+            controller.load(states[name])  # type: ignore[attr-defined]
         try:
             result = run_one(
                 robot,
@@ -209,6 +267,7 @@ def _run_locked(
                 name,
                 progress=progress(name) if progress else None,
                 observer=observer(name) if observer else None,
+                plant=plant,
             )
         except InterruptedRun as exc:  # Ctrl-C or SIGTERM: keep what was simulated, run no more
             assert exc.result is not None
@@ -216,35 +275,54 @@ def _run_locked(
             interrupted = True
         if result.diverged:
             errors.append(f"{name}: {result.message}")
+        lat = step_latency(result, scenario.dt)
+        if lat is not None and lat.over_period and latency_warnings():
+            warnings.append(
+                f"{name}: {lat.over_period} step(s) took longer than the {scenario.dt * 1e3:g} ms "
+                f"period (longest {lat.max_us / 1e3:.2f} ms): on hardware this run would have "
+                "missed deadlines"
+            )
+        if hasattr(controller, "save"):
+            learned[name] = state_files.dumps(controller)  # type: ignore[arg-type]
         results.append(result)
         del controller
         if interrupted:
             break
-    summary = build_summary(robot, scenario, results, interrupted=interrupted)
+    summary = build_summary(robot, scenario, results, interrupted=interrupted, plant=plant)
     report = RunReport(
         out=out,
         results=results,
         summary=summary.to_json(),
         errors=errors,
         interrupted=interrupted,
+        warnings=warnings,
     )
     with staged_folder(out) as staging:
         jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
         if figures and results and results[0].t.size:
+            units = robot.units
             for result in results:
                 jobs.append(
-                    (tracking_figure, (result, staging / f"tracking_{result.controller}.png"))
+                    (
+                        tracking_figure,
+                        (result, staging / f"tracking_{result.controller}.png", units),
+                    )
                 )
                 jobs.append(
-                    (adaptation_figure, (result, staging / f"adaptation_{result.controller}.png"))
+                    (
+                        adaptation_figure,
+                        (result, staging / f"adaptation_{result.controller}.png", units),
+                    )
                 )
-            jobs.append((error_comparison_figure, (results, staging / "errors.png")))
+            jobs.append((error_comparison_figure, (results, staging / "errors.png", units)))
         # Figures draw in forked workers while this process writes the data files;
         # not beside a live viewer (its threads), nor on one core.
         with _figure_workers(len(jobs), observer is None) as pool:
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
             for result in results:
                 write_csv(staging / f"{result.controller}.csv", result)
+            for name, blob in learned.items():
+                state_file(staging, name).write_bytes(blob)
             summary.write(staging / "summary.json")
             for future in pending:
                 future.result()
@@ -256,9 +334,12 @@ def _run_locked(
     return report
 
 
-def run_file_names(controllers: Sequence[str], figures: bool = True) -> list[str]:
-    """The files a run of ``controllers`` writes into its folder."""
+def run_file_names(
+    controllers: Sequence[str], figures: bool = True, adaptive: Sequence[str] = ()
+) -> list[str]:
+    """The files a run of ``controllers`` writes into its folder (``adaptive``: their state)."""
     names = ["summary.json", *(f"{c}.csv" for c in controllers)]
+    names += [state_file("", c).name for c in adaptive]
     if figures:
         names += [f"{kind}_{c}.png" for c in controllers for kind in ("tracking", "adaptation")]
         names.append("errors.png")
@@ -349,8 +430,9 @@ def run_one(
     *,
     progress: Progress | None = None,
     observer: Observer | None = None,
+    plant: str = "pinocchio",
 ) -> SimResult:
-    """One closed-loop run of ``scenario``; a divergence is kept in the result.
+    """One closed-loop run of ``scenario`` on ``plant``; a divergence is kept in the result.
 
     ``robot`` should carry the scenario's gravity (:func:`with_gravity`) when
     ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
@@ -363,7 +445,13 @@ def run_one(
     start = time.perf_counter()
     try:
         result = simulate_scenario(
-            robot, controller, scenario, progress=progress, observer=observer, name=name
+            robot,
+            controller,
+            scenario,
+            plant=plant,
+            progress=progress,
+            observer=observer,
+            name=name,
         )
     except DivergenceError as exc:
         assert exc.result is not None
@@ -378,7 +466,12 @@ def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult])
 
 
 def build_summary(
-    robot: Robot, scenario: Scenario, results: Sequence[SimResult], *, interrupted: bool = False
+    robot: Robot,
+    scenario: Scenario,
+    results: Sequence[SimResult],
+    *,
+    interrupted: bool = False,
+    plant: str = "pinocchio",
 ) -> Summary:
     """The :class:`~genfuzz.report.summary.Summary` of a run."""
     controllers: dict[str, Any] = {}
@@ -390,6 +483,9 @@ def build_summary(
             message=result.message,
             wall_s=result.wall_s,
         )
+        lat = step_latency(result, scenario.dt)
+        if lat is not None:
+            metrics["step_latency"] = lat.to_dict()
         if "theta_f_norm" in result.telemetry and result.t.size:
             metrics["final_rho"] = result.telemetry["rho"][-1].tolist()
             metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
@@ -402,6 +498,9 @@ def build_summary(
             urdf=str(robot.urdf) if robot.urdf else None,
             n=robot.n,
             joint_names=robot.joint_names,
+            joint_units=robot.units,
+            locked=dict(robot.locked),
+            mimic={m.joint: [m.leader, m.multiplier, m.offset] for m in robot.mimic.values()},
             effort_limit=robot.effort_limit.tolist(),
             velocity_limit=robot.velocity_limit.tolist(),
             gravity=robot.gravity_magnitude,
@@ -412,4 +511,7 @@ def build_summary(
         tail_s=scenario.tail_s,
         controllers=controllers,
         interrupted=interrupted,
+        plant=plant,
+        sensing=scenario.sensing.describe(),
+        actuation=scenario.actuation.describe(),
     )

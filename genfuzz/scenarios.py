@@ -24,10 +24,25 @@ gravity and torque limits) with one kind of uncertainty (PAPER.md (8)–(9)):
 | ``payload`` | the default scenario's payload (Section 5's pick and place) |
 | ``friction`` | F_v q̇ + F_c sgn(q̇): F_c and F_v · (peak reference speed) each 5 % of τ̄ |
 | ``disturbance`` | τ_d,i = 10 % of τ̄_i · sin(π t + 2π i / n) |
+| ``realistic`` | the default scenario's uncertainty, seen and driven as on a real arm (below) |
 
 The paper gives no friction or disturbance magnitudes (docs/deviations.md
 D3), so they scale with the arm and the motion: τ̄_i is the peak nominal
 torque |RNEA(q_d, q̇_d, q̈_d)|_i along the reference.
+
+``realistic`` keeps the base scenario's uncertainty (the pick and place) and
+gives every controller what an industrial arm's 1 kHz loop gives it
+(:data:`REALISTIC_SENSING`, :data:`REALISTIC_ACTUATION`):
+
+- 19-bit absolute encoders (2^19 counts per revolution: 1.2e-5 rad), no
+  other noise or bias on q;
+- q̇ estimated from the encoders by an α-β tracker at 50 Hz (the same lag
+  as a 50 Hz low-pass of the finite difference, less noise:
+  docs/architecture.md);
+- one sample of measurement delay and one of command delay (2 ms in all at
+  1 kHz, as a fieldbus master that latches at one sync and writes at the
+  next);
+- a drive (current loop) lag of 0.5 ms, saturation at the effort limits.
 """
 
 from __future__ import annotations
@@ -41,6 +56,7 @@ from .paper import paper_scenario
 from .reference import Reference, Sinusoid
 from .robot import Robot
 from .scenario import Scenario
+from .sensing import Actuation, Sensing
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 
 #: Default duration of an arm scenario [s].
@@ -55,8 +71,14 @@ OMEGA = 1.0
 RAMP = 2.0
 
 
-def arm_reference(robot: Robot, omega: float = OMEGA, ramp: float = RAMP) -> Sinusoid:
-    """Sinusoids around ``robot.home`` inside the position and velocity limits."""
+def arm_reference(
+    robot: Robot, omega: float = OMEGA, ramp: float = RAMP, scale: float = 1.0
+) -> Sinusoid:
+    """Sinusoids around ``robot.home`` inside the position and velocity limits.
+
+    ``scale`` multiplies the amplitudes (:func:`arm_scenario` lowers it for an
+    arm whose effort limits cannot follow the full ones).
+    """
     n = robot.n
     home = robot.home
     room = np.minimum(home - robot.lower, robot.upper - home)  # inf for continuous
@@ -64,26 +86,12 @@ def arm_reference(robot: Robot, omega: float = OMEGA, ramp: float = RAMP) -> Sin
     amplitude = np.minimum(amplitude, 0.5 * robot.velocity_limit / omega)
     amplitude = np.maximum(amplitude, 0.0)
     phase = 2.0 * np.pi * np.arange(n) / n
-    return Sinusoid(amplitude=amplitude, omega=omega, phase=phase, offset=home, ramp=ramp)
+    return Sinusoid(amplitude=scale * amplitude, omega=omega, phase=phase, offset=home, ramp=ramp)
 
 
 def tip_point(robot: Robot) -> np.ndarray:
-    """The tip of the last joint's body, in that joint's frame [m], shape (3,).
-
-    The frame attached to the last joint farthest from it (e.g. a UR's
-    ``tool0``, the Panda's hand TCP when its fingers are locked).
-    """
-    last = robot.joints[-1].index
-    best = np.zeros(3)
-    for frame in robot.model.frames:
-        if frame.parentJoint == last:
-            p = np.array(frame.placement.translation)
-            if np.linalg.norm(p) > np.linalg.norm(best):
-                best = p
-    if not np.any(best):
-        com = np.array(robot.model.inertias[last].lever)
-        best = com
-    return best
+    """The tip of the last joint's body, in that joint's frame [m] (:meth:`Robot.tip_point`)."""
+    return robot.tip_point()
 
 
 def pick_and_place_payload(robot: Robot, duration: float) -> Payload:
@@ -102,23 +110,62 @@ def arm_scenario(
     reference: Reference | None = None,
     payload: bool = True,
 ) -> Scenario:
-    """The default scenario for any arm (see the module docstring)."""
-    reference = reference or arm_reference(robot)
-    ref0 = reference(0.0)
-    return Scenario(
-        name="arm",
-        reference=reference,
-        duration=duration,
-        q0=ref0.q,
-        dq0=ref0.dq,
-        uncertainty=Uncertainty(
-            payloads=(pick_and_place_payload(robot, duration),) if payload else ()
-        ),
-        dt=1e-3,
-        tail_fraction=1.0 / 3.0,
-        gravity=None,
-        torque_limit="urdf",
+    """The default scenario for any arm (see the module docstring).
+
+    The default sinusoids are scaled down, and the scenario's ``notes`` say
+    so, where the arm's effort limits cannot follow them with the payload
+    (:data:`EFFORT_USE` of the limit at most); where even holding home
+    exceeds the limits, :func:`effort_shortfall` names the joint.
+    """
+    uncertainty = Uncertainty(
+        payloads=(pick_and_place_payload(robot, duration),) if payload else ()
     )
+
+    def make(ref: Reference, notes: tuple[str, ...] = ()) -> Scenario:
+        ref0 = ref(0.0)
+        return Scenario(
+            name="arm",
+            reference=ref,
+            duration=duration,
+            q0=ref0.q,
+            dq0=ref0.dq,
+            uncertainty=uncertainty,
+            dt=1e-3,
+            tail_fraction=1.0 / 3.0,
+            gravity=None,
+            torque_limit="urdf",
+            notes=notes,
+        )
+
+    if reference is not None:
+        return make(reference)
+    scenario = make(arm_reference(robot))
+    limit = robot.effort_limit
+    if not np.any(np.isfinite(limit)):
+        return scenario
+    period = min(duration, 2.0 * np.pi / OMEGA + RAMP)  # the sinusoids repeat after it
+
+    def fits(scale: float) -> bool:
+        trial = make(arm_reference(robot, scale=scale)).with_(duration=period)
+        return bool(np.all(peak_torque(robot, trial, 200) <= EFFORT_USE * limit))
+
+    if fits(1.0) or not fits(0.0):
+        return scenario  # fits, or nothing can (effort_shortfall says which joint)
+    lo, hi = 0.0, 1.0
+    for _ in range(12):  # bisection of the amplitude scale
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return make(
+        arm_reference(robot, scale=lo),
+        (
+            f"reference amplitudes scaled to {100 * lo:.0f} % so that the arm's effort limits "
+            f"can follow them with the payload ({100 * EFFORT_USE:.0f} % of the limits at most)",
+        ),
+    )
+
+
+#: Largest share of an effort limit the default reference may need.
+EFFORT_USE = 0.8
 
 
 def is_paper_arm(robot: Robot) -> bool:
@@ -134,7 +181,14 @@ def default_scenario(robot: Robot) -> Scenario:
 
 
 #: Scenario names, as ``--scenario`` takes them (``all`` runs every one).
-SCENARIOS = ("nominal", "payload", "friction", "disturbance")
+SCENARIOS = ("nominal", "payload", "friction", "disturbance", "realistic")
+
+#: Sensing of the ``realistic`` scenario: 19-bit encoders, q̇ by a 50 Hz
+#: α-β tracker, one sample of measurement delay.
+REALISTIC_SENSING = Sensing(counts_per_rev=2**19, velocity="tracker", cutoff_hz=50.0, delay=1)
+
+#: Actuation of the ``realistic`` scenario: one sample of command delay, 0.5 ms drive lag.
+REALISTIC_ACTUATION = Actuation(delay=1, time_constant=0.5e-3)
 
 #: Coulomb friction as a fraction of τ̄, and viscous friction's share of τ̄ at
 #: the peak reference speed.
@@ -183,6 +237,54 @@ def reference_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np
     return np.maximum(peak, max(1e-2 * float(peak.max()), 1e-6))
 
 
+def peak_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np.ndarray:
+    """Peak |τ| of the nominal inverse dynamics along the reference, payloads at their largest.
+
+    Returns:
+        Per joint [N·m or N], shape (n,).
+
+    """
+    model = robot.copy()
+    if scenario.gravity is not None:
+        model.set_gravity(scenario.gravity)
+    for p in scenario.uncertainty.payloads:
+        j = p.joint if isinstance(p.joint, int) else robot.joint_names.index(p.joint)
+        heaviest = float(np.max(p.masses))
+        if heaviest > 0.0:
+            model.add_point_mass(j, heaviest, p.point)
+    peak = np.zeros(robot.n)
+    for t in np.linspace(0.0, scenario.duration, samples):
+        ref = scenario.reference(float(t))
+        peak = np.maximum(peak, np.abs(model.inverse_dynamics(ref.q, ref.dq, ref.ddq)))
+    return peak
+
+
+def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> str | None:
+    """One line saying where the reference needs more than the effort limits, or None.
+
+    The nominal inverse dynamics along the reference, with the scenario's
+    payloads at their largest, against the URDF effort limits (when the
+    scenario saturates at them): a reference that needs more cannot be
+    tracked, whatever the controller.
+    """
+    urdf_limits = isinstance(scenario.torque_limit, str) and scenario.torque_limit == "urdf"
+    if not urdf_limits or not np.any(np.isfinite(robot.effort_limit)):
+        return None
+    peak = peak_torque(robot, scenario, samples)
+    over = peak / robot.effort_limit
+    worst = int(np.argmax(over))
+    if not over[worst] > 1.0:
+        return None
+    from .robot import effort_unit
+
+    unit = effort_unit(robot.units[worst])
+    return (
+        f"{robot.name}: the reference needs up to {peak[worst]:.3g} {unit} on joint "
+        f"{robot.joint_names[worst]!r} (limit {robot.effort_limit[worst]:.3g} {unit}): it cannot "
+        "be tracked within the effort limits; choose another home or reference"
+    )
+
+
 def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
     """The scenario ``name`` (one of :data:`SCENARIOS`) built on ``base``.
 
@@ -193,6 +295,8 @@ def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
     parse_scenarios([name])
     if name == "nominal":
         return base.with_(name=name, uncertainty=Uncertainty())
+    if name == "realistic":
+        return base.with_(name=name, sensing=REALISTIC_SENSING, actuation=REALISTIC_ACTUATION)
     if name == "payload":
         if not base.uncertainty.payloads:
             raise ConfigError("scenario", name, "needs a base scenario with a payload")
@@ -218,6 +322,8 @@ def is_paper_scenario(robot: Robot, scenario: Scenario) -> bool:
 
 
 __all__ = [
+    "REALISTIC_ACTUATION",
+    "REALISTIC_SENSING",
     "SCENARIOS",
     "arm_reference",
     "arm_scenario",

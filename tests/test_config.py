@@ -75,14 +75,14 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
             "durration = 3",
             "unknown key 'durration'; keys: robot, scenario, duration, dt, "
             "tail_fraction, gravity, torque_limit, q0, dq0, tolerance, reference, uncertainty, "
-            "controllers",
+            "sensing, actuation, controllers",
         ),
         ("duration = -1", "duration must be > 0, got -1"),
         ('dt = "fast"', "dt must be a number, got 'fast'"),
         (
             'scenario = "wind"',
             "scenario: unknown scenario 'wind'; scenarios: nominal, payload, "
-            "friction, disturbance (or all)",
+            "friction, disturbance, realistic (or all)",
         ),
         (
             'torque_limit = "max"',
@@ -110,8 +110,16 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
             "[[uncertainty.payload]]\njoint = 0\ntimes = [0, 1]",
             "uncertainty.payload[0].masses is missing",
         ),
-        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock"),
+        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock, joints"),
         ('robot = {source = "ur5", lock = {a = "x"}}', "robot.lock.a must be a number, got 'x'"),
+        (
+            'robot = {source = "ur5", joints = "wrist_*"}',
+            "robot.joints must be a list of joint name patterns, got 'wrist_*'",
+        ),
+        (
+            '[[robot]]\nsource = "ur5"\njoints = []',
+            "robot[0].joints must be a list of joint name patterns, got []",
+        ),
         (
             "[controllers.pid]",
             "controllers.pid: unknown controller 'pid'; controllers: " + ", ".join(CONTROLLERS),
@@ -166,6 +174,60 @@ def test_example_study_parses_and_builds(twolink: Robot) -> None:
     }
 
 
+def test_sensing_and_actuation_tables(twolink: Robot) -> None:
+    from genfuzz import Actuation, Sensing
+
+    text = """
+scenario = "payload"
+[sensing]
+counts_per_rev = 131072
+velocity = "difference"
+cutoff_hz = 20.0
+delay = 2
+seed = 7
+[actuation]
+delay = 1
+time_constant = 0.001
+rate_limit = [5000.0, 2000.0]
+"""
+    study = parse_study(tomllib.loads(text), source="study.toml")
+    sc = study.scenario(twolink, "payload")
+    assert sc.sensing == Sensing(
+        counts_per_rev=2**17, velocity="difference", cutoff_hz=20.0, delay=2, seed=7
+    )
+    assert sc.actuation.delay == 1 and sc.actuation.time_constant == 1e-3
+    np.testing.assert_array_equal(sc.actuation.rate_limit, [5000.0, 2000.0])
+    assert isinstance(sc.actuation, Actuation)
+
+
+def test_the_file_s_sensing_wins_over_the_realistic_scenario(twolink: Robot) -> None:
+    from genfuzz.scenarios import REALISTIC_ACTUATION
+
+    study = parse_study(tomllib.loads('scenario = "realistic"\n[sensing]\ndelay = 3\n'))
+    sc = study.scenario(twolink, "realistic")
+    assert sc.sensing.delay == 3 and sc.sensing.counts_per_rev is None
+    assert sc.actuation == REALISTIC_ACTUATION
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "[sensing]\nbits = 19\n",
+            "unknown key 'sensing.bits'; keys: counts_per_rev, linear_resolution, q_noise_std, "
+            "q_bias, velocity, dq_noise_std, cutoff_hz, delay, seed",
+        ),
+        ("[sensing]\ndelay = -1\n", "sensing.delay must be an integer >= 0, got -1"),
+        ("[actuation]\ntime_constant = -1.0\n", "actuation.time_constant must be >= 0, got -1.0"),
+        ("sensing = 3\n", "sensing must be a table, got 3"),
+    ],
+)
+def test_bad_sensing_tables(text, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_study(tomllib.loads(text), source="study.toml")
+    assert str(info.value) == f"study.toml: {message}"
+
+
 def test_python_3_10_reads_study_files_with_tomli(tmp_path, monkeypatch) -> None:
     import sys
 
@@ -189,8 +251,8 @@ def test_the_command_lines_study_names_no_file(twolink: Robot) -> None:
     "text, message",
     [
         ('duration = "10"', "duration must be a number, got '10'"),
-        ("q0 = [\"0.1\", 0]", "q0 must be a number, got '0.1'"),
-        ("[reference]\namplitude = [\"1\"]", "reference.amplitude must be a number, got '1'"),
+        ('q0 = ["0.1", 0]', "q0 must be a number, got '0.1'"),
+        ('[reference]\namplitude = ["1"]', "reference.amplitude must be a number, got '1'"),
         ("gravity = true", "gravity must be a number, got True"),
     ],
 )
@@ -198,3 +260,16 @@ def test_typed_values_are_not_converted(text, message) -> None:
     with pytest.raises(ConfigError) as info:
         parse_study(tomllib.loads(text), source="s.toml")
     assert str(info.value) == f"s.toml: {message}"
+
+
+def test_robot_joints_and_locks() -> None:
+    study = parse_study(
+        tomllib.loads('[[robot]]\nsource = "ur5"\njoints = ["shoulder_*", "elbow_joint"]'),
+        source="study.toml",
+    )
+    spec = study.robots[0]
+    assert spec.joints == ("shoulder_*", "elbow_joint")
+    assert spec.load().joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
+    with pytest.raises(ConfigError) as info:
+        RobotSpec("ur5", (("elbow_joint", 0.0), ("elbow_joint", 1.0)))
+    assert str(info.value) == "joint 'elbow_joint' is locked twice"

@@ -11,13 +11,20 @@ from .. import _checks
 from ..exceptions import ConfigError
 from ..report.files import atomic_open
 
+#: Gravity the default effort limits are sized for [m/s²].
+GRAVITY = 9.81
+#: Default effort limit over the horizontal arm's gravity torque.
+EFFORT_MARGIN = 2.0
+#: Payload the default effort limits allow for, as a fraction of the arm's mass.
+PAYLOAD_ALLOWANCE = 0.25
+
 
 def planar_urdf(
     n: int,
     lengths: float | Sequence[float] = 0.5,
     masses: float | Sequence[float] = 1.0,
     *,
-    effort: float | Sequence[float] = 200.0,
+    effort: float | Sequence[float] | None = None,
     velocity: float | Sequence[float] = 5.0,
     radius: float = 0.02,
     name: str | None = None,
@@ -33,7 +40,9 @@ def planar_urdf(
         n: Number of links/joints, >= 1.
         lengths: Link lengths [m], scalar or shape (n,).
         masses: Tip masses [kg], scalar or shape (n,).
-        effort: Effort limits [N·m], scalar or shape (n,).
+        effort: Effort limits [N·m], scalar or shape (n,); if None, twice the
+            gravity torque of the arm held horizontal (its worst case) with a
+            payload of 25 % of its mass at the tip, rounded up to 1 N·m.
         velocity: Velocity limits [rad/s], scalar or shape (n,).
         radius: Radius of the drawn rods [m].
         name: Robot name (``planar<n>`` by default).
@@ -53,7 +62,15 @@ def planar_urdf(
         raise ConfigError("n", n, "", message=f"{n} links exceed the {JOINTS.hint()}")
     ls = _checks.positive_vector("lengths", lengths, n)
     ms = _checks.positive_vector("masses", masses, n)
-    efforts = _checks.positive_vector("effort", effort, n)
+    if effort is None:
+        tips = np.cumsum(ls)  # x of each tip when horizontal [m]
+        base = np.concatenate(([0.0], tips[:-1]))  # x of each joint [m]
+        loaded = ms.copy()
+        loaded[-1] += PAYLOAD_ALLOWANCE * float(ms.sum())  # a payload at the tip
+        gravity = [float(np.sum(loaded[i:] * (tips[i:] - base[i]))) * GRAVITY for i in range(n)]
+        efforts = np.ceil(EFFORT_MARGIN * np.array(gravity))
+    else:
+        efforts = _checks.positive_vector("effort", effort, n)
     velocities = _checks.positive_vector("velocity", velocity, n)
     radius = _checks.positive("radius", radius)
 
