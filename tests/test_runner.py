@@ -367,6 +367,18 @@ def test_a_symbolic_link_as_output_folder_is_refused(tmp_path, twolink) -> None:
     )
 
 
+def test_the_current_folder_as_output_is_refused(tmp_path, twolink, monkeypatch) -> None:
+    out = tmp_path / "out"
+    run(twolink, paper_scenario().with_(duration=0.05), ["ctc"], out, figures=False)
+    monkeypatch.chdir(out)
+    for given in (Path("."), Path(""), out, tmp_path):
+        with pytest.raises(OutputError) as info:
+            run(twolink, paper_scenario().with_(duration=0.05), ["ctc"], given, figures=False)
+        assert str(info.value) == (
+            f"{given}: is the current folder or holds it; choose a folder inside it as --out"
+        )
+
+
 def test_a_step_over_the_period_is_one_warning_line(tmp_path, monkeypatch, capsys) -> None:
     """A controller whose step takes longer than dt: on hardware, a missed deadline."""
     import time
