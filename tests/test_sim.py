@@ -13,7 +13,6 @@ from genfuzz import (
     paper_scenario,
     simulate,
 )
-from tests.conftest import ROOT
 
 
 class Constant(Controller):
@@ -166,8 +165,7 @@ def test_the_loop_exists_once() -> None:
     assert not hasattr(genfuzz.Robot, "kernel_model")
     for name in ("_compiled_kind", "_setup_compiled", "_run_compiled"):
         assert not hasattr(sim, name)
-    root = package
-    assert root == ROOT / "genfuzz"
+    root = package  # the clone's sources, or the installed wheel's (CI tests the wheel)
     for path in root.rglob("*.py"):
         text = path.read_text(encoding="utf-8")
         for banned in ("def aba", "def rnea", "def crba"):
