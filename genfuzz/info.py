@@ -192,11 +192,11 @@ def _fuzzy_lines(robot: Robot, reference: object, duration: float) -> list[str]:
     if not fits_full(n):
         f_cons, m_cons = full_consequents(n)
         lines.append(
-            f"  too big for the paper's full tensor-product rule base: n = {n} joints need "
+            f"  past the budgets of the paper's full tensor-product rule base: n = {n} joints need "
             f"3^{2 * n}·{n} + 3^{n}·{n}² = {_count(f_cons + m_cons)} consequents; "
             f"'auto' takes the {structure.label} structure (--structure)"
         )
-        suggestions = suggest_joints(robot)
+        suggestions = suggest_joints(robot) if n > SUGGESTED_MAX_JOINTS else []
         if suggestions:
             lines.append(
                 "  or control one arm or leg with --joints, e.g. "

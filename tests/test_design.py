@@ -106,7 +106,7 @@ def _planar_robot(n: int, tmp_path):
 
 
 def test_structure_is_chosen_from_the_joint_count(tmp_path) -> None:
-    """Full (the paper's) up to 7 joints at the default budget; local past it, polynomial."""
+    """Full (the paper's) up to 6 joints at the default budgets; local past it, polynomial."""
 
     sizes = {}
     for n in (2, 6, 7, 8, 12, 20):
@@ -114,8 +114,8 @@ def test_structure_is_chosen_from_the_joint_count(tmp_path) -> None:
         ctrl = AdaptiveFuzzyISMC.for_robot(robot)
         sizes[n] = ctrl.structure
         assert ctrl.structure.nbytes == ctrl.f_hat.nbytes + ctrl.m_hat.nbytes
-    assert [sizes[n].name for n in (2, 6, 7)] == ["full"] * 3
-    assert [sizes[n].name for n in (8, 12, 20)] == ["local"] * 3
+    assert [sizes[n].name for n in (2, 6)] == ["full"] * 2
+    assert [sizes[n].name for n in (7, 8, 12, 20)] == ["local"] * 4
     assert sizes[20].n_rules < 20 * sizes[12].n_rules  # no longer exponential in n
     assert sizes[20].nbytes < 2**30
 

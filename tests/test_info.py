@@ -135,7 +135,7 @@ def test_most_urdfs_are_described(answers) -> None:
 def test_big_robot_gets_a_selection(answers) -> None:
     out = answers[str(SHARE / "example-robot-data/robots/talos_data/robots/talos_reduced.urdf")]
     text = out["stdout"]
-    assert "too big for the paper's full tensor-product rule base: n = 32 joints" in text
+    assert "past the budgets of the paper's full tensor-product rule base: n = 32 joints" in text
     assert "--joints 'arm_left_*' (7 joints)" in text
     assert "--joints 'leg_right_*' (6 joints)" in text
 
@@ -143,7 +143,7 @@ def test_big_robot_gets_a_selection(answers) -> None:
 def test_consequent_counts() -> None:
     assert full_consequents(2) == (81 * 2, 9 * 4)
     assert full_consequents(7) == (3**14 * 7, 3**7 * 49)
-    assert fits_full(7) and not fits_full(8)
+    assert fits_full(6) and not fits_full(7)  # the 1 kHz step budget (docs/design.md)
 
 
 def test_suggestions_follow_the_tree() -> None:

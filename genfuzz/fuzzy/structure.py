@@ -24,8 +24,9 @@ kinematic tree (the parent of each joint), never from a robot model:
   m̂_ij for j in the neighbourhood over their q; m̂_ij = 0 beyond it. Rules per
   group are m^(2|N_i|), so the count grows linearly in n for a fixed r.
 - ``"auto"``: ``"full"`` while it fits the memory budget and the step budget
-  (:data:`STEP_BUDGET` rule-output products per step), else ``"local"`` with
-  the largest radius that fits both. docs/design.md gives the measurements.
+  (:data:`STEP_BUDGET` rule-output products per step: up to 6 joints), else
+  ``"local"`` with the largest radius that fits both. docs/design.md gives
+  the measurements.
 
 Everything here is counted with Python integers before any array exists, so a
 structure that would not fit is refused before it is allocated.
@@ -48,8 +49,12 @@ BYTES_PER_CONSEQUENT = 8
 DEFAULT_MEMORY_BUDGET = 1 << 30
 
 #: Largest rule-output products evaluated per step that ``"auto"`` accepts:
-#: the paper's full F̂ of a 7-joint arm (2^14 firing rules × 7 outputs) plus its M̂.
-STEP_BUDGET = (1 << 14) * 7 + (1 << 7) * 49
+#: the paper's full F̂ and M̂ of a 6-joint arm (2^12 · 6 + 2^6 · 36). The full
+#: structure of a 7-joint arm (120 960) misses a 1 kHz deadline: a change of
+#: cell moves 2^13 · 7 consequents through a 256 MB table, and on a Panda
+#: p99.9 was 1.0–1.1 ms with 11–32 steps over 1 ms in 20 s, against
+#: 0.40–0.45 ms and better tracking with ``"local"`` (r = 2); docs/design.md.
+STEP_BUDGET = (1 << 12) * 6 + (1 << 6) * 36
 
 
 @dataclass(frozen=True)
