@@ -172,7 +172,8 @@ def test_info(capsys) -> None:
     assert main(["info", "panda"]) == 0
     out = capsys.readouterr().out
     assert "n = 7 joints" in out
-    assert "14 inputs, 4,782,969 rules, 16,384 fire per step" in out
+    assert "structure local (r = 2): 192,672 rules, 1.5 MiB of consequents" in out
+    assert "F̂(q, q̇): 7 system(s) over 6/8/10 inputs, 191,727 rules, 3,712 fire per step" in out
     assert "payload on panda_joint7" in out
 
 

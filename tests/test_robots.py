@@ -135,12 +135,14 @@ def test_panda_finger_mimic_is_locked_with_its_leader() -> None:
     assert fingers.units[-1] == "m"
 
 
-def test_catalogue_arms_fit_the_default_rule_base() -> None:
-    from genfuzz.info import fits_full
+def test_catalogue_arms_are_arms_and_whole_robots_need_a_selection() -> None:
+    from genfuzz.info import SUGGESTED_MAX_JOINTS, fits_full
 
     big = {"baxter", "talos", "tiago"}  # whole robots: select an arm with joints=
     for name in available_robots():
-        assert fits_full(load_robot(name).n) == (name not in big), name
+        n = load_robot(name).n
+        assert (n <= SUGGESTED_MAX_JOINTS) == (name not in big), name
+        assert fits_full(n) == (n <= 6), name  # the paper's structure up to 6 joints
 
 
 def test_a_selection_overrides_default_locks() -> None:
