@@ -70,13 +70,14 @@ def make_sample(study: MonteCarloStudy, robot: Robot, base: Scenario, index: int
     if "initial.offset" in p:
         scenario = scenario.with_(q0=_clip(robot, base.q0 + np.asarray(p["initial.offset"])))
     for group in ("sensing", "actuation"):
+        current = getattr(scenario, group, None)
+        if current is None:  # a genfuzz whose Scenario has no such field
+            continue
         fields = {k.split(".", 1)[1]: v for k, v in p.items() if k.startswith(group + ".")}
-        if fields:
-            current = getattr(scenario, group)
-            fields = {k: coerce(current, k, v) for k, v in fields.items()}
-            if any(f.name == "seed" for f in dataclasses.fields(current)):
-                fields["seed"] = _seed(study.seed, index, group)
-            scenario = scenario.with_(**{group: replace(current, **fields)})
+        fields = {k: coerce(current, k, v) for k, v in fields.items()}
+        if any(f.name == "seed" for f in dataclasses.fields(current)):
+            fields["seed"] = _seed(study.seed, index, group)  # noise of its own per sample
+        scenario = scenario.with_(**{group: replace(current, **fields)})
     nominal = robot
     if "model_error.mass" in p or "model_error.inertia" in p:
         nominal = perturbed(robot, p.get("model_error.mass"), p.get("model_error.inertia"))
