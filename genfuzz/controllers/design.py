@@ -8,11 +8,17 @@ uncertainty), each default as documented here and in docs/design.md:
   run with a margin, clipped to the position limits (a continuous joint has
   none, and is never given ±2π); velocities the same against the velocity
   limits.
-- **Bounds** M_f, M_m: twice the largest |F_i| = |M⁻¹(Cq̇ + G)|_i and
-  |M_ij| of the nominal model over samples of the universes, so the
-  projection never cuts a consequent the arm needs.
-- **Learning rates** scale with those bounds as the paper's do with its own:
-  γ_f = 50 · M_f / 40, γ_m = 0.5 · M_m / 80.
+- **Bounds** per joint and per entry (docs/deviations.md D13): M_f,i twice
+  the largest |F_i| = |M⁻¹(Cq̇ + G)|_i, M_m,ij twice the largest |M_ij|, of
+  the nominal model and of the same arm with a tip payload
+  (:func:`design_models`) over samples of the universes, so the projection
+  never cuts a consequent the loaded arm needs; with the prior, twice what
+  the loaded arm differs from the nominal by. M̂'s diagonal has a floor of
+  half the nominal min M_ii (D12).
+- **Learning rates** per bound: γ_f,i = 1.25 M_f,i (the paper's 50/40),
+  γ_m,ij = 0.05 M_m,ij (D13).
+- **Anti-windup** at the URDF effort limits, and the sampled layer's κ per
+  joint without the prior (:func:`sampled_layer`, D15).
 - **Surface and robust term**: c = k = 8 (the error obeys ë + 8ė + 8e = ṡ
   on the surface: poles at −1.2 and −6.8 rad/s), Φ = 0.05, η = 0.1,
   γ_ρ = 20, ρ(0) = 0.2, ρ capped at M_f. ρ grows only while |s| > Φ (a
@@ -34,6 +40,8 @@ uncertainty), each default as documented here and in docs/design.md:
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -107,36 +115,25 @@ def design_models(robot: Robot) -> list[Robot]:
     return [robot, loaded]
 
 
-def model_bounds(
-    robot: Robot, universes: Universes, seed: int = 0
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Extremes of the nominal (and loaded) model over samples of the universes.
+class ModelExtremes(NamedTuple):
+    """Extremes of the nominal and the loaded model (:func:`design_models`) over samples."""
 
-    Returns:
-        Per joint max |F_i| (n,) and per entry max |M_ij| (n, n) over
-        :func:`design_models`; per joint min M_ii (n,) and the coupling
-        max (M⁻¹)_ii M_ii (n,) (1 for a joint decoupled from the others) of
-        the nominal model; over :data:`BOUND_SAMPLES` uniform samples of the
-        universes.
-
-    """
-    bounds = _extremes(robot, universes, seed)
-    return bounds[0], bounds[1], bounds[2], bounds[3]
-
-
-def residual_bounds(
-    robot: Robot, universes: Universes, seed: int = 0
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint max |F_i − F₀,i| (n,) and per entry max |M_ij − M₀,ij| (n, n).
-
-    What the loaded arm of :func:`design_models` differs from the nominal
-    model by: what the residual systems of ``afismc-prior`` must cover.
-    """
-    bounds = _extremes(robot, universes, seed)
-    return bounds[4], bounds[5]
+    f_max: np.ndarray
+    """Per joint max |F_i| of either model [rad/s²], shape (n,)."""
+    m_max: np.ndarray
+    """Per entry max |M_ij| of either model [kg·m²], shape (n, n)."""
+    m_min: np.ndarray
+    """Per joint min M_ii of the nominal model [kg·m²], shape (n,)."""
+    coupling: np.ndarray
+    """Per joint max (M⁻¹)_ii M_ii of the nominal model (1: decoupled), shape (n,)."""
+    f_res: np.ndarray
+    """Per joint max |F_i − F₀,i|: what the loaded arm differs by, shape (n,)."""
+    m_res: np.ndarray
+    """Per entry max |M_ij − M₀,ij|, shape (n, n)."""
 
 
-def _extremes(robot: Robot, universes: Universes, seed: int) -> tuple[np.ndarray, ...]:
+def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtremes:
+    """The :class:`ModelExtremes` over :data:`BOUND_SAMPLES` uniform samples of the universes."""
     rng = np.random.default_rng(seed)
     n = robot.n
     f_max, m_max, m_min = np.zeros(n), np.zeros((n, n)), np.full(n, np.inf)
@@ -154,7 +151,7 @@ def _extremes(robot: Robot, universes: Universes, seed: int) -> tuple[np.ndarray
         coupling = np.maximum(coupling, _inverse_diagonal(nominal, q, m0) * np.diag(m0))
         f_res = np.maximum(f_res, np.abs(f1 - f0))
         m_res = np.maximum(m_res, np.abs(m1 - m0))
-    return f_max, m_max, m_min, coupling, f_res, m_res
+    return ModelExtremes(f_max, m_max, m_min, coupling, f_res, m_res)
 
 
 def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -169,7 +166,7 @@ def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
 
 def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMCGains:
     """Default gains for ``robot`` (see the module docstring); ``prior`` for afismc-prior."""
-    f_max, m_max, m_min, coupling, f_res, m_res = _extremes(robot, universes, 0)
+    f_max, m_max, m_min, coupling, f_res, m_res = model_bounds(robot, universes)
     phi = 0.05
     diag = np.diag(m_max)
     m_floor = M_FLOOR * np.sqrt(np.outer(diag, diag))
