@@ -9,7 +9,9 @@ check fails.
 
 ``--scenario realistic`` runs it as a real arm's loop would see it: the
 ``realistic`` scenario's encoders, velocity estimate, delays and drive lag
-(genfuzz.scenarios.REALISTIC_SENSING, REALISTIC_ACTUATION).
+(genfuzz.scenarios.REALISTIC_SENSING, REALISTIC_ACTUATION), with the
+controller ``genfuzz run`` builds for that loop (``afismc``: the paper's
+gains are for exact q̇; docs/deviations.md D16).
 """
 
 from __future__ import annotations
@@ -49,7 +51,9 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
     robot = genfuzz.Robot.from_urdf(ROBOT, gravity=scenario.gravity)
     if scenario_name:
         scenario = scenario_variant(robot, scenario, scenario_name)
-    controller = genfuzz.paper_controller()
+    from genfuzz.runner import CONTROLLERS
+
+    controller = CONTROLLERS["afismc"](robot, scenario)
     memory: list[tuple[float, float]] = []
     start, cpu_start = time.perf_counter(), time.process_time()
 

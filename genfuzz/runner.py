@@ -53,14 +53,28 @@ ControllerFactory = Callable[..., Controller]
 
 
 def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    if is_paper_scenario(robot, scenario):
+    # The paper's gains are for its loop: exact q and q̇ (an estimated q̇: D16).
+    if is_paper_scenario(robot, scenario) and scenario.sensing.ideal:
         return paper_controller(**gains)
-    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration, **gains)
+    return AdaptiveFuzzyISMC.for_robot(
+        robot,
+        scenario.reference,
+        scenario.duration,
+        sensing=scenario.sensing,
+        dt=scenario.dt,
+        **gains,
+    )
 
 
 def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
     return AdaptiveFuzzyISMC.for_robot(
-        robot, scenario.reference, scenario.duration, prior=True, **gains
+        robot,
+        scenario.reference,
+        scenario.duration,
+        prior=True,
+        sensing=scenario.sensing,
+        dt=scenario.dt,
+        **gains,
     )
 
 

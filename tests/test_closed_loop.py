@@ -49,3 +49,24 @@ def test_converges_on_an_untuned_plant() -> None:
     late = np.sqrt(np.mean(e[2 * n // 3 :] ** 2, axis=0))
     assert np.all(late < early)
     assert np.all(late < 0.05)
+
+
+def test_realistic_loop_tracks_without_shaking_the_arm() -> None:
+    """Issue 11: UR5, realistic sensing, 20 s: afismc-prior against computed torque."""
+    from genfuzz.metrics import compute_metrics
+    from genfuzz.robots import load_robot
+    from genfuzz.runner import CONTROLLERS
+    from genfuzz.scenarios import default_scenario, scenario_variant
+    from genfuzz.sim import simulate_scenario
+
+    robot = load_robot("ur5")
+    scenario = scenario_variant(robot, default_scenario(robot, 20.0), "realistic")
+    figures = {}
+    for name in ("afismc-prior", "ctc"):
+        result = simulate_scenario(robot, CONTROLLERS[name](robot, scenario), scenario)
+        m = compute_metrics(result, tail_s=20.0 / 3.0)
+        assert not result.diverged and np.all(np.asarray(m.max_abs_tau) <= robot.effort_limit)
+        figures[name] = (max(m.rms_error_tail), sum(m.chattering))
+    (tail, chatter), (ctc_tail, ctc_chatter) = figures["afismc-prior"], figures["ctc"]
+    assert tail <= 0.01 and 5.0 * tail <= ctc_tail
+    assert chatter <= 1.5 * ctc_chatter

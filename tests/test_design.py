@@ -158,3 +158,36 @@ def test_prior_does_not_chatter_under_friction(twolink) -> None:
     m = compute_metrics(simulate_scenario(twolink, ctrl, sc), sc.tail_s)
     assert max(m.chattering) < 200.0  # N·m/s; 1.2·10⁵ with a fixed Φ
     assert max(m.rms_error_tail) < 0.01
+
+
+def test_noisy_surface_places_the_sliding_loop_by_the_velocity_bandwidth() -> None:
+    from genfuzz.scenarios import REALISTIC_SENSING
+    from genfuzz.sensing import Sensing
+
+    dt = 1e-3
+    assert design.noisy_surface(Sensing().velocity_bandwidth(dt), dt) is None
+    assert Sensing(dq_noise_std=1e-3).velocity_bandwidth(dt) == pytest.approx(np.pi / dt)
+    realistic = design.noisy_surface(REALISTIC_SENSING.velocity_bandwidth(dt), dt)
+    assert realistic == pytest.approx((16.0, 128.0, 0.008))  # p = 8 /s: the noise rule
+    slow = design.noisy_surface(Sensing(velocity="difference", cutoff_hz=5.0).velocity_bandwidth(dt), dt)
+    p = 2.0 * np.pi * 5.0 / 10.0  # a decade under a 5 Hz estimate
+    assert slow == pytest.approx((2.0 * p, 2.0 * p * p, p * dt))
+    # Inside the layer (gain K = p): e''' + (c + K) e'' + (cK + k) e' + kK e = 0.
+    c, k, kappa = slow
+    K = kappa / dt
+    poles = sorted(np.roots([1.0, c + K, c * K + k, k * K]), key=lambda z: z.imag)
+    assert poles == pytest.approx([-p * (1 + 1j), -p + 0j, -p * (1 - 1j)])
+
+
+def test_for_robot_takes_the_loop_it_will_see() -> None:
+    from genfuzz.scenarios import REALISTIC_SENSING
+
+    robot = load_robot("ur5")
+    ref = arm_reference(robot)
+    exact = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True)
+    noisy = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True, sensing=REALISTIC_SENSING)
+    assert np.all(exact.gains.c == 8.0) and np.all(exact.gains.phi_sampling == 0.4)
+    assert np.all(noisy.gains.c == 16.0) and np.all(noisy.gains.k == 128.0)
+    assert np.all(noisy.gains.phi_sampling == pytest.approx(0.008))
+    bare = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, sensing=REALISTIC_SENSING)
+    assert np.all(bare.gains.phi_sampling <= 0.008 + 1e-15)  # the lower of D15 and D16

@@ -13,6 +13,7 @@ from ..fuzzy import FuzzyApproximator, Structure
 from ..fuzzy import structure as fuzzy_structure
 from ..reference import Reference
 from ..robot import Robot
+from ..sensing import Sensing
 from . import design
 from .controller import Controller, TrackingError
 from .gains import M_LAWS, AFISMCGains, Universes
@@ -197,6 +198,8 @@ class AdaptiveFuzzyISMC(Controller):
         structure: str = "auto",
         memory_budget: int | None = None,
         name: str | None = None,
+        sensing: Sensing | None = None,
+        dt: float = 1e-3,
         **gain_overrides: Any,
     ) -> AdaptiveFuzzyISMC:
         """The controller sized for ``robot`` tracking ``reference``.
@@ -219,6 +222,10 @@ class AdaptiveFuzzyISMC(Controller):
             structure: ``"auto"``, ``"full"`` or ``"local"``.
             memory_budget: Largest consequent memory [bytes]; 1 GiB if None.
             name: Name in tables; ``"afismc-prior"`` / ``"afismc"``.
+            sensing: What the controller will see; an estimated or noisy q̇
+                sets the sliding loop by its bandwidth
+                (:func:`~genfuzz.controllers.design.noisy_surface`). Exact if None.
+            dt: Controller period [s].
             **gain_overrides: Changes to the derived :class:`AFISMCGains`.
 
         """
@@ -232,7 +239,8 @@ class AdaptiveFuzzyISMC(Controller):
             source=f"{robot.name}: {label}",
         )
         universes = universes or design.universes_for(robot, reference, duration, sets)
-        gains = design.gains_for(robot, universes, prior)
+        bandwidth = float("inf") if sensing is None else sensing.velocity_bandwidth(dt)
+        gains = design.gains_for(robot, universes, prior, bandwidth, dt)
         if gain_overrides:
             gains = gains.replace(**gain_overrides)
         ctrl = cls(

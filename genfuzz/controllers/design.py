@@ -37,6 +37,11 @@ uncertainty), each default as documented here and in docs/design.md:
   c = k = 5, γ_ρ = 20 on a UR5; on the Panda without prior, c = k = 5 and 6.5
   left joint 4 at 0.035 / 0.031 rad tail RMS over 20 s, c = k = 8 at 0.007
   (docs/design.md).
+- **A noisy velocity** (:func:`noisy_surface`, docs/deviations.md D16): when
+  q̇ is estimated or noisy, the sliding loop is placed instead at poles −p,
+  −p(1 ± j) with p = min(8 /s, ω_v / 10): c = 2p, k = 2p², layer gain at
+  most p (κ = p dt). Its velocity gain c + p = 3p = 24 /s is that of the
+  computed-torque baseline (k_v = 20) that sees the same noise.
 """
 
 from __future__ import annotations
@@ -164,8 +169,61 @@ def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
         return np.diag(np.linalg.inv(m))
 
 
-def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMCGains:
-    """Default gains for ``robot`` (see the module docstring); ``prior`` for afismc-prior."""
+#: Largest pole p of the sliding loop when q̇ is estimated or noisy [1/s] (D16).
+NOISY_POLE = 8.0
+#: ... and p at most the velocity estimate's bandwidth over this.
+NOISY_BANDWIDTH_RATIO = 10.0
+
+
+class Surface(NamedTuple):
+    """Sliding surface (13) and the layer's largest sampled gain."""
+
+    c: float  #: c [1/s]
+    k: float  #: k [1/s²]
+    kappa: float  #: κ: the layer's gain (ρ + η)/Φ stays at most κ/dt
+
+
+def noisy_surface(velocity_bandwidth: float, dt: float) -> Surface | None:
+    r"""The sliding loop for a noisy q̇ of bandwidth ω_v [rad/s], or None if q̇ is exact.
+
+    Inside the boundary layer, with M̂ ≈ M, the error obeys
+    :math:`\dddot e + (c + K)\ddot e + (cK + k)\dot e + kK e = 0` with K the
+    layer's gain (ρ + η)/Φ; every term of q̇'s noise reaches τ through
+    M̂ (c + K). With c = 2p, k = 2p², K ≤ p the poles are −p and
+    −p(1 ± j), and the velocity gain is 3p. p = min(:data:`NOISY_POLE`,
+    ω_v / :data:`NOISY_BANDWIDTH_RATIO`): the loop a decade under the
+    estimate's bandwidth, and its velocity gain (24 /s) that of computed
+    torque (k_v = 20 /s). Measured in docs/deviations.md D16.
+
+    Args:
+        velocity_bandwidth: ω_v, :meth:`genfuzz.sensing.Sensing.velocity_bandwidth`.
+        dt: Controller period [s].
+
+    """
+    if not np.isfinite(velocity_bandwidth):
+        return None
+    p = min(NOISY_POLE, velocity_bandwidth / NOISY_BANDWIDTH_RATIO)
+    return Surface(c=2.0 * p, k=2.0 * p * p, kappa=p * dt)
+
+
+def gains_for(
+    robot: Robot,
+    universes: Universes,
+    prior: bool = False,
+    velocity_bandwidth: float = float("inf"),
+    dt: float = 1e-3,
+) -> AFISMCGains:
+    """Default gains for ``robot`` (see the module docstring).
+
+    Args:
+        robot: The nominal model.
+        universes: The fuzzy systems' universes.
+        prior: Gains of afismc-prior.
+        velocity_bandwidth: ω_v of the q̇ the controller sees [rad/s]
+            (inf: exact; :func:`noisy_surface`).
+        dt: Controller period [s].
+
+    """
     f_max, m_max, m_min, coupling, f_res, m_res = model_bounds(robot, universes)
     phi = 0.05
     diag = np.diag(m_max)
@@ -178,9 +236,15 @@ def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMC
         bound_f = np.maximum(2.0 * f_res, F_FLOOR)
         bound_m = np.maximum(2.0 * m_res, m_floor)
         rate_m = M_RATE * bound_m  # M̂'s law multiplies a: slow on a long chain
+    kappa = PHI_SAMPLING if prior else sampled_layer(m_min, np.diag(bound_m), coupling)
+    c = k = 8.0
+    noisy = noisy_surface(velocity_bandwidth, dt)
+    if noisy is not None:
+        c, k = noisy.c, noisy.k
+        kappa = np.minimum(kappa, noisy.kappa)
     return AFISMCGains(
-        c=8.0,
-        k=8.0,
+        c=c,
+        k=k,
         phi=phi,
         eta=0.1,
         gamma_f=rate_f,
@@ -188,7 +252,7 @@ def gains_for(robot: Robot, universes: Universes, prior: bool = False) -> AFISMC
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
-        phi_sampling=PHI_SAMPLING if prior else sampled_layer(m_min, np.diag(bound_m), coupling),
+        phi_sampling=kappa,
         rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,

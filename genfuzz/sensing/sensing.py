@@ -97,6 +97,21 @@ class Sensing:
             and self.delay == 0
         )
 
+    def velocity_bandwidth(self, dt: float) -> float:
+        """Bandwidth ω_v [rad/s] of the noise on the q̇ the controller sees.
+
+        ``inf`` when q̇ is exact (``"measured"`` without noise); π/dt (white up
+        to Nyquist) when measured with noise; 2π f_c for ``"difference"`` and
+        ``"tracker"``, whose low-pass passes the encoder noise up to f_c.
+
+        Args:
+            dt: Sample period [s].
+
+        """
+        if self.velocity == "measured":
+            return np.pi / dt if np.any(self.dq_noise_std) else float("inf")
+        return 2.0 * np.pi * self.cutoff_hz
+
     def quantum(self, robot: Robot) -> np.ndarray:
         """Quantisation step δ per joint [rad or m], shape (n,) (0: none)."""
         rotary = self.counts_per_rev and 2.0 * np.pi / self.counts_per_rev
