@@ -110,6 +110,8 @@ def test_objective_penalises_chattering_above_the_defaults_only() -> None:
     assert objective({"p95": 0.05, "chattering": 150.0}, base) == pytest.approx(0.05 + 0.1 * 0.5)
     assert objective({"p95": float("inf"), "chattering": 1.0}, base) == pytest.approx(10.0)
     assert scaled({"c": 2.0, "kd": [1.0, 3.0]}, {"c": 0.5, "kd": 2.0}) == {"c": 1.0, "kd": [2, 6]}
+    per_entry = {"gamma_m": [[1.0, 2.0], [3.0, 4.0]]}  # afismc's γ_m is (n, n)
+    assert scaled(per_entry, {"gamma_m": 0.5}) == {"gamma_m": [[0.5, 1.0], [1.5, 2.0]]}
 
 
 def test_an_untunable_controller(capsys) -> None:

@@ -167,11 +167,11 @@ def _check_tunable(controller: str) -> None:
 
 
 def scaled(defaults: dict[str, Any], factors: dict[str, float]) -> dict[str, Any]:
-    """Gains = factor × default (per joint where the default is a list)."""
+    """Gains = factor × default (per joint or per entry where the default is a nested list)."""
     out: dict[str, Any] = {}
     for name, d in defaults.items():
         f = factors[name]
-        out[name] = [f * x for x in d] if isinstance(d, list) else f * d
+        out[name] = (f * np.asarray(d, dtype=float)).tolist() if isinstance(d, list) else f * d
     return out
 
 
