@@ -421,7 +421,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .reference import CsvReference
     from .runner import check_run_size, default_controllers, default_out, parse_controllers, run
     from .scenario import Scenario
-    from .scenarios import arm_scenario, effort_shortfall
+    from .scenarios import arm_scenario, effort_shortfall, is_paper_arm
 
     study = _study(args)
     if args.robot:
@@ -440,6 +440,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = parse_controllers(
         args.controller or list(study.controllers) or ",".join(default_controllers(robot))
     )
+    if not (args.controller or study.controllers):
+        from .controllers.design import unmodelled_loop
+
+        left_out = unmodelled_loop(robot)
+        if left_out is not None and not is_paper_arm(robot):
+            print(f"note: {robot.name}: {left_out}", file=sys.stderr)
     study = _structure_gains(args, apply_gains(args, study, names))
     base: Scenario | None = None
     if args.reference is not None:

@@ -22,6 +22,7 @@ from typing import Any
 
 from . import __version__, _checks, limits
 from ._process import die_with_parent
+from .controllers import design
 from .controllers import (
     AdaptiveFuzzyISMC,
     ComputedTorque,
@@ -113,8 +114,16 @@ DEFAULT_CONTROLLERS = ("afismc", "afismc-prior", "ctc")
 
 
 def default_controllers(robot: Robot) -> tuple[str, ...]:
-    """The controllers ``genfuzz run`` uses when ``--controller`` is not given."""
-    return PAPER_CONTROLLERS if is_paper_arm(robot) else DEFAULT_CONTROLLERS
+    """The controllers ``genfuzz run`` uses when ``--controller`` is not given.
+
+    ``afismc`` is left out where it cannot hold the arm in sampled time
+    (:func:`~genfuzz.controllers.design.unmodelled_loop` says why).
+    """
+    if is_paper_arm(robot):
+        return PAPER_CONTROLLERS
+    if design.unmodelled_loop(robot) is not None:
+        return tuple(name for name in DEFAULT_CONTROLLERS if name != "afismc")
+    return DEFAULT_CONTROLLERS
 
 
 def parse_controllers(spec: str | Sequence[str]) -> list[str]:

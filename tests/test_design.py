@@ -160,21 +160,28 @@ def test_prior_does_not_chatter_under_friction(twolink) -> None:
     assert max(m.rms_error_tail) < 0.01
 
 
-def test_noisy_surface_places_the_sliding_loop_by_the_velocity_bandwidth() -> None:
+def test_surface_places_the_sliding_loop() -> None:
     from genfuzz.scenarios import REALISTIC_SENSING
     from genfuzz.sensing import Sensing
 
-    dt = 1e-3
-    assert design.noisy_surface(Sensing().velocity_bandwidth(dt), dt) is None
+    dt, kappa = 1e-3, np.array([0.4, 0.01])
+    exact = Sensing().velocity_bandwidth(dt)
+    assert exact == np.inf
     assert Sensing(dq_noise_std=1e-3).velocity_bandwidth(dt) == pytest.approx(np.pi / dt)
-    realistic = design.noisy_surface(REALISTIC_SENSING.velocity_bandwidth(dt), dt)
-    assert realistic == pytest.approx((16.0, 128.0, 0.008))  # p = 8 /s: the noise rule
-    slow = design.noisy_surface(Sensing(velocity="difference", cutoff_hz=5.0).velocity_bandwidth(dt), dt)
+    bare = design.surface(kappa, exact, dt, prior=False)  # learning M̂ from its floor
+    assert np.all(bare.c == 8.0) and np.all(bare.k == 8.0) and np.all(bare.kappa == kappa)
+    prior = design.surface(kappa, exact, dt, prior=True)  # p = 8 /s
+    assert np.all(prior.c == 16.0) and np.all(prior.k == 128.0) and np.all(prior.kappa == kappa)
+    for flag in (False, True):  # a noisy q̇: p = 8 and the layer's gain at most p
+        noisy = design.surface(kappa, REALISTIC_SENSING.velocity_bandwidth(dt), dt, prior=flag)
+        assert np.all(noisy.c == 16.0) and np.all(noisy.k == 128.0)
+        assert noisy.kappa == pytest.approx([0.008, 0.008])
+    slow = design.surface(kappa, Sensing(velocity="difference", cutoff_hz=5.0).velocity_bandwidth(dt), dt, prior=True)
     p = 2.0 * np.pi * 5.0 / 10.0  # a decade under a 5 Hz estimate
-    assert slow == pytest.approx((2.0 * p, 2.0 * p * p, p * dt))
+    assert slow.c == pytest.approx([2.0 * p] * 2) and slow.k == pytest.approx([2.0 * p * p] * 2)
     # Inside the layer (gain K = p): e''' + (c + K) e'' + (cK + k) e' + kK e = 0.
-    c, k, kappa = slow
-    K = kappa / dt
+    c, k, K = slow.c[0], slow.k[0], slow.kappa[0] / dt
+    assert K == pytest.approx(p)
     poles = sorted(np.roots([1.0, c + K, c * K + k, k * K]), key=lambda z: z.imag)
     assert poles == pytest.approx([-p * (1 + 1j), -p + 0j, -p * (1 - 1j)])
 
@@ -186,7 +193,7 @@ def test_for_robot_takes_the_loop_it_will_see() -> None:
     ref = arm_reference(robot)
     exact = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True)
     noisy = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True, sensing=REALISTIC_SENSING)
-    assert np.all(exact.gains.c == 8.0) and np.all(exact.gains.phi_sampling == 0.4)
+    assert np.all(exact.gains.c == 16.0) and np.all(exact.gains.phi_sampling == 0.4)
     assert np.all(noisy.gains.c == 16.0) and np.all(noisy.gains.k == 128.0)
     assert np.all(noisy.gains.phi_sampling == pytest.approx(0.008))
     bare = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, sensing=REALISTIC_SENSING)

@@ -224,7 +224,7 @@ class AdaptiveFuzzyISMC(Controller):
             name: Name in tables; ``"afismc-prior"`` / ``"afismc"``.
             sensing: What the controller will see; an estimated or noisy q̇
                 sets the sliding loop by its bandwidth
-                (:func:`~genfuzz.controllers.design.noisy_surface`). Exact if None.
+                (:func:`~genfuzz.controllers.design.surface`). Exact if None.
             dt: Controller period [s].
             **gain_overrides: Changes to the derived :class:`AFISMCGains`.
 

@@ -135,6 +135,8 @@ class ModelExtremes(NamedTuple):
     """Per joint max |F_i − F₀,i|: what the loaded arm differs by, shape (n,)."""
     m_res: np.ndarray
     """Per entry max |M_ij − M₀,ij|, shape (n, n)."""
+    m_inv_max: np.ndarray
+    """Per joint max (M⁻¹)_ii of the nominal model [1/(kg·m²)], shape (n,)."""
 
 
 def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtremes:
@@ -142,7 +144,7 @@ def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtr
     rng = np.random.default_rng(seed)
     n = robot.n
     f_max, m_max, m_min = np.zeros(n), np.zeros((n, n)), np.full(n, np.inf)
-    coupling = np.ones(n)
+    coupling, m_inv_max = np.ones(n), np.zeros(n)
     f_res, m_res = np.zeros(n), np.zeros((n, n))
     nominal, loaded = design_models(robot)
     for _ in range(BOUND_SAMPLES):
@@ -153,10 +155,12 @@ def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtr
         f_max = np.maximum(f_max, np.maximum(np.abs(f0), np.abs(f1)))
         m_max = np.maximum(m_max, np.maximum(np.abs(m0), np.abs(m1)))
         m_min = np.minimum(m_min, np.diag(m0))
-        coupling = np.maximum(coupling, _inverse_diagonal(nominal, q, m0) * np.diag(m0))
+        inverse = _inverse_diagonal(nominal, q, m0)
+        coupling = np.maximum(coupling, inverse * np.diag(m0))
+        m_inv_max = np.maximum(m_inv_max, inverse)
         f_res = np.maximum(f_res, np.abs(f1 - f0))
         m_res = np.maximum(m_res, np.abs(m1 - m0))
-    return ModelExtremes(f_max, m_max, m_min, coupling, f_res, m_res)
+    return ModelExtremes(f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max)
 
 
 def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -169,41 +173,53 @@ def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
         return np.diag(np.linalg.inv(m))
 
 
-#: Largest pole p of the sliding loop when q̇ is estimated or noisy [1/s] (D16).
-NOISY_POLE = 8.0
-#: ... and p at most the velocity estimate's bandwidth over this.
+#: Pole p of the sliding loop [1/s] (D16).
+POLE = 8.0
+#: With an estimated or noisy q̇, p is at most its bandwidth over this.
 NOISY_BANDWIDTH_RATIO = 10.0
 
 
 class Surface(NamedTuple):
-    """Sliding surface (13) and the layer's largest sampled gain."""
+    """Sliding surface (13) and the layer's largest sampled gain, per joint."""
 
-    c: float  #: c [1/s]
-    k: float  #: k [1/s²]
-    kappa: float  #: κ: the layer's gain (ρ + η)/Φ stays at most κ/dt
+    c: np.ndarray  #: c_i [1/s], shape (n,)
+    k: np.ndarray  #: k_i [1/s²], shape (n,)
+    kappa: np.ndarray  #: κ_i: the layer's gain (ρ + η)/Φ stays at most κ_i/dt, shape (n,)
 
 
-def noisy_surface(velocity_bandwidth: float, dt: float) -> Surface | None:
-    r"""The sliding loop for a noisy q̇ of bandwidth ω_v [rad/s], or None if q̇ is exact.
+def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool) -> Surface:
+    r"""The sliding loop of each joint (docs/deviations.md D16).
 
     Inside the boundary layer, with M̂ ≈ M, the error obeys
     :math:`\dddot e + (c + K)\ddot e + (cK + k)\dot e + kK e = 0` with K the
-    layer's gain (ρ + η)/Φ; every term of q̇'s noise reaches τ through
-    M̂ (c + K). With c = 2p, k = 2p², K ≤ p the poles are −p and
-    −p(1 ± j), and the velocity gain is 3p. p = min(:data:`NOISY_POLE`,
-    ω_v / :data:`NOISY_BANDWIDTH_RATIO`): the loop a decade under the
-    estimate's bandwidth, and its velocity gain (24 /s) that of computed
-    torque (k_v = 20 /s). Measured in docs/deviations.md D16.
+    layer's gain (ρ + η)/Φ. With c = 2p, k = 2p² and K = p the poles are −p
+    and −p(1 ± j); a larger K (ρ's growth, up to the sampled bound κ/dt)
+    only stiffens it. The loop is placed so, p = :data:`POLE` = 8 /s, with
+    the prior (its M̂ starts at the nominal M) and whenever q̇ is estimated
+    or noisy (ω_v finite); there p ≤ ω_v / :data:`NOISY_BANDWIDTH_RATIO` and
+    K ≤ p, since q̇'s noise reaches τ through M̂ (c + K) = 3p M̂: the
+    velocity gain of computed torque (k_v = 20 /s). Without the prior and
+    with exact q̇, c = k = 8: learning M̂ from its floor, a stiffer loop
+    set off a two-sample oscillation on TIAGo's wrists (3 and 6.6 N·m limits).
 
     Args:
-        velocity_bandwidth: ω_v, :meth:`genfuzz.sensing.Sensing.velocity_bandwidth`.
+        kappa: κ_i of the layer (:func:`sampled_layer`, or 0.4 with the prior), shape (n,).
+        velocity_bandwidth: ω_v [rad/s] of the q̇ the controller sees
+            (:meth:`genfuzz.sensing.Sensing.velocity_bandwidth`; inf: exact).
         dt: Controller period [s].
+        prior: Whether M̂ starts at the nominal model (afismc-prior).
 
     """
-    if not np.isfinite(velocity_bandwidth):
-        return None
-    p = min(NOISY_POLE, velocity_bandwidth / NOISY_BANDWIDTH_RATIO)
-    return Surface(c=2.0 * p, k=2.0 * p * p, kappa=p * dt)
+    kappa = np.asarray(kappa, dtype=float)
+    noisy = bool(np.isfinite(velocity_bandwidth))
+    if not (prior or noisy):
+        eight = np.full(kappa.shape, 8.0)
+        return Surface(c=eight, k=eight, kappa=kappa)
+    p = np.full(kappa.shape, POLE)
+    if noisy:
+        p = np.minimum(p, velocity_bandwidth / NOISY_BANDWIDTH_RATIO)
+        kappa = np.minimum(kappa, p * dt)
+    return Surface(c=2.0 * p, k=2.0 * p * p, kappa=kappa)
 
 
 def gains_for(
@@ -220,11 +236,11 @@ def gains_for(
         universes: The fuzzy systems' universes.
         prior: Gains of afismc-prior.
         velocity_bandwidth: ω_v of the q̇ the controller sees [rad/s]
-            (inf: exact; :func:`noisy_surface`).
+            (inf: exact; :func:`surface`).
         dt: Controller period [s].
 
     """
-    f_max, m_max, m_min, coupling, f_res, m_res = model_bounds(robot, universes)
+    f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max = model_bounds(robot, universes)
     phi = 0.05
     diag = np.diag(m_max)
     m_floor = M_FLOOR * np.sqrt(np.outer(diag, diag))
@@ -236,15 +252,14 @@ def gains_for(
         bound_f = np.maximum(2.0 * f_res, F_FLOOR)
         bound_m = np.maximum(2.0 * m_res, m_floor)
         rate_m = M_RATE * bound_m  # M̂'s law multiplies a: slow on a long chain
-    kappa = PHI_SAMPLING if prior else sampled_layer(m_min, np.diag(bound_m), coupling)
-    c = k = 8.0
-    noisy = noisy_surface(velocity_bandwidth, dt)
-    if noisy is not None:
-        c, k = noisy.c, noisy.k
-        kappa = np.minimum(kappa, noisy.kappa)
+    rate_m = rate_m * sampled_rate(rate_m, np.maximum(2.0 * f_max, F_FLOOR), m_inv_max, dt)[:, None]
+    kappa = np.full(robot.n, PHI_SAMPLING)
+    if not prior:
+        kappa = sampled_layer(m_min, np.diag(bound_m), coupling)
+    loop = surface(kappa, velocity_bandwidth, dt, prior)
     return AFISMCGains(
-        c=c,
-        k=k,
+        c=loop.c,
+        k=loop.k,
         phi=phi,
         eta=0.1,
         gamma_f=rate_f,
@@ -252,7 +267,7 @@ def gains_for(
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
-        phi_sampling=kappa,
+        phi_sampling=loop.kappa,
         rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,
@@ -272,6 +287,72 @@ def sampled_layer(m_min: np.ndarray, m_bound: np.ndarray, coupling: np.ndarray) 
     """
     return np.minimum(
         PHI_SAMPLING, np.minimum(KAPPA_BOX * m_min / m_bound, COUPLING / np.maximum(coupling, 1.0))
+    )
+
+
+def sampled_rate(
+    rate_m: np.ndarray, a_bound: np.ndarray, m_inv_max: np.ndarray, dt: float
+) -> np.ndarray:
+    r"""Factor per row of γ_m that keeps one step of M̂'s law a gain ≤ 1 (D17), shape (n,).
+
+    One step of θ̇_mij = −γ_m,ij s_i a_j ξ changes τ_i by γ s_i Σ_j a_j² dt, so
+    q̈_i by (M⁻¹)_ii times that and s_i, one step on, by
+    :math:`g_i = dt^2 (M^{-1})_{ii} \sum_j \gamma_{m,ij} a_j^2` times s_i.
+    With a at its bound (|a| ≲ M_f = 2 max |F|) and (M⁻¹)_ii at its largest,
+    rows with g_i > 1 are scaled to 1. On the catalogue's arms g ≤ 0.72
+    (nothing changes); a 20-link chain, whose distal inverse inertia is
+    10⁴ times its proximal one, had g = 1 000 and diverged in 0.05 s.
+
+    Args:
+        rate_m: γ_m,ij, shape (n, n).
+        a_bound: Bound of |a_j| [rad/s²], shape (n,).
+        m_inv_max: max (M⁻¹)_ii [1/(kg·m²)], shape (n,).
+        dt: Controller period [s].
+
+    """
+    gain = dt * dt * m_inv_max * (rate_m * a_bound[None, :] ** 2).sum(axis=1)
+    return np.minimum(1.0, 1.0 / np.maximum(gain, 1e-300))
+
+
+#: Samples of the arm's configurations for :func:`unmodelled_loop`.
+LOOP_SAMPLES = 64
+
+
+def unmodelled_loop(robot: Robot, dt: float = 1e-3, c: float = 8.0) -> str | None:
+    """Why ``afismc`` cannot hold this arm in sampled time, or None (D17).
+
+    Without a model, M̂ starts diagonal-like at its floor: the c ė term
+    alone feeds back joint i's velocity with a per-step gain of about
+    c dt (M⁻¹)_ii M_ii, and (M⁻¹)_ii M_ii (1: decoupled) grows without bound
+    along a chain. Above 1 the loop diverges whatever M̂ learns; measured:
+    a 20-link planar chain (up to 1.2·10⁴) diverged in 4 ms, the xArm7
+    (0.53) tracks. Configurations: home and :data:`LOOP_SAMPLES` uniform
+    samples of the limits (±π where a joint has none).
+
+    Args:
+        robot: The arm.
+        dt: Controller period [s].
+        c: Slope of the sliding surface [1/s].
+
+    """
+    rng = np.random.default_rng(0)
+    lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    worst, joint = 0.0, 0
+    for k in range(LOOP_SAMPLES + 1):
+        q = robot.home if k == 0 else rng.uniform(lower, upper)
+        m = robot.mass_matrix(q)
+        coupling = _inverse_diagonal(robot, q, m) * np.diag(m)
+        if coupling.max() > worst:
+            worst, joint = float(coupling.max()), int(np.argmax(coupling))
+    gain = c * dt * worst
+    if gain <= 1.0:
+        return None
+    return (
+        f"afismc left out: without a model its sampled loop is unstable on this arm at "
+        f"dt = {dt:g} s ((M⁻¹)_ii M_ii reaches {worst:.2g} on joint "
+        f"{robot.joint_names[joint]!r}: c dt times it is {gain:.3g} > 1); "
+        "afismc-prior and ctc use the URDF's model"
     )
 
 
