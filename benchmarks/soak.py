@@ -56,9 +56,15 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
     controller = CONTROLLERS["afismc"](robot, scenario)
     memory: list[tuple[float, float]] = []
     start, cpu_start = time.perf_counter(), time.process_time()
+    # The "rule" projection bounds each consequent: its smallest and largest per output.
+    low = {k: np.full(a.n_outputs, np.inf) for k, a in (("f", controller.f_hat), ("m", controller.m_hat))}
+    high = {k: np.full(v.shape, -np.inf) for k, v in low.items()}
 
     def progress(fraction: float) -> None:
         memory.append((fraction * scenario.duration, rss_mib()))
+        for key, approx in (("f", controller.f_hat), ("m", controller.m_hat)):
+            lo, hi = approx.extremes()
+            low[key], high[key] = np.minimum(low[key], lo), np.maximum(high[key], hi)
 
     result = genfuzz.simulate_scenario(
         robot, controller, scenario, progress=progress, record_every=record_every
@@ -72,8 +78,14 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
     n = robot.n
     max_f = np.max(tel["theta_f_norm"], axis=0)  # (n,), per F̂ system
     max_m = np.max(tel["theta_m_norm"], axis=0)  # (n·n,), per M̂ entry
-    bound_f = np.broadcast_to(np.asarray(controller.gains.bound_f, dtype=float), (n,))
-    bound_m = np.broadcast_to(np.asarray(controller.gains.bound_m, dtype=float), (n, n)).ravel()
+    bound_f, bound_m = controller.f_hat.bound, controller.m_hat.bound  # (n,), (n·n,)
+    if controller.gains.projection == "ball":  # ‖θ_j‖ ≤ M_j
+        within = bool(np.all(max_f <= bound_f + 1e-9) and np.all(max_m <= bound_m + 1e-9))
+    else:  # every consequent of output j in [floor_j, bound_j]
+        within = all(
+            bool(np.all(low[k] >= a.floor - 1e-9) and np.all(high[k] <= a.bound + 1e-9))
+            for k, a in (("f", controller.f_hat), ("m", controller.m_hat))
+        )
     rho = tel["rho"]
     window = min(1800.0, scenario.duration / 2.0)  # [s]
     start = int(np.searchsorted(result.t, result.t[-1] - window))
@@ -92,9 +104,10 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
         "bound_f": bound_f.tolist(),
         "max_theta_m_norm": max_m.tolist(),
         "bound_m": bound_m.tolist(),
-        "theta_within_bounds": bool(
-            np.all(max_f <= bound_f + 1e-9) and np.all(max_m <= bound_m + 1e-9)
-        ),
+        "projection": controller.gains.projection,
+        "theta_f_range": [low["f"].tolist(), high["f"].tolist()],
+        "theta_m_range": [low["m"].tolist(), high["m"].tolist()],
+        "theta_within_bounds": within,
         "final_rho": rho[-1].tolist(),
         "rho_window_s": window,
         "rho_change_in_window": rho_change.tolist(),

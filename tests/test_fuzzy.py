@@ -81,6 +81,26 @@ def test_box_projection_keeps_bound() -> None:
     assert system.table.max_abs() == pytest.approx(2.0)
 
 
+def test_extremes_per_output_stay_in_the_box_with_its_floor() -> None:
+    """The compiled "rule" projection keeps each output's consequents in [floor, bound]."""
+    from genfuzz.fuzzy import FuzzyApproximator
+    from genfuzz.fuzzy import structure as st
+
+    shape = st.local((-1, 0, 1), radius=1)
+    bound, floor = np.array([1.0, 2.0, 0.5]), np.array([-1.0, 0.25, -0.5])
+    approx = FuzzyApproximator(shape.f, -np.ones(6), np.ones(6), bound=bound, floor=floor)
+    low, high = approx.extremes()
+    np.testing.assert_array_equal(low, [0.0, 0.25, 0.0])  # each starts nearest 0
+    rng = np.random.default_rng(3)
+    for x in _walk(rng, 6, 400, lo=-1.2, hi=1.2):
+        approx.evaluate_and_adapt(x, rng.normal(scale=200, size=3), 0.01)
+        low, high = approx.extremes()
+        assert np.all(low >= floor - 1e-12) and np.all(high <= bound + 1e-12)
+    values = approx.values
+    assert high.max() == pytest.approx(np.max(values)) and low.min() == pytest.approx(np.min(values))
+    assert np.any(np.isclose(high, bound)) and np.any(np.isclose(low, floor))  # the box is reached
+
+
 def test_ball_projection_keeps_bound_and_is_radial() -> None:
     rules = RuleBase.uniform([-1, -1], [1, 1])
     system = FuzzySystem(rules, 2, bound=3.0, projection="ball")

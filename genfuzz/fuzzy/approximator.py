@@ -192,6 +192,24 @@ class FuzzyApproximator:
         )
         return np.sqrt(sq)
 
+    def extremes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Smallest and largest consequent per output, each shape (n_outputs,).
+
+        The "rule" projection keeps every consequent of output j in
+        [floor_j, bound_j]; an output no group feeds reads 0.
+        """
+        self.flush()
+        low, high = np.zeros(self.n_outputs), np.zeros(self.n_outputs)
+        seen = np.zeros(self.n_outputs, dtype=bool)
+        for g, system in zip(self.approximation.groups, self._systems):
+            outputs = list(g.outputs)
+            table = system.table.values_view  # (rules, k)
+            lo, hi = table.min(axis=0), table.max(axis=0)
+            low[outputs] = np.where(seen[outputs], np.minimum(low[outputs], lo), lo)
+            high[outputs] = np.where(seen[outputs], np.maximum(high[outputs], hi), hi)
+            seen[outputs] = True
+        return low, high
+
     def max_abs(self) -> float:
         """Max |θ| over every consequent."""
         return float(np.max(np.abs(self.values), initial=0.0))
