@@ -148,3 +148,17 @@ def test_a_study_takes_gains_from_the_command_line_and_its_file(tmp_path: Path) 
         for r in map(json.loads, (tmp_path / "inline" / ROWS).read_text().splitlines())
     }
     assert inline["smc"]["hash"] == rows["cli"]["smc"]["hash"]
+
+
+def test_tune_afismc_with_per_entry_gains(tmp_path: Path) -> None:
+    """afismc's γ_m is per entry, (n, n): scaled, written, reported and read back."""
+    out = tmp_path / "tune"
+    (tmp_path / "samples.toml").write_text(SAMPLES)
+    tune = ["tune", "double_pendulum", "--controller", "afismc", "--trials", "2", "--samples",
+            "1", "--holdout", "1", "--scheduler", "serial", "--quiet",
+            "--config", str(tmp_path / "samples.toml"), "--out", str(out)]  # fmt: skip
+    assert main(tune) == 0
+    gains = load_gains(out / "gains.toml")["afismc"]
+    gamma_m = gains["gamma_m"]
+    assert len(gamma_m) == 2 and all(len(row) == 2 for row in gamma_m)
+    assert "| gamma_m | [[" in (out / "tune.md").read_text()

@@ -430,6 +430,7 @@ def _write_report(
 
 
 def _short(value: Any) -> str:
+    """A gain for the table: a number, or a per-joint / per-entry (nested) list."""
     if isinstance(value, list):
-        return "[" + ", ".join(f"{x:.3g}" for x in value) + "]"
+        return "[" + ", ".join(_short(x) for x in value) + "]"
     return f"{value:.4g}"
