@@ -107,7 +107,11 @@ def test_a_gains_file_holds_gains_only(tmp_path: Path) -> None:
 def test_objective_penalises_chattering_above_the_defaults_only() -> None:
     base = {"p95": 0.1, "chattering": 100.0}
     assert objective({"p95": 0.05, "chattering": 80.0}, base) == 0.05
-    assert objective({"p95": 0.05, "chattering": 150.0}, base) == pytest.approx(0.05 + 0.1 * 0.5)
+    assert objective({"p95": 0.05, "chattering": 100.0}, base) == 0.05
+    # More chattering never scores better than the defaults (J = 0.1), however small the error.
+    assert objective({"p95": 0.05, "chattering": 150.0}, base) == pytest.approx(0.1 + 0.1 * 0.5)
+    assert objective({"p95": 0.001, "chattering": 101.0}, base) > objective(base, base)
+    assert objective({"p95": 0.2, "chattering": 150.0}, base) == pytest.approx(0.2 + 0.1 * 0.5)
     assert objective({"p95": float("inf"), "chattering": 1.0}, base) == pytest.approx(10.0)
     assert scaled({"c": 2.0, "kd": [1.0, 3.0]}, {"c": 0.5, "kd": 2.0}) == {"c": 1.0, "kd": [2, 6]}
     per_entry = {"gamma_m": [[1.0, 2.0], [3.0, 4.0]]}  # afismc's γ_m is (n, n)

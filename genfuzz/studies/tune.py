@@ -6,13 +6,17 @@ training samples of a study (indices 0 … K − 1) and scores
 
 .. math::
 
-    J = p_{95}(\text{tail RMS } e)
-        + w\, p_{95}^{\text{def}}\, \max\!\Big(0, \frac{\operatorname{med} TV}
-          {\operatorname{med} TV^{\text{def}}} - 1\Big),
+    J = \begin{cases} p_{95}(\text{tail RMS } e) & \text{if } \operatorname{med} TV
+        \le \operatorname{med} TV^{\text{def}} \\
+        \max(p_{95}, p_{95}^{\text{def}}) + w\, p_{95}^{\text{def}}
+        \Big(\frac{\operatorname{med} TV}{\operatorname{med} TV^{\text{def}}} - 1\Big)
+        & \text{otherwise,} \end{cases}
 
-the 95th percentile of the tail RMS error plus a penalty on chattering above
-the defaults' (TV: total variation of τ per second). The defaults are trial 0,
-so the best trial is never worse than them on the training samples.
+the 95th percentile of the tail RMS error, where the median chattering (TV:
+total variation of τ per second) is no more than the defaults'; a trial that
+chatters more scores no better than the defaults, whatever its error, so the
+best gains never buy tracking with chattering. The defaults are trial 0, so
+the best trial is never worse than them on the training samples.
 
 Where it runs: the client keeps the optuna study (a ``JournalStorage`` file
 in the output folder; optuna's ``DaskStorage`` needs the separate
@@ -188,8 +192,10 @@ def objective(parts: dict[str, float], base: dict[str, float]) -> float:
     """J of the module docstring; a trial with a diverged sample scores 100 × the defaults'."""
     if not math.isfinite(parts["p95"]) or not math.isfinite(parts["chattering"]):
         return 100.0 * base["p95"]
-    excess = max(0.0, parts["chattering"] / base["chattering"] - 1.0)
-    return parts["p95"] + CHATTER_WEIGHT * base["p95"] * excess
+    excess = parts["chattering"] / base["chattering"] - 1.0
+    if excess <= 0.0:
+        return parts["p95"]
+    return max(parts["p95"], base["p95"]) + CHATTER_WEIGHT * base["p95"] * excess
 
 
 def _rows(
