@@ -8,6 +8,7 @@ import pytest
 from genfuzz import AdaptiveFuzzyISMC, Robot, Sinusoid
 from genfuzz.controllers import design
 from genfuzz.robots import load_robot
+from genfuzz.robots.planar import planar_urdf
 from genfuzz.scenarios import arm_reference
 from tests.conftest import chain_urdf
 
@@ -198,3 +199,40 @@ def test_for_robot_takes_the_loop_it_will_see() -> None:
     assert np.all(noisy.gains.phi_sampling == pytest.approx(0.008))
     bare = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, sensing=REALISTIC_SENSING)
     assert np.all(bare.gains.phi_sampling <= 0.008 + 1e-15)  # the lower of D15 and D16
+
+
+def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
+    dt = 1e-3
+    rate = np.array([[2.0, 1.0], [1.0, 0.001]])
+    a_bound, m_inv = np.array([100.0, 10.0]), np.array([500.0, 10.0])
+    gain = dt * dt * m_inv * (rate * a_bound[None, :] ** 2).sum(axis=1)  # row 0: 10.05, row 1: 0.1
+    factor = design.sampled_rate(rate, a_bound, m_inv, dt)
+    assert factor == pytest.approx([1.0 / gain[0], 1.0])
+    scaled = rate * factor[:, None]
+    assert dt * dt * m_inv[0] * (scaled[0] * a_bound**2).sum() == pytest.approx(1.0)
+    # On the catalogue's arms nothing changes; on a 12-link chain the rows are scaled to g ≤ 1.
+    for robot, changed in ((load_robot("ur5"), False), (Robot.from_urdf(write_urdf(planar_urdf(12))), True)):
+        ref = arm_reference(robot)
+        u = design.universes_for(robot, ref, 10.0)
+        b = design.model_bounds(robot, u)
+        g = design.gains_for(robot, u, prior=True)
+        rate_m = np.asarray(g.gamma_m)
+        a = np.maximum(2.0 * b.f_max, design.F_FLOOR)
+        steps = dt * dt * b.m_inv_max * (rate_m * a[None, :] ** 2).sum(axis=1)
+        assert np.all(steps <= 1.0 + 1e-9)
+        unscaled = design.M_RATE * np.maximum(2.0 * b.m_res, design.M_FLOOR * np.sqrt(np.outer(np.diag(b.m_max), np.diag(b.m_max))))
+        assert np.allclose(rate_m, unscaled) != changed
+
+
+def test_unmodelled_loop_names_the_chain(write_urdf) -> None:
+    assert design.unmodelled_loop(load_robot("panda")) is None
+    chain = Robot.from_urdf(write_urdf(planar_urdf(12)))
+    note = design.unmodelled_loop(chain)
+    assert note is not None and note.startswith(
+        "afismc left out: without a model its sampled loop is unstable on this arm at dt = 0.001 s"
+    )
+    assert note.endswith("> 1); afismc-prior and ctc use the URDF's model")
+    from genfuzz.runner import default_controllers
+
+    assert default_controllers(chain) == ("afismc-prior", "ctc")
+    assert default_controllers(load_robot("ur5")) == ("afismc", "afismc-prior", "ctc")

@@ -1,0 +1,88 @@
+"""The catalogue at defaults: what ``genfuzz run NAME --duration D`` gives on every arm.
+
+Prints a Markdown table (docs/design.md quotes it): per robot, the worst
+joint's tail RMS error of each controller and the largest |τ| as a share of
+its effort limit, marking the issue's thresholds (afismc ≤ 0.03 rad,
+afismc-prior ≤ 0.01 rad). A robot that is more than an arm runs with the
+selection ``genfuzz robots`` suggests (:data:`ARMS`). Exits 1 if a run
+diverges or a threshold is missed.
+
+    python benchmarks/catalogue.py [--duration 20] [--scenario realistic] [--robots ur5,panda]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from genfuzz.metrics import compute_metrics
+from genfuzz.robots import CATALOGUE, load_robot
+from genfuzz.runner import CONTROLLERS
+from genfuzz.scenarios import default_scenario, scenario_variant
+from genfuzz.sim import simulate_scenario
+
+#: One arm out of the robots that are more than one (their ``genfuzz robots`` line).
+ARMS = {"talos": ["arm_left_*"], "tiago": ["arm_*"], "baxter": ["left_[sew]*"]}
+
+#: The issue's thresholds on the worst joint's tail RMS error [rad].
+THRESHOLDS = {"afismc": 0.03, "afismc-prior": 0.01}
+
+CONTROLLER_NAMES = ("afismc", "afismc-prior", "ctc")
+
+
+def measure(name: str, duration: float, scenario_name: str | None) -> dict[str, dict]:
+    """Each controller's worst tail RMS [rad], its joint, max |τ|/limit and divergence."""
+    robot = load_robot(name, joints=ARMS.get(name))
+    scenario = default_scenario(robot, duration)
+    if scenario_name:
+        scenario = scenario_variant(robot, scenario, scenario_name)
+    rows: dict[str, dict] = {}
+    for controller in CONTROLLER_NAMES:
+        start = time.perf_counter()
+        result = simulate_scenario(robot, CONTROLLERS[controller](robot, scenario), scenario)
+        m = compute_metrics(result, tail_s=duration * scenario.tail_fraction)
+        tail = np.array([np.inf if x is None else x for x in m.rms_error_tail])
+        worst = int(np.argmax(tail))
+        rows[controller] = {
+            "n": robot.n,
+            "tail": float(tail[worst]),
+            "joint": robot.joint_names[worst],
+            "torque_share": float(np.max(np.array(m.max_abs_tau) / robot.effort_limit)),
+            "diverged": bool(result.diverged),
+            "chattering": float(np.sum(m.chattering)),
+            "wall_s": time.perf_counter() - start,
+        }
+    return rows
+
+
+def main() -> None:
+    """Command line: print the table; exit 1 on a divergence or a missed threshold."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--scenario", default=None, help="a named scenario, e.g. realistic")
+    parser.add_argument("--robots", default=",".join(n for n in CATALOGUE if n != "twolink"))
+    args = parser.parse_args()
+    print("| robot | n | afismc | afismc-prior | ctc | max\\|τ\\|/limit (afismc, prior) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    ok = True
+    for name in args.robots.split(","):
+        rows = measure(name, args.duration, args.scenario)
+        cells = []
+        for controller in CONTROLLER_NAMES:
+            r = rows[controller]
+            missed = r["diverged"] or r["tail"] > THRESHOLDS.get(controller, np.inf)
+            ok &= not missed
+            mark = " ✗" if missed else ""
+            text = "diverged" if r["diverged"] else f"{r['tail']:.4f} ({r['joint']})"
+            cells.append(text + mark)
+        label = f"{name} `--joints '{ARMS[name][0]}'`" if name in ARMS else name
+        shares = f"{rows['afismc']['torque_share']:.2f}, {rows['afismc-prior']['torque_share']:.2f}"
+        print(f"| {label} | {rows['afismc']['n']} | " + " | ".join(cells) + f" | {shares} |", flush=True)
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
