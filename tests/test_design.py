@@ -204,14 +204,15 @@ def test_for_robot_takes_the_loop_it_will_see() -> None:
 def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
     dt = 1e-3
     rate = np.array([[2.0, 1.0], [1.0, 0.001]])
-    a_bound, m_inv = np.array([100.0, 10.0]), np.array([500.0, 10.0])
-    gain = dt * dt * m_inv * (rate * a_bound[None, :] ** 2).sum(axis=1)  # row 0: 10.05, row 1: 0.1
+    a_bound, m_inv = np.array([100.0, 10.0]), np.array([5000.0, 10.0])
+    gain = dt * dt * m_inv * (rate * a_bound[None, :] ** 2).sum(axis=1)  # row 0: 100.5, row 1: 0.1
     factor = design.sampled_rate(rate, a_bound, m_inv, dt)
-    assert factor == pytest.approx([1.0 / gain[0], 1.0])
+    cap = design.SAMPLED_RATE_GAIN
+    assert factor == pytest.approx([cap / gain[0], 1.0])
     scaled = rate * factor[:, None]
-    assert dt * dt * m_inv[0] * (scaled[0] * a_bound**2).sum() == pytest.approx(1.0)
-    # On the catalogue's arms nothing changes; on a 12-link chain the rows are scaled to g ≤ 1.
-    for robot, changed in ((load_robot("ur5"), False), (Robot.from_urdf(write_urdf(planar_urdf(12))), True)):
+    assert dt * dt * m_inv[0] * (scaled[0] * a_bound**2).sum() == pytest.approx(cap)
+    # On the catalogue's arms nothing changes; on a 16-link chain the rows are scaled to the cap.
+    for robot, changed in ((load_robot("ur5"), False), (Robot.from_urdf(write_urdf(planar_urdf(16))), True)):
         ref = arm_reference(robot)
         u = design.universes_for(robot, ref, 10.0)
         b = design.model_bounds(robot, u)
@@ -219,7 +220,7 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
         rate_m = np.asarray(g.gamma_m)
         a = np.maximum(2.0 * b.f_max, design.F_FLOOR)
         steps = dt * dt * b.m_inv_max * (rate_m * a[None, :] ** 2).sum(axis=1)
-        assert np.all(steps <= 1.0 + 1e-9)
+        assert np.all(steps <= cap * (1 + 1e-9))
         unscaled = design.M_RATE * np.maximum(2.0 * b.m_res, design.M_FLOOR * np.sqrt(np.outer(np.diag(b.m_max), np.diag(b.m_max))))
         assert np.allclose(rate_m, unscaled) != changed
 
