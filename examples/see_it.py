@@ -23,8 +23,7 @@ from genfuzz.scenarios import default_scenario
 def main(robot_name: str, duration: float, live: bool, html: Path) -> None:
     robot = load_robot(robot_name)
     scenario = default_scenario(robot).with_(duration=duration)
-    if scenario.gravity is not None:
-        robot.set_gravity(scenario.gravity)
+    robot = robot.with_gravity(scenario.gravity)
     viewer = genfuzz.viz.LiveViewer(robot) if live else None
     if viewer is not None:
         print(f"open {viewer.url}", flush=True)

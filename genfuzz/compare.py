@@ -22,7 +22,7 @@ from .config import RobotSpec, Study
 from .metrics import DEFAULT_TOLERANCE, compute_metrics
 from .report import atomic_open, write_json
 from .robot import Robot
-from .runner import run_one, with_gravity
+from .runner import run_one
 from .studies.executor import Executor, SerialExecutor
 
 #: A row of ``compare.json``: robot, scenario, controller, then the metrics.
@@ -100,7 +100,7 @@ def run_job(job: Job) -> Row:
     robot = _robot(job.robot)
     scenario = job.study.scenario(robot, job.scenario)
     controller = job.study.build_controllers(robot, scenario, [job.controller])[job.controller]
-    result = run_one(with_gravity(robot, scenario), scenario, controller, job.controller)
+    result = run_one(robot.with_gravity(scenario.gravity), scenario, controller, job.controller)
     tolerance = job.study.tolerance or DEFAULT_TOLERANCE
     metrics = compute_metrics(result, scenario.tail_s, tolerance).to_dict()
     row: Row = {

@@ -193,9 +193,9 @@ class Study:
             ConfigError: ``controllers.<name>: <what is wrong>``.
 
         """
-        from .runner import CONTROLLERS, with_gravity
+        from .runner import CONTROLLERS
 
-        robot = with_gravity(robot, scenario)
+        robot = robot.with_gravity(scenario.gravity)
         built: dict[str, Controller] = {}
         for name in names:
             gains = dict(self.controllers.get(name, {}))

@@ -306,6 +306,18 @@ class Robot:
         g = _checks.nonnegative("gravity", g)
         self.model.gravity.linear = np.array([0.0, 0.0, -g])
 
+    def with_gravity(self, g: float | None) -> Robot:
+        """The robot under |g| = ``g`` [m/s²] along −z; a copy only if that changes it.
+
+        The one place a scenario's gravity is applied: None, or the robot's own
+        gravity, returns the robot itself.
+        """
+        if g is None or self.gravity_magnitude == g:
+            return self
+        robot = self.copy()
+        robot.set_gravity(g)
+        return robot
+
     def total_mass(self) -> float:
         """Total mass of the moving bodies [kg]."""
         return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))

@@ -189,7 +189,7 @@ def run(
             an adaptive controller (checked before any run).
 
     """
-    robot = with_gravity(robot, scenario)
+    robot = robot.with_gravity(scenario.gravity)
     check_run_size(robot.n, scenario)
     factories: dict[str, Callable[[], Controller]]
     if isinstance(controllers, Mapping):
@@ -413,15 +413,6 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
-    """``robot``, or a copy with the scenario's gravity if it sets one."""
-    if scenario.gravity is None:
-        return robot
-    robot = robot.copy()
-    robot.set_gravity(scenario.gravity)
-    return robot
-
-
 def run_one(
     robot: Robot,
     scenario: Scenario,
@@ -434,7 +425,7 @@ def run_one(
 ) -> SimResult:
     """One closed-loop run of ``scenario`` on ``plant``; a divergence is kept in the result.
 
-    ``robot`` should carry the scenario's gravity (:func:`with_gravity`) when
+    ``robot`` should carry the scenario's gravity (:meth:`Robot.with_gravity`) when
     ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
     [s]; if it diverged, ``diverged`` is set and ``message`` says where.
 

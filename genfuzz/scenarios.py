@@ -232,9 +232,7 @@ def reference_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np
 
     Each entry is at least 1 % of the largest (and > 0).
     """
-    if scenario.gravity is not None:
-        robot = robot.copy()
-        robot.set_gravity(scenario.gravity)
+    robot = robot.with_gravity(scenario.gravity)
     peak = np.zeros(robot.n)
     for t in np.linspace(0.0, scenario.duration, samples):
         ref = scenario.reference(float(t))
@@ -249,9 +247,8 @@ def peak_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np.ndar
         Per joint [N·m or N], shape (n,).
 
     """
-    model = robot.copy()
-    if scenario.gravity is not None:
-        model.set_gravity(scenario.gravity)
+    model = robot.with_gravity(scenario.gravity)
+    model = robot.copy() if model is robot else model  # its own, for the payloads
     for p in scenario.uncertainty.payloads:
         j = p.joint if isinstance(p.joint, int) else robot.joint_names.index(p.joint)
         heaviest = float(np.max(p.masses))

@@ -277,9 +277,7 @@ def simulate_scenario(
         record_every: As in :func:`simulate`.
 
     """
-    if scenario.gravity is not None and robot.gravity_magnitude != scenario.gravity:
-        robot = robot.copy()
-        robot.set_gravity(scenario.gravity)
+    robot = robot.with_gravity(scenario.gravity)
     uncertainty: Uncertainty | None = scenario.uncertainty
     if isinstance(plant, str):
         _checks.choice("plant", plant, PLANTS)

@@ -35,6 +35,15 @@ def test_default_gravity_is_pinocchios() -> None:
     assert Robot.from_urdf(TWOLINK).gravity_magnitude == pytest.approx(9.81)
 
 
+def test_with_gravity_copies_only_to_change_it(twolink: Robot) -> None:
+    assert twolink.with_gravity(None) is twolink
+    assert twolink.with_gravity(9.8) is twolink
+    moon = twolink.with_gravity(1.62)
+    assert moon is not twolink
+    assert moon.gravity_magnitude == pytest.approx(1.62)
+    assert twolink.gravity_magnitude == pytest.approx(9.8)
+
+
 def test_dynamics_solver_is_pinocchios_aba_without_mimic_joints(twolink: Robot) -> None:
     import pinocchio as pin
 

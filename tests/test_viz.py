@@ -47,9 +47,7 @@ def short_run(robot: Robot, duration: float = 1.0, names=("afismc", "ctc")):
     from genfuzz.scenarios import default_scenario
 
     scenario = default_scenario(robot).with_(duration=duration)
-    plant_robot = robot.copy()
-    if scenario.gravity is not None:
-        plant_robot.set_gravity(scenario.gravity)
+    plant_robot = robot.with_gravity(scenario.gravity)
     out = []
     for name in names:
         controller = CONTROLLERS[name](plant_robot, scenario)

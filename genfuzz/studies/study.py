@@ -19,7 +19,7 @@ from typing import Any
 
 from ..exceptions import ConfigError, DimensionError, OutputError
 from ..report import atomic_open, write_json
-from ..runner import CONTROLLERS, parse_controllers, with_gravity
+from ..runner import CONTROLLERS, parse_controllers
 from .executor import Executor
 from .sample import make_sample
 from .spec import MonteCarloStudy
@@ -130,8 +130,8 @@ def _check(
     """Build the base scenario and each controller once, so bad settings fail before any run."""
     scenarios = study.config.scenarios
     base = study.config.scenario(robot, scenarios[0] if scenarios else None)
-    sample = make_sample(study, with_gravity(robot, base), base, 0)
-    nominal = with_gravity(sample.nominal, sample.scenario)
+    sample = make_sample(study, robot.with_gravity(base.gravity), base, 0)
+    nominal = sample.nominal.with_gravity(sample.scenario.gravity)
     for c in names:
         g = gains.get(c, study.gains(c))
         try:

@@ -23,7 +23,7 @@ from typing import Any
 from ..config import RobotSpec
 from ..metrics import DEFAULT_TOLERANCE, compute_metrics
 from ..robot import Robot
-from ..runner import CONTROLLERS, run_one, with_gravity
+from ..runner import CONTROLLERS, run_one
 from ..scenario import Scenario
 from .sample import make_sample, scalar_params
 from .spec import MonteCarloStudy, fingerprint, scenario_part
@@ -131,7 +131,7 @@ def run_task(task: Task) -> Row:
     true, base = _robot_and_base(task.robot, task.scenario_data)
     sample = make_sample(study, true, base, task.sample)
     scenario = sample.scenario
-    nominal = with_gravity(sample.nominal, scenario)
+    nominal = sample.nominal.with_gravity(scenario.gravity)
     controller = CONTROLLERS[task.controller](nominal, scenario, **json.loads(task.gains))
     result = run_one(true, scenario, controller, task.controller)
     metrics = compute_metrics(result, scenario.tail_s, task.tolerance).to_dict()
@@ -193,7 +193,7 @@ def _robot_and_base(ref: RobotRef, scenario_data: str) -> tuple[Robot, Scenario]
     robot = ref.load()
     names = study.config.scenarios
     base = study.config.scenario(robot, names[0] if names else None)
-    return with_gravity(robot, base), base
+    return robot.with_gravity(base.gravity), base
 
 
 def _plain(value: Any) -> Any:

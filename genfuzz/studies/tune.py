@@ -41,7 +41,7 @@ import numpy as np
 from ..config import RobotSpec
 from ..exceptions import ConfigError
 from ..report import atomic_open, write_json
-from ..runner import CONTROLLERS, with_gravity
+from ..runner import CONTROLLERS
 from .executor import Executor
 from .spec import MonteCarloStudy, fingerprint, load_montecarlo, parse_montecarlo
 from .statistics import quantile, values
@@ -147,7 +147,8 @@ def default_gains(study: MonteCarloStudy, controller: str) -> dict[str, Any]:
     robot = RobotRef.from_spec(study.config.robots[0]).load()
     names = study.config.scenarios
     base = study.config.scenario(robot, names[0] if names else None)
-    built = CONTROLLERS[controller](with_gravity(robot, base), base, **study.gains(controller))
+    model = robot.with_gravity(base.gravity)
+    built = CONTROLLERS[controller](model, base, **study.gains(controller))
     source = getattr(built, "gains", built)
     out: dict[str, Any] = {}
     for name in TUNABLE[controller]:
