@@ -25,8 +25,7 @@ from .studies.cli import add_commands as add_study_commands
 from .studies.cli import add_gains_option, apply_gains
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .config import RobotSpec as ConfigRobot
-    from .config import Study
+    from .config import ConfigRobot, Study
     from .robot import Robot
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -544,12 +543,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     """``genfuzz compare``."""
     from .compare import check_jobs, compare, make_jobs, write_outputs
-    from .config import RobotSpec
+    from .config import ConfigRobot
     from .runner import CONTROLLERS, parse_controllers
     from .studies.executor import LocalProcessExecutor, SerialExecutor
 
     study = _study(args)
-    robots = [_with_selection(args, r) for r in [RobotSpec(r) for r in args.robots] or study.robots]
+    given = [ConfigRobot(r) for r in args.robots]
+    robots = [_with_selection(args, r) for r in given or study.robots]
     if not robots:
         raise ConfigError("ROBOT", 0, "", message="compare needs a robot: ROBOT... or --config")
     names = parse_controllers(args.controller or list(study.controllers) or list(CONTROLLERS))

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .config import RobotSpec, Study
+from .config import ConfigRobot, Study
 from .metrics import DEFAULT_TOLERANCE, compute_metrics
 from .report import atomic_open, write_json
 from .robot import Robot
@@ -55,14 +55,14 @@ class Job:
 
     """
 
-    robot: RobotSpec
+    robot: ConfigRobot
     scenario: str | None
     controller: str
     study: Study
 
 
 def make_jobs(
-    robots: Sequence[RobotSpec],
+    robots: Sequence[ConfigRobot],
     scenarios: Sequence[str | None],
     controllers: Sequence[str],
     study: Study,
@@ -78,7 +78,7 @@ def check_jobs(jobs: Sequence[Job]) -> None:
         ConfigError, DimensionError, RobotError: What the first bad job raises.
 
     """
-    seen: set[tuple[RobotSpec, str | None]] = set()
+    seen: set[tuple[ConfigRobot, str | None]] = set()
     for job in jobs:
         key = (job.robot, job.scenario)
         if key in seen:
@@ -91,7 +91,7 @@ def check_jobs(jobs: Sequence[Job]) -> None:
 
 
 @functools.lru_cache(maxsize=8)
-def _robot(spec: RobotSpec) -> Robot:
+def _robot(spec: ConfigRobot) -> Robot:
     return spec.load()
 
 
@@ -186,7 +186,8 @@ def write_outputs(
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    files = [write_json(out / "compare.json", list(rows)), write_csv(out / "compare.csv", rows)]
+    files = [write_json(out / "compare.json", list(rows))]
+    files.append(write_rows_csv(out / "compare.csv", rows))
     chart = out / "compare.png"
     if figure:
         files.append(bar_chart(rows, chart))
@@ -272,7 +273,7 @@ def _findings(rows: Sequence[Row]) -> list[str]:
     return lines
 
 
-def write_csv(path: str | Path, rows: Sequence[Row]) -> Path:
+def write_rows_csv(path: str | Path, rows: Sequence[Row]) -> Path:
     """One line per row; per-joint lists as ``key[j]`` columns (blank beyond a robot's n)."""
     width = max((r["n"] for r in rows), default=0)
     keys: list[str] = []

@@ -99,7 +99,7 @@ _ACTUATION = tuple(f.name for f in fields(Actuation))
 
 
 @dataclass(frozen=True)
-class RobotSpec:
+class ConfigRobot:
     """A robot to load: a URDF path or a known name, and joints to lock or keep.
 
     Attributes:
@@ -147,7 +147,7 @@ class Study:
 
     """
 
-    robots: tuple[RobotSpec, ...] = ()
+    robots: tuple[ConfigRobot, ...] = ()
     scenarios: tuple[str, ...] | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     controllers: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -351,7 +351,7 @@ def _table(key: str, value: Any) -> Mapping[str, Any]:
     return value
 
 
-def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
+def _robots(value: Any, base_dir: Path) -> tuple[ConfigRobot, ...]:
     if value is None:
         return ()
     items = value if isinstance(value, list) else [value]
@@ -382,7 +382,7 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
         if item.endswith(".urdf") and not Path(item).is_absolute():
             item = str(base_dir / item)
         specs.append(
-            RobotSpec(
+            ConfigRobot(
                 item,
                 tuple(
                     (str(j), _checks.finite(f"{key}.lock.{j}", _number(f"{key}.lock.{j}", v)))

@@ -37,7 +37,7 @@ from .report import (
     adaptation_figure,
     error_comparison_figure,
     tracking_figure,
-    write_csv,
+    write_result_csv,
 )
 from .report.folder import check_output_folder, output_lock, safe_folder_name, staged_folder
 from .report.summary import RobotSummary, Summary
@@ -320,7 +320,7 @@ def _run_locked(
         with _figure_workers(len(jobs), observer is None) as pool:
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
             for result in results:
-                write_csv(staging / f"{result.controller}.csv", result)
+                write_result_csv(staging / f"{result.controller}.csv", result)
             for name, blob in learned.items():
                 state_file(staging, name).write_bytes(blob)
             summary.write(staging / "summary.json")

@@ -9,7 +9,7 @@ import pytest
 
 from genfuzz import ConfigError
 from genfuzz.compare import compare, make_jobs, markdown_table, summarize, write_outputs
-from genfuzz.config import RobotSpec, Study
+from genfuzz.config import ConfigRobot, Study
 from genfuzz.studies.executor import LocalProcessExecutor, SerialExecutor
 from tests.conftest import TWOLINK
 
@@ -17,7 +17,7 @@ STUDY = Study(settings={"duration": 0.4}, controllers={"smc": {"k": 10.0}})
 
 
 def jobs():
-    return make_jobs([RobotSpec(str(TWOLINK))], ["nominal", "friction"], ["ctc", "smc"], STUDY)
+    return make_jobs([ConfigRobot(str(TWOLINK))], ["nominal", "friction"], ["ctc", "smc"], STUDY)
 
 
 def strip(rows):
@@ -104,7 +104,7 @@ def test_progress_display_without_a_terminal() -> None:
 def test_compare_runs_the_realistic_scenario() -> None:
     """The realistic scenario's sensing reaches the loop: the same controller chatters more."""
     rows = compare(
-        make_jobs([RobotSpec(str(TWOLINK))], ["payload", "realistic"], ["ctc"], STUDY),
+        make_jobs([ConfigRobot(str(TWOLINK))], ["payload", "realistic"], ["ctc"], STUDY),
         SerialExecutor(),
     )
     assert [r["scenario"] for r in rows] == ["payload", "realistic"]
@@ -121,7 +121,7 @@ def test_headers_carry_the_joints_units(tmp_path, write_urdf) -> None:
         "RMS τ [N·m] | ∫τ²dt [N²m²s] | TV(τ)/s [N·m/s] |"
     )
     slide = write_urdf(chain_urdf(["prismatic", "revolute"]))
-    more = compare(make_jobs([RobotSpec(str(slide))], ["nominal"], ["ctc"], STUDY))
+    more = compare(make_jobs([ConfigRobot(str(slide))], ["nominal"], ["ctc"], STUDY))
     assert more[0]["joint_units"] == ["m", "rad"]
     head = markdown_table(rows + more).splitlines()[0]
     assert "tail RMS e [rad|m]" in head and "RMS τ [N·m|N]" in head and "[N²m²s|N²s]" in head

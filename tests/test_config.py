@@ -11,7 +11,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from genfuzz import ConfigError, Robot, Sinusoid
-from genfuzz.config import RobotSpec, load_study, parse_study
+from genfuzz.config import ConfigRobot, load_study, parse_study
 from genfuzz.runner import CONTROLLERS
 from tests.conftest import TWOLINK
 
@@ -46,7 +46,7 @@ def test_full_study(tmp_path, twolink: Robot) -> None:
     path = tmp_path / "study.toml"
     path.write_text(STUDY)
     study = load_study(path)
-    assert study.robots == (RobotSpec(str(TWOLINK)),)
+    assert study.robots == (ConfigRobot(str(TWOLINK)),)
     assert list(study.controllers) == ["slotine-li", "ctc"]
     scenario = study.scenario(twolink, None)
     assert scenario.name == "custom" and scenario.duration == 2.0 and scenario.dt == 0.002
@@ -271,5 +271,5 @@ def test_robot_joints_and_locks() -> None:
     assert spec.joints == ("shoulder_*", "elbow_joint")
     assert spec.load().joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
     with pytest.raises(ConfigError) as info:
-        RobotSpec("ur5", (("elbow_joint", 0.0), ("elbow_joint", 1.0)))
+        ConfigRobot("ur5", (("elbow_joint", 0.0), ("elbow_joint", 1.0)))
     assert str(info.value) == "joint 'elbow_joint' is locked twice"

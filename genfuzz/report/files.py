@@ -73,7 +73,7 @@ def write_json(path: str | Path, data: Any) -> Path:
     return Path(path)
 
 
-def write_csv(path: str | Path, result: SimResult) -> Path:
+def write_result_csv(path: str | Path, result: SimResult) -> Path:
     """Write every series of ``result`` as CSV, one row per sample, atomically."""
     cols = result.columns()
     header = ",".join(f'"{c}"' if "," in c else c for c in cols)
@@ -94,8 +94,8 @@ def _write_rows(fh: IO[Any], data: np.ndarray, chunk: int = 2048) -> None:
         fh.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
 
 
-def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a CSV written by :func:`write_csv` back into named columns."""
+def read_result_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a CSV written by :func:`write_result_csv` back into named columns."""
     import csv
 
     with open(path, encoding="utf-8", newline="") as fh:

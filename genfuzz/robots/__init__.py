@@ -2,21 +2,21 @@
 
 from .catalogue import (
     CATALOGUE,
-    RobotSpec,
+    CatalogueEntry,
     available_robots,
+    catalogue_entry,
     example_robot_data_share,
     load_robot,
-    robot_spec,
 )
 from .planar import planar, planar_urdf
 
 __all__ = [
     "CATALOGUE",
-    "RobotSpec",
+    "CatalogueEntry",
     "available_robots",
+    "catalogue_entry",
     "example_robot_data_share",
     "load_robot",
     "planar",
     "planar_urdf",
-    "robot_spec",
 ]

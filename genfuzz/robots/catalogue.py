@@ -23,7 +23,7 @@ OWN_ROBOTS = Path(__file__).resolve().parent / "data"
 
 
 @dataclass(frozen=True)
-class RobotSpec:
+class CatalogueEntry:
     """A named robot.
 
     Attributes:
@@ -87,34 +87,34 @@ _TIAGO_HOME = {
 }
 
 #: The robots genfuzz knows by name.
-CATALOGUE: dict[str, RobotSpec] = {
+CATALOGUE: dict[str, CatalogueEntry] = {
     spec.name: spec
     for spec in (
-        RobotSpec(
+        CatalogueEntry(
             "twolink",
             "twolink.urdf",
             source="genfuzz",
             description="the paper's two-link arm (Section 5), point masses, 2 joints",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "ur3",
             "ur_description/urdf/ur3_robot.urdf",
             home=_UR_HOME,
             description="Universal Robots UR3, 6 joints",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "ur5",
             "ur_description/urdf/ur5_robot.urdf",
             home=_UR_HOME,
             description="Universal Robots UR5, 6 joints",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "ur10",
             "ur_description/urdf/ur10_robot.urdf",
             home=_UR_HOME,
             description="Universal Robots UR10, 6 joints",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "panda",
             "panda_description/urdf/panda.urdf",
             lock={"panda_finger_joint1": 0.0},  # panda_finger_joint2 mimics it
@@ -129,14 +129,14 @@ CATALOGUE: dict[str, RobotSpec] = {
             },
             description="Franka Emika Panda, 7 joints (fingers locked)",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "z1",
             "z1_description/urdf/z1.urdf",
             lock={"jointGripper": 0.0},
             home={"joint2": 1.0, "joint3": -1.0},
             description="Unitree Z1, 6 joints (gripper locked)",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "kinova",
             "kinova_description/robots/kinova.urdf",
             home={
@@ -146,18 +146,18 @@ CATALOGUE: dict[str, RobotSpec] = {
             },
             description="Kinova Jaco2 j2s6s200, 6 joints (three continuous)",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "xarm7",
             "xarm_description/urdf/xarm7.urdf",
             home={"joint4": 1.0},
             description="UFACTORY xArm7, 7 joints",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "double_pendulum",
             "double_pendulum_description/urdf/double_pendulum.urdf",
             description="a double pendulum, 2 joints, no limits",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "so100",
             "so_arm_description/urdf/so100.urdf",
             home={"shoulder_lift": 1.5, "elbow_flex": -1.5},
@@ -165,24 +165,24 @@ CATALOGUE: dict[str, RobotSpec] = {
             # buildReducedModel cannot lock that joint.
             description="SO-ARM100, 6 joints (gripper included)",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "so101",
             "so_arm_description/urdf/so101.urdf",
             lock={"gripper": 0.0},
             description="SO-ARM101, 5 joints (gripper locked)",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "finger_edu",
             "finger_edu_description/robots/finger_edu.urdf",
             home={"finger_upper_to_middle_joint": 0.5, "finger_middle_to_lower_joint": -1.0},
             description="Open Dynamic Robot Initiative finger (educational), 3 joints",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "twodof",
             "asr_twodof_description/urdf/TwoDofs.urdf",
             description="ASR two-DOF arm, 2 joints",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "baxter",
             "baxter_description/urdf/baxter.urdf",
             # Arms lowered, elbows folded: gravity within 70 % of the effort
@@ -195,14 +195,14 @@ CATALOGUE: dict[str, RobotSpec] = {
             description="Rethink Baxter, 17 joints (two arms, head, grippers; finger mimics "
             "follow): one arm with --joints 'left_[sew]*'",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "talos",
             "talos_data/robots/talos_reduced.urdf",
             home=_TALOS_HOME,
             description="PAL TALOS humanoid on a fixed base, 32 joints: one arm with "
             "--joints 'arm_left_*'",
         ),
-        RobotSpec(
+        CatalogueEntry(
             "tiago",
             "tiago_description/robots/tiago.urdf",
             home=_TIAGO_HOME,
@@ -234,8 +234,8 @@ def available_robots() -> list[str]:
     return sorted(CATALOGUE)
 
 
-def robot_spec(name: str) -> RobotSpec:
-    """The :class:`RobotSpec` of ``name``.
+def catalogue_entry(name: str) -> CatalogueEntry:
+    """The :class:`CatalogueEntry` of ``name``.
 
     Raises:
         UnknownRobotError: Not a known name (close matches listed).
@@ -248,7 +248,7 @@ def robot_spec(name: str) -> RobotSpec:
         raise UnknownRobotError(name, available_robots(), close) from None
 
 
-def urdf_path(spec: RobotSpec) -> tuple[Path, list[str]]:
+def urdf_path(spec: CatalogueEntry) -> tuple[Path, list[str]]:
     """The URDF file of ``spec`` and the folders its ``package://`` URIs resolve in."""
     if spec.source == "genfuzz":
         return OWN_ROBOTS / spec.urdf, [str(OWN_ROBOTS)]
@@ -297,7 +297,7 @@ def load_robot(
         return Robot.from_urdf(
             path, lock=lock, joints=joints, gravity=gravity, package_dirs=[str(path.parent)]
         )
-    spec = robot_spec(text)
+    spec = catalogue_entry(text)
     urdf, package_dirs = urdf_path(spec)
     if joints is None:
         locks, home = {**spec.lock, **(lock or {})}, dict(spec.home)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import RobotSpec
+from ..config import ConfigRobot
 from ..metrics import DEFAULT_TOLERANCE, compute_metrics
 from ..robot import Robot
 from ..runner import CONTROLLERS, run_one
@@ -48,7 +48,7 @@ class RobotRef:
     lock: tuple[tuple[str, float], ...] = ()
 
     @classmethod
-    def from_spec(cls, spec: RobotSpec) -> RobotRef:
+    def from_spec(cls, spec: ConfigRobot) -> RobotRef:
         """The reference of a study file's robot: a path's text is read here."""
         from ..robots import CATALOGUE
         from ..urdf import read_urdf

@@ -38,7 +38,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..config import RobotSpec
+from ..config import ConfigRobot
 from ..exceptions import ConfigError
 from ..report import atomic_open, write_json
 from ..runner import CONTROLLERS
@@ -122,7 +122,8 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
         study = parse_montecarlo(tomllib.loads(DEFAULT_TUNING_STUDY), source="<default tuning>")
     else:
         study = load_montecarlo(config)
-    return replace(study, config=replace(study.config, robots=(RobotSpec(robot),)), samples=samples)
+    config = replace(study.config, robots=(ConfigRobot(robot),))
+    return replace(study, config=config, samples=samples)
 
 
 def check_tune(

@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import limits
 from ..exceptions import RunFolderError, VizError
-from ..report.files import read_csv
+from ..report.files import read_result_csv
 from ..report.summary import Summary
 from ..result import SimResult
 from ..robot import Robot
@@ -59,7 +59,7 @@ def load_run(run_dir: str | Path) -> tuple[Robot, list[SimResult]]:
         if path.stat().st_size > limits.file_size_limit(limits.RUN_FILE_MB):
             raise RunFolderError(path, f"file is larger than the {limits.RUN_FILE_MB.hint()}")
         try:
-            cols = read_csv(path)
+            cols = read_result_csv(path)
         except (OSError, ValueError, StopIteration, UnicodeDecodeError) as exc:
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise RunFolderError(path, f"unreadable time series ({reason})") from None
