@@ -48,7 +48,7 @@ from .reference import Reference, ReferenceSample, Sinusoid  # noqa: E402
 from .result import SimResult  # noqa: E402
 from .robot import JointInfo, Robot  # noqa: E402
 from .robots import available_robots, load_robot  # noqa: E402
-from .scenario import Scenario  # noqa: E402
+from .scenarios import Scenario  # noqa: E402
 from .sensing import Actuation, Sensing  # noqa: E402
 from .sim import simulate, simulate_scenario  # noqa: E402
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402

@@ -419,8 +419,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ._process import interrupted_exit_code
     from .reference import CsvReference
     from .runner import check_run_size, default_controllers, default_out, parse_controllers, run
-    from .scenario import Scenario
-    from .scenarios import arm_scenario, effort_shortfall
+    from .scenarios import Scenario, arm_scenario, effort_shortfall
 
     study = _study(args)
     if args.robot:

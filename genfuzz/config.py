@@ -66,8 +66,7 @@ from .controllers import Controller
 from .exceptions import ConfigError, DimensionError
 from .reference import Sinusoid
 from .robot import Robot
-from .scenario import Scenario
-from .scenarios import parse_scenarios, scenario_variant
+from .scenarios import Scenario, parse_scenarios, scenario_variant
 from .sensing import Actuation, Sensing
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 

@@ -1,8 +1,9 @@
 """Section 5 of Ho, Wong and Rad (2007), as genfuzz runs it.
 
-The paper's numbers are in PAPER.md's table; where the paper gives none
-(universes, payload profile), the choice is genfuzz's and docs/deviations.md
-says so.
+Its controllers and gains are here; its reference and scenario are
+:mod:`genfuzz.scenarios.paper`'s, re-exported. The paper's numbers are in
+PAPER.md's table; where the paper gives none (universes, payload profile),
+the choice is genfuzz's and docs/deviations.md says so.
 """
 
 from __future__ import annotations
@@ -10,10 +11,20 @@ from __future__ import annotations
 import numpy as np
 
 from .controllers import AdaptiveFuzzyISMC, AFISMCGains, ComputedTorque, Universes
-from .reference import Sinusoid
 from .robot import Robot
-from .scenario import Scenario
-from .uncertainty import Uncertainty, pick_and_place
+from .scenarios.paper import PAPER_GRAVITY, paper_reference, paper_scenario
+
+__all__ = [
+    "PAPER_GAINS",
+    "PAPER_GRAVITY",
+    "PAPER_KP",
+    "PAPER_KV",
+    "PAPER_UNIVERSES",
+    "paper_computed_torque",
+    "paper_controller",
+    "paper_reference",
+    "paper_scenario",
+]
 
 #: The paper's gains (Section 5): γ_f = 50, γ_m = 0.5, γ_ρ = 0.1, Φ_i = 0.1,
 #: η_i = 0.01, c = (1.2, 0.8), k = (0.5, 0.5), M_f = 40, M_m = 80, ρ(0) = 0.2,
@@ -37,9 +48,6 @@ PAPER_GAINS = AFISMCGains(
 #: numbers): q_i ∈ [−1.5, 1.5] rad and q̇_i ∈ [−1.5, 1.5] rad/s, i.e. the
 #: reference's range (|q_d1| ≤ 1, |q_d2| ≤ 0.8, same for q̇_d) with a 50 % margin.
 PAPER_UNIVERSES = Universes.symmetric(2, q=1.5, dq=1.5, sets=3)
-
-#: Gravity of Section 5 [m/s²].
-PAPER_GRAVITY = 9.8
 
 #: Computed-torque gains of Section 5.
 PAPER_KP = 50.0
@@ -66,29 +74,3 @@ def paper_controller(
 def paper_computed_torque(robot: Robot) -> ComputedTorque:
     """The baseline of Section 5: computed torque, k_p = 50, k_v = 20, nominal model."""
     return ComputedTorque(robot, PAPER_KP, PAPER_KV)
-
-
-def paper_reference() -> Sinusoid:
-    """q_d1 = sin t, q_d2 = 0.8 cos t [rad]."""
-    return Sinusoid(amplitude=np.array([1.0, 0.8]), omega=1.0, phase=np.array([0.0, np.pi / 2]))
-
-
-def paper_scenario(payload: bool = True) -> Scenario:
-    """Section 5: 60 s from q(0) = (0.5, −0.5), q̇(0) = 0, g = 9.8, pick and place.
-
-    Args:
-        payload: Include the pick-and-place payload profile (Figs. 4–5).
-
-    """
-    return Scenario(
-        name="paper",
-        reference=paper_reference(),
-        duration=60.0,
-        q0=np.array([0.5, -0.5]),
-        dq0=np.zeros(2),
-        uncertainty=Uncertainty(payloads=pick_and_place() if payload else ()),
-        dt=1e-3,
-        tail_fraction=1.0 / 3.0,
-        gravity=PAPER_GRAVITY,
-        torque_limit=None,
-    )

@@ -43,8 +43,7 @@ from .report.folder import check_output_folder, output_lock, safe_folder_name, s
 from .report.summary import RobotSummary, Summary
 from .result import SimResult
 from .robot import Robot
-from .scenario import Scenario
-from .scenarios import is_paper_arm, is_paper_scenario
+from .scenarios import Scenario, is_paper_arm, is_paper_scenario
 from .sim import Observer, Progress, simulate_scenario
 
 #: Builds a controller for a robot and scenario; keyword arguments override

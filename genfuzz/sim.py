@@ -31,7 +31,7 @@ from .plants.pinocchio_plant import INTEGRATORS
 from .reference import Reference
 from .result import SimResult
 from .robot import Robot
-from .scenario import Scenario
+from .scenarios import Scenario
 from .sensing import Actuation, Sensing
 from .uncertainty import Uncertainty
 

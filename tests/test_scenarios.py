@@ -1,4 +1,4 @@
-"""Default and named scenarios (genfuzz/scenarios.py)."""
+"""Default and named scenarios (genfuzz/scenarios/)."""
 
 from __future__ import annotations
 

@@ -173,7 +173,7 @@ def test_a_study_needs_its_table() -> None:
 def test_sensing_plugs_in_where_the_scenario_has_it() -> None:
     import dataclasses
 
-    from genfuzz.scenario import Scenario
+    from genfuzz.scenarios import Scenario
 
     text = 'robot = "twolink"\n[study]\n[study.sensing]\nnoise = 0.001\n'
     if "sensing" in {f.name for f in dataclasses.fields(Scenario)}:

@@ -1,7 +1,7 @@
 """Sensing and actuation: what the controller sees of the arm, and what the arm does with a command.
 
 :class:`Sensing` and :class:`Actuation` are configurations (frozen, in a
-:class:`~genfuzz.scenario.Scenario` and in study files); each builds the
+:class:`~genfuzz.scenarios.Scenario` and in study files); each builds the
 stateful :class:`Sensor` / :class:`Actuator` of one run. The loop applies
 them the same way to every controller: y = sensor.measure(q, q̇) →
 u = controller.step(y, …) → τ = actuator.apply(sat(u)) → plant.

@@ -15,8 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..robot import Robot
-from ..scenario import Scenario
-from ..scenarios import scenario_variant, tip_point
+from ..scenarios import Scenario, scenario_variant, tip_point
 from ..uncertainty import Disturbance, Friction, Payload
 from .model_error import perturbed
 from .spec import MonteCarloStudy

@@ -55,14 +55,14 @@ import numpy as np
 
 from ..config import Study, parse_study
 from ..exceptions import ConfigError, DimensionError
-from ..scenario import Scenario
+from ..scenarios import Scenario
 from .distributions import Distribution, parse_distribution
 
 #: Keys of ``[study]`` besides the parameter tables.
 STUDY_KEYS = ("samples", "seed", "gains")
 
 #: Parameter tables of ``[study]`` and their keys (``sensing``/``actuation``
-#: take the fields of :class:`~genfuzz.scenario.Scenario`'s, where it has them).
+#: take the fields of :class:`~genfuzz.scenarios.Scenario`'s, where it has them).
 PARAMETERS: dict[str, tuple[str, ...]] = {
     "payload": ("mass", "time", "ramp"),
     "friction": ("scale", "viscous", "coulomb"),

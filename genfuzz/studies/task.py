@@ -24,7 +24,7 @@ from ..config import ConfigRobot
 from ..metrics import DEFAULT_TOLERANCE, compute_metrics
 from ..robot import Robot
 from ..runner import CONTROLLERS, run_one
-from ..scenario import Scenario
+from ..scenarios import Scenario
 from .sample import make_sample, scalar_params
 from .spec import MonteCarloStudy, fingerprint, scenario_part
 

@@ -7,10 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from . import _checks
-from .reference import Reference
-from .sensing import Actuation, Sensing
-from .uncertainty import Uncertainty
+from .. import _checks
+from ..reference import Reference
+from ..sensing import Actuation, Sensing
+from ..uncertainty import Uncertainty
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Default scenarios, and the named variants a comparison runs.
+"""The default scenario of any arm, and the named variants a comparison runs.
 
 The default for an arbitrary arm (:func:`arm_scenario`):
 
@@ -51,13 +51,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import ConfigError
+from ..exceptions import ConfigError
+from ..reference import Reference, Sinusoid
+from ..robot import Robot
+from ..sensing import Actuation, Sensing
+from ..uncertainty import Disturbance, Friction, Payload, Uncertainty
 from .paper import paper_scenario
-from .reference import Reference, Sinusoid
-from .robot import Robot
 from .scenario import Scenario
-from .sensing import Actuation, Sensing
-from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 
 #: Default duration of an arm scenario [s].
 ARM_DURATION = 30.0
@@ -330,6 +330,7 @@ __all__ = [
     "arm_reference",
     "arm_scenario",
     "default_scenario",
+    "effort_shortfall",
     "is_paper_arm",
     "is_paper_scenario",
     "parse_scenarios",
