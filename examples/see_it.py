@@ -15,8 +15,8 @@ from pathlib import Path
 
 import genfuzz
 import genfuzz.viz
+from genfuzz.controllers.registry import CONTROLLERS
 from genfuzz.robots import load_robot
-from genfuzz.runner import CONTROLLERS
 from genfuzz.scenarios import default_scenario
 
 

@@ -357,7 +357,7 @@ def loop_breakdown(duration: float) -> list[dict[str, Any]]:
 
 def loop_step_times(robot_name: str, duration: float) -> list[float]:
     """Step cost [µs] of ``afismc-prior`` inside the closed loop on the default arm scenario."""
-    from .runner import CONTROLLERS
+    from .controllers.registry import CONTROLLERS
     from .scenarios import default_scenario
     from .sim import simulate_scenario
 
@@ -377,8 +377,8 @@ def loop_latency(
     e.g. ``"realistic"``), single process; the latency is the loop's own
     timing of each ``step`` (:func:`genfuzz.metrics.step_latency`).
     """
+    from .controllers.registry import CONTROLLERS
     from .metrics import step_latency
-    from .runner import CONTROLLERS
     from .scenarios import default_scenario, scenario_variant
     from .sim import simulate_scenario
 

@@ -171,7 +171,7 @@ def _add_structure(parser: argparse.ArgumentParser) -> None:
 
 def _structure_gains(args: argparse.Namespace, study: Study) -> Study:
     """``study`` with --structure and --memory-budget given to its fuzzy controllers."""
-    from .runner import ADAPTIVE
+    from .controllers.registry import ADAPTIVE
 
     extra: dict[str, Any] = {}
     if getattr(args, "structure", None):
@@ -417,8 +417,9 @@ def _same(config: Path, out: Path) -> bool:
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
     from ._process import interrupted_exit_code
+    from .controllers.registry import default_controllers, parse_controllers
     from .reference import CsvReference
-    from .runner import check_run_size, default_controllers, default_out, parse_controllers, run
+    from .runner import check_run_size, default_out, run
     from .scenarios import Scenario, arm_scenario, effort_shortfall
 
     study = _study(args)
@@ -543,7 +544,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """``genfuzz compare``."""
     from .compare import check_jobs, compare, make_jobs, write_outputs
     from .config import ConfigRobot
-    from .runner import CONTROLLERS, parse_controllers
+    from .controllers.registry import CONTROLLERS, parse_controllers
     from .studies.executor import LocalProcessExecutor, SerialExecutor
 
     study = _study(args)

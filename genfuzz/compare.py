@@ -50,7 +50,7 @@ class Job:
     Attributes:
         robot: The robot to load.
         scenario: Scenario name, or None for the robot's default.
-        controller: Controller name (:data:`genfuzz.runner.CONTROLLERS`).
+        controller: Controller name (:data:`genfuzz.controllers.registry.CONTROLLERS`).
         study: Settings and gains shared by the comparison.
 
     """

@@ -192,7 +192,7 @@ class Study:
             ConfigError: ``controllers.<name>: <what is wrong>``.
 
         """
-        from .runner import CONTROLLERS
+        from .controllers.registry import CONTROLLERS
 
         robot = robot.with_gravity(scenario.gravity)
         built: dict[str, Controller] = {}
@@ -485,7 +485,7 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
 
 
 def _controllers(value: Any) -> dict[str, dict[str, Any]]:
-    from .runner import CONTROLLERS
+    from .controllers.registry import CONTROLLERS
 
     table = _table("controllers", value)
     out: dict[str, dict[str, Any]] = {}

@@ -14,10 +14,10 @@ import os
 import numpy as np
 
 from .controllers import design
+from .controllers.registry import default_controllers
 from .fuzzy import DEFAULT_MEMORY_BUDGET
 from .fuzzy import structure as fuzzy_structure
 from .robot import Robot
-from .runner import default_controllers
 from .scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING, default_scenario
 
 #: Sets per input of the default fuzzy systems (NEGATIVE, ZERO, POSITIVE).

@@ -20,19 +20,12 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from . import __version__, _checks, limits
+from . import __version__, limits
 from ._process import die_with_parent
-from .controllers import (
-    AdaptiveFuzzyISMC,
-    ComputedTorque,
-    Controller,
-    PDGravity,
-    SlidingMode,
-    SlotineLi,
-)
+from .controllers import Controller
+from .controllers.registry import ADAPTIVE, CONTROLLERS, parse_controllers
 from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
 from .metrics import compute_metrics, step_latency
-from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
 from .report import (
     adaptation_figure,
     error_comparison_figure,
@@ -43,85 +36,8 @@ from .report.folder import check_output_folder, output_lock, safe_folder_name, s
 from .report.summary import RobotSummary, Summary
 from .result import SimResult
 from .robot import Robot
-from .scenarios import Scenario, is_paper_arm, is_paper_scenario
+from .scenarios import Scenario
 from .sim import Observer, Progress, simulate_scenario
-
-#: Builds a controller for a robot and scenario; keyword arguments override
-#: its gains (unknown ones raise :class:`ConfigError`).
-ControllerFactory = Callable[..., Controller]
-
-
-def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    if is_paper_scenario(robot, scenario):
-        return paper_controller(**gains)
-    return AdaptiveFuzzyISMC.for_robot(robot, scenario.reference, scenario.duration, **gains)
-
-
-def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return AdaptiveFuzzyISMC.for_robot(
-        robot, scenario.reference, scenario.duration, prior=True, **gains
-    )
-
-
-def _ctc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    if not gains:
-        return paper_computed_torque(robot)
-    _checks.known_gains(gains, ("kp", "kv"))
-    return ComputedTorque(robot, gains.get("kp", PAPER_KP), gains.get("kv", PAPER_KV))
-
-
-def _pdg(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return PDGravity.for_robot(robot, **gains)
-
-
-def _smc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return SlidingMode.for_robot(robot, **gains)
-
-
-def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return SlotineLi.for_robot(robot, **gains)
-
-
-#: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
-CONTROLLERS: dict[str, ControllerFactory] = {
-    "afismc": _afismc,
-    "afismc-prior": _afismc_prior,
-    "ctc": _ctc,
-    "pdg": _pdg,
-    "smc": _smc,
-    "slotine-li": _slotine_li,
-}
-
-#: Controllers run when none are named: for the paper's arm, and for any other.
-PAPER_CONTROLLERS = ("afismc", "ctc")
-DEFAULT_CONTROLLERS = ("afismc", "afismc-prior", "ctc")
-
-
-def default_controllers(robot: Robot) -> tuple[str, ...]:
-    """The controllers ``genfuzz run`` uses when ``--controller`` is not given."""
-    return PAPER_CONTROLLERS if is_paper_arm(robot) else DEFAULT_CONTROLLERS
-
-
-def parse_controllers(spec: str | Sequence[str]) -> list[str]:
-    """Controller names from ``"a,b"`` or a list, checked against :data:`CONTROLLERS`."""
-    names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
-    names = [s for s in names if s]
-    if names == ["all"]:
-        return list(CONTROLLERS)
-    if not names:
-        raise ConfigError("--controller", spec, "names no controller")
-    for name in names:
-        if name not in CONTROLLERS:
-            raise ConfigError(
-                "--controller",
-                name,
-                "is unknown",
-                message=f"unknown controller {name!r}; controllers: "
-                f"{', '.join(CONTROLLERS)} (or all)",
-            )
-    if len(set(names)) != len(names):
-        raise ConfigError("--controller", spec, "names a controller twice")
-    return names
 
 
 @dataclass
@@ -167,7 +83,8 @@ def run(
     Args:
         robot: Nominal model (the plant is a copy with the scenario's uncertainty).
         scenario: What to track, for how long, under what uncertainty.
-        controllers: Names from :data:`CONTROLLERS`, or name → controller.
+        controllers: Names of :data:`~genfuzz.controllers.registry.CONTROLLERS`, or
+            name → controller.
         out: Folder for ``summary.json``, ``<name>.csv`` and PNG figures.
         figures: Whether to draw the figures.
         progress: Given a controller name, returns a progress callback.
@@ -216,10 +133,6 @@ def run(
 
 def _given(controller: Controller) -> Controller:
     return controller
-
-
-#: Controllers of :data:`CONTROLLERS` whose learned state a run folder keeps.
-ADAPTIVE = ("afismc", "afismc-prior")
 
 
 def latency_warnings() -> bool:

@@ -10,18 +10,11 @@ from genfuzz import ConfigError, DimensionError, Payload, Robot, Sinusoid, Uncer
 from genfuzz.controllers import PDGravity, SlidingMode, SlotineLi
 from genfuzz.controllers.slotine_li import adaptation_gain, parameter_scales
 from genfuzz.metrics import compute_metrics
-from genfuzz.runner import CONTROLLERS, parse_controllers
 from genfuzz.uncertainty import pick_and_place
 from tests.conftest import chain_urdf
 
 Q = np.array([0.3, -0.2])
 DQ = np.array([0.5, 1.0])
-
-
-def test_registered_and_all() -> None:
-    assert parse_controllers("all") == list(CONTROLLERS)
-    for name in ("pdg", "smc", "slotine-li"):
-        assert name in CONTROLLERS
 
 
 def test_pdg_law(twolink: Robot) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from genfuzz.cli import main
-from genfuzz.runner import CONTROLLERS
+from genfuzz.controllers.registry import CONTROLLERS
 from tests.conftest import ROOT, TWOLINK
 
 

@@ -12,7 +12,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from genfuzz import ConfigError, Robot, Sinusoid
 from genfuzz.config import ConfigRobot, load_study, parse_study
-from genfuzz.runner import CONTROLLERS
+from genfuzz.controllers.registry import CONTROLLERS
 from tests.conftest import TWOLINK
 
 STUDY = f"""

@@ -36,11 +36,11 @@ def test_divergence_is_recorded_and_the_others_still_run(tmp_path, twolink) -> N
 
 
 def test_cli_exit_code_on_divergence(tmp_path, monkeypatch, capsys) -> None:
-    from genfuzz import runner
     from genfuzz.cli import main
+    from genfuzz.controllers import registry
 
     monkeypatch.setitem(
-        runner.CONTROLLERS, "afismc", lambda robot, sc: paper_controller(m_law="printed")
+        registry.CONTROLLERS, "afismc", lambda robot, sc: paper_controller(m_law="printed")
     )
     code = main(
         [
@@ -392,10 +392,10 @@ def test_a_step_over_the_period_is_one_warning_line(tmp_path, monkeypatch, capsy
                 time.sleep(3 * dt)
             return super().compute(q, dq, ddq_des, err, dt)
 
-    from genfuzz import runner
+    from genfuzz.controllers import registry
 
     monkeypatch.setenv("GENFUZZ_LATENCY_WARNING", "1")
-    monkeypatch.setitem(runner.CONTROLLERS, "ctc", lambda robot, sc, **g: Slow(robot, 50, 20))
+    monkeypatch.setitem(registry.CONTROLLERS, "ctc", lambda robot, sc, **g: Slow(robot, 50, 20))
     argv = ["run", str(TWOLINK), "--controller", "ctc", "--duration", "0.2", "--quiet"]
     assert main([*argv, "--no-figures", "--out", str(tmp_path / "o")]) == 0
     err = capsys.readouterr().err.splitlines()

@@ -43,7 +43,7 @@ MISSING_MESH_URDF = """<?xml version="1.0"?>
 
 def short_run(robot: Robot, duration: float = 1.0, names=("afismc", "ctc")):
     """Results of a short run of the default scenario on ``robot``."""
-    from genfuzz.runner import CONTROLLERS
+    from genfuzz.controllers.registry import CONTROLLERS
     from genfuzz.scenarios import default_scenario
 
     scenario = default_scenario(robot).with_(duration=duration)

@@ -168,8 +168,8 @@ def _command(args: argparse.Namespace) -> str:
 
 def cmd_study(args: argparse.Namespace) -> int:
     """``genfuzz study``."""
+    from ..controllers.registry import parse_controllers
     from ..exceptions import ClusterError
-    from ..runner import parse_controllers
     from .executor import make_executor
     from .gains import load_gains
     from .spec import load_montecarlo

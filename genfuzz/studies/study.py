@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..controllers.registry import CONTROLLERS, parse_controllers
 from ..exceptions import ConfigError, DimensionError, OutputError
 from ..report import atomic_open, write_json
-from ..runner import CONTROLLERS, parse_controllers
 from .executor import Executor
 from .sample import make_sample
 from .spec import MonteCarloStudy

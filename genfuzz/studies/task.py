@@ -21,9 +21,10 @@ from pathlib import Path
 from typing import Any
 
 from ..config import ConfigRobot
+from ..controllers.registry import CONTROLLERS
 from ..metrics import DEFAULT_TOLERANCE, compute_metrics
 from ..robot import Robot
-from ..runner import CONTROLLERS, run_one
+from ..runner import run_one
 from ..scenarios import Scenario
 from .sample import make_sample, scalar_params
 from .spec import MonteCarloStudy, fingerprint, scenario_part
@@ -75,7 +76,7 @@ class Task:
     Attributes:
         robot: The robot.
         scenario_data: :attr:`MonteCarloStudy.scenario_data`.
-        controller: Controller name (:data:`genfuzz.runner.CONTROLLERS`).
+        controller: Controller name (:data:`genfuzz.controllers.registry.CONTROLLERS`).
         gains: The controller's gain overrides as JSON (``"{}"``: its defaults).
         sample: Sample index.
         tolerance: Settling band of the metrics [rad].

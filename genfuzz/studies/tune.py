@@ -39,9 +39,9 @@ from typing import Any, TextIO
 import numpy as np
 
 from ..config import ConfigRobot
+from ..controllers.registry import CONTROLLERS
 from ..exceptions import ConfigError
 from ..report import atomic_open, write_json
-from ..runner import CONTROLLERS
 from .executor import Executor
 from .spec import MonteCarloStudy, fingerprint, load_montecarlo, parse_montecarlo
 from .statistics import quantile, values

@@ -1,0 +1,74 @@
+"""genfuzz.controllers.registry: the controllers by name, and the direction of imports."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import genfuzz
+from genfuzz import ConfigError
+from genfuzz.controllers.registry import (
+    ADAPTIVE,
+    CONTROLLERS,
+    DEFAULT_CONTROLLERS,
+    PAPER_CONTROLLERS,
+    default_controllers,
+    parse_controllers,
+)
+from genfuzz.robots import load_robot
+
+
+def test_registered_and_all() -> None:
+    assert parse_controllers("all") == list(CONTROLLERS)
+    for name in ("pdg", "smc", "slotine-li", *ADAPTIVE, *DEFAULT_CONTROLLERS):
+        assert name in CONTROLLERS
+
+
+def test_defaults_for_the_paper_arm_and_any_other(twolink) -> None:
+    assert default_controllers(twolink) == PAPER_CONTROLLERS
+    assert default_controllers(load_robot("double_pendulum")) == DEFAULT_CONTROLLERS
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("pid", "unknown controller 'pid'; controllers: " + ", ".join(CONTROLLERS) + " (or all)"),
+        (",", "--controller names no controller, got ','"),
+        ("ctc,ctc", "--controller names a controller twice, got 'ctc,ctc'"),
+    ],
+)
+def test_parse_errors(spec, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_controllers(spec)
+    assert str(info.value) == message
+
+
+#: What a controller must not know: the loop, its engines and everything above it.
+UPWARD = ("sim", "viz", "report", "runner", "plants", "cli", "compare", "config", "studies")
+
+
+def _imported(path: Path) -> set[str]:
+    """The genfuzz modules ``path`` imports (relative imports resolved), at any depth."""
+    package = ["genfuzz", *path.parent.relative_to(Path(genfuzz.__file__).parent).parts]
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            module = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            out.add(module)
+            out.update(f"{module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+    return {m for m in out if m.startswith("genfuzz.")}
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted((Path(genfuzz.__file__).parent / "controllers").glob("*.py")),
+    ids=lambda p: p.name,
+)
+def test_controllers_import_nothing_above_them(path: Path) -> None:
+    upward = {m for m in _imported(path) if m.split(".")[1] in UPWARD}
+    assert not upward, f"{path.name} imports {sorted(upward)}"
