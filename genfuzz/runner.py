@@ -20,20 +20,26 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from . import __version__, limits
+from . import limits
 from ._process import die_with_parent
 from .controllers import Controller
 from .controllers.registry import ADAPTIVE, CONTROLLERS, parse_controllers
 from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
-from .metrics import compute_metrics, step_latency
+from .metrics import step_latency
 from .report import (
     adaptation_figure,
     error_comparison_figure,
     tracking_figure,
     write_result_csv,
 )
-from .report.folder import check_output_folder, output_lock, safe_folder_name, staged_folder
-from .report.summary import RobotSummary, Summary
+from .report.folder import (
+    check_output_folder,
+    output_lock,
+    run_file_names,
+    staged_folder,
+    state_file,
+)
+from .report.summary import Summary, build_summary
 from .result import SimResult
 from .robot import Robot
 from .scenarios import Scenario
@@ -47,7 +53,7 @@ class RunReport:
     Attributes:
         out: Output folder.
         results: One result per controller, in run order.
-        summary: The content of ``summary.json``.
+        summary: What ``summary.json`` holds.
         files: Paths written.
         errors: Messages of controllers that diverged.
         interrupted: Whether Ctrl-C or SIGTERM stopped the run (what was simulated is
@@ -59,7 +65,7 @@ class RunReport:
 
     out: Path
     results: list[SimResult]
-    summary: dict[str, Any]
+    summary: Summary
     files: list[Path] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     interrupted: bool = False
@@ -144,11 +150,6 @@ def latency_warnings() -> bool:
     return os.environ.get("GENFUZZ_LATENCY_WARNING", "1").strip() != "0"
 
 
-def state_file(folder: str | Path, name: str) -> Path:
-    """Where a run folder keeps the learned state of controller ``name``."""
-    return Path(folder) / f"{name}.state.npz"
-
-
 def _run_locked(
     robot: Robot,
     scenario: Scenario,
@@ -204,7 +205,7 @@ def _run_locked(
     report = RunReport(
         out=out,
         results=results,
-        summary=summary.to_json(),
+        summary=summary,
         errors=errors,
         interrupted=interrupted,
         warnings=warnings,
@@ -244,28 +245,6 @@ def _run_locked(
         names = sorted(p.name for p in staging.iterdir())
     report.files = [out / name for name in names]
     return report
-
-
-def run_file_names(
-    controllers: Sequence[str], figures: bool = True, adaptive: Sequence[str] = ()
-) -> list[str]:
-    """The files a run of ``controllers`` writes into its folder (``adaptive``: their state)."""
-    names = ["summary.json", *(f"{c}.csv" for c in controllers)]
-    names += [state_file("", c).name for c in adaptive]
-    if figures:
-        names += [f"{kind}_{c}.png" for c in controllers for kind in ("tracking", "adaptation")]
-        names.append("errors.png")
-    return names
-
-
-def default_out(robot: Robot) -> Path:
-    """The output folder of ``genfuzz run`` without ``--out``: ``genfuzz-out/<robot>``.
-
-    The robot's name comes from its URDF, so it is made a single harmless
-    folder name (:func:`genfuzz.report.folder.safe_folder_name`): the input
-    never chooses where the output goes.
-    """
-    return Path("genfuzz-out") / safe_folder_name(robot.name)
 
 
 #: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
@@ -361,60 +340,3 @@ def run_one(
         result = exc.result
     result.wall_s = time.perf_counter() - start
     return result
-
-
-def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:
-    """The content of ``summary.json`` as a JSON object (:func:`build_summary`'s)."""
-    return build_summary(robot, scenario, results).to_json()
-
-
-def build_summary(
-    robot: Robot,
-    scenario: Scenario,
-    results: Sequence[SimResult],
-    *,
-    interrupted: bool = False,
-    plant: str = "pinocchio",
-) -> Summary:
-    """The :class:`~genfuzz.report.summary.Summary` of a run."""
-    controllers: dict[str, Any] = {}
-    for result in results:
-        metrics = compute_metrics(result, scenario.tail_s).to_dict()
-        metrics.update(
-            diverged=result.diverged,
-            stopped_at=result.stopped_at,
-            message=result.message,
-            wall_s=result.wall_s,
-        )
-        lat = step_latency(result, scenario.dt)
-        if lat is not None:
-            metrics["step_latency"] = lat.to_dict()
-        if "theta_f_norm" in result.telemetry and result.t.size:
-            metrics["final_rho"] = result.telemetry["rho"][-1].tolist()
-            metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
-            metrics["final_theta_m_norm"] = result.telemetry["theta_m_norm"][-1].tolist()
-        controllers[result.controller] = metrics
-    return Summary(
-        genfuzz_version=__version__,
-        robot=RobotSummary(
-            name=robot.name,
-            urdf=str(robot.urdf) if robot.urdf else None,
-            n=robot.n,
-            joint_names=robot.joint_names,
-            joint_units=robot.units,
-            locked=dict(robot.locked),
-            mimic={m.joint: [m.leader, m.multiplier, m.offset] for m in robot.mimic.values()},
-            effort_limit=robot.effort_limit.tolist(),
-            velocity_limit=robot.velocity_limit.tolist(),
-            gravity=robot.gravity_magnitude,
-        ),
-        scenario=scenario.name,
-        duration_s=scenario.duration,
-        dt_s=scenario.dt,
-        tail_s=scenario.tail_s,
-        controllers=controllers,
-        interrupted=interrupted,
-        plant=plant,
-        sensing=scenario.sensing.describe(),
-        actuation=scenario.actuation.describe(),
-    )

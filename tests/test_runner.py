@@ -271,18 +271,6 @@ def test_a_read_only_output_folder_is_refused_before_simulating(tmp_path, twolin
     assert str(info.value) == f"{locked}: is not writable"
 
 
-def test_the_default_folder_is_chosen_by_genfuzz_not_the_urdf() -> None:
-    from genfuzz.report.folder import safe_folder_name
-
-    assert safe_folder_name("/abs/path") == "abs_path"
-    assert safe_folder_name("../../x") == "x"
-    assert safe_folder_name("..") == "robot"
-    assert safe_folder_name("ur5") == "ur5"
-    assert safe_folder_name("a b\\c\x00") == "a_b_c"
-    assert safe_folder_name(".hidden") == "hidden"
-    assert len(safe_folder_name("x" * 500)) == 64
-
-
 def test_a_run_too_long_for_memory_is_refused_before_allocating(twolink) -> None:
     from genfuzz import ConfigError
     from genfuzz.runner import check_run_size

@@ -22,11 +22,15 @@ import re
 import secrets
 import shutil
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..exceptions import OutputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..robot import Robot
 
 #: The list of files genfuzz wrote into a folder (JSON: {"genfuzz_files": [...]}).
 MANIFEST = ".genfuzz-files.json"
@@ -408,3 +412,30 @@ def copy_into(src: Path, folder: Path) -> Path | None:
         fh.write(data)
     record_written(folder, [dst.name])
     return dst
+
+
+def state_file(folder: str | Path, name: str) -> Path:
+    """Where a run folder keeps the learned state of controller ``name``."""
+    return Path(folder) / f"{name}.state.npz"
+
+
+def run_file_names(
+    controllers: Sequence[str], figures: bool = True, adaptive: Sequence[str] = ()
+) -> list[str]:
+    """The files a run of ``controllers`` writes into its folder (``adaptive``: their state)."""
+    names = ["summary.json", *(f"{c}.csv" for c in controllers)]
+    names += [state_file("", c).name for c in adaptive]
+    if figures:
+        names += [f"{kind}_{c}.png" for c in controllers for kind in ("tracking", "adaptation")]
+        names.append("errors.png")
+    return names
+
+
+def default_out(robot: Robot) -> Path:
+    """The output folder of ``genfuzz run`` without ``--out``: ``genfuzz-out/<robot>``.
+
+    The robot's name comes from its URDF, so it is made a single harmless
+    folder name (:func:`safe_folder_name`): the input never chooses where the
+    output goes.
+    """
+    return Path("genfuzz-out") / safe_folder_name(robot.name)

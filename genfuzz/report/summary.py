@@ -1,21 +1,28 @@
-"""``summary.json``: the one schema of a run's summary, written and read here only.
+"""``summary.json``: the one schema of a run's summary, built, written and read here only.
 
-The runner builds a :class:`Summary` and writes it; ``replay`` (and anyone
-else) reads it back with :meth:`Summary.read`, which checks every field it
-relies on, so a hand-edited or foreign file is one line of error naming the
-field, never a traceback.
+:func:`build_summary` makes the :class:`Summary` of a run's results, the
+runner writes it, and ``replay`` (and anyone else) reads it back with
+:meth:`Summary.read`, which checks every field it relies on, so a hand-edited
+or foreign file is one line of error naming the field, never a traceback.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from .. import __version__
 from ..exceptions import RunFolderError
+from ..metrics import compute_metrics, step_latency
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..result import SimResult
+    from ..robot import Robot
+    from ..scenarios import Scenario
 
 #: Per-joint lists every controller entry holds (length ``robot.n``).
 PER_JOINT = ("rms_error", "rms_error_tail", "max_abs_error_tail", "max_abs_tau")
@@ -202,6 +209,67 @@ class Summary:
             reason = getattr(exc, "msg", None) or type(exc).__name__
             raise RunFolderError(path, f"not a JSON summary ({reason})") from None
         return cls.from_json(parsed, path)
+
+
+def build_summary(
+    robot: Robot,
+    scenario: Scenario,
+    results: Sequence[SimResult],
+    *,
+    interrupted: bool = False,
+    plant: str = "pinocchio",
+) -> Summary:
+    """The :class:`Summary` of a run: each result's metrics, the robot and the loop.
+
+    Args:
+        robot: The nominal model (with the scenario's gravity).
+        scenario: What was run.
+        results: One per controller, in run order.
+        interrupted: Whether Ctrl-C or SIGTERM stopped the run.
+        plant: The engine's name.
+
+    """
+    controllers: dict[str, Any] = {}
+    for result in results:
+        metrics = compute_metrics(result, scenario.tail_s).to_dict()
+        metrics.update(
+            diverged=result.diverged,
+            stopped_at=result.stopped_at,
+            message=result.message,
+            wall_s=result.wall_s,
+        )
+        lat = step_latency(result, scenario.dt)
+        if lat is not None:
+            metrics["step_latency"] = lat.to_dict()
+        if "theta_f_norm" in result.telemetry and result.t.size:
+            metrics["final_rho"] = result.telemetry["rho"][-1].tolist()
+            metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
+            metrics["final_theta_m_norm"] = result.telemetry["theta_m_norm"][-1].tolist()
+        controllers[result.controller] = metrics
+    return Summary(
+        genfuzz_version=__version__,
+        robot=RobotSummary(
+            name=robot.name,
+            urdf=str(robot.urdf) if robot.urdf else None,
+            n=robot.n,
+            joint_names=robot.joint_names,
+            joint_units=robot.units,
+            locked=dict(robot.locked),
+            mimic={m.joint: [m.leader, m.multiplier, m.offset] for m in robot.mimic.values()},
+            effort_limit=robot.effort_limit.tolist(),
+            velocity_limit=robot.velocity_limit.tolist(),
+            gravity=robot.gravity_magnitude,
+        ),
+        scenario=scenario.name,
+        duration_s=scenario.duration,
+        dt_s=scenario.dt,
+        tail_s=scenario.tail_s,
+        controllers=controllers,
+        interrupted=interrupted,
+        plant=plant,
+        sensing=scenario.sensing.describe(),
+        actuation=scenario.actuation.describe(),
+    )
 
 
 def _units(check: _Checker, value: Any, n: int) -> list[str]:
