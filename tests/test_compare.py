@@ -89,7 +89,7 @@ def test_outputs(tmp_path) -> None:
 def test_progress_display_without_a_terminal() -> None:
     import io
 
-    from genfuzz.cli import JobProgress
+    from genfuzz.cli._progress import JobProgress
 
     stream = io.StringIO()
     show = JobProgress(stream, 2)

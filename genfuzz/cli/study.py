@@ -8,7 +8,6 @@ their ``--gains FILE``.
 from __future__ import annotations
 
 import argparse
-import shlex
 import signal
 import sys
 import time
@@ -18,10 +17,10 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any, TextIO
 
+from ._args import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, command_line, positive_int
+
 if TYPE_CHECKING:  # pragma: no cover
     from ..config import Study
-
-EXIT_OK, EXIT_FAILURE, EXIT_INTERRUPTED = 0, 1, 130
 
 
 def add_commands(sub: Any) -> None:
@@ -30,7 +29,7 @@ def add_commands(sub: Any) -> None:
     study.add_argument("file", metavar="FILE", type=Path, help="study file (TOML with [study])")
     study.add_argument("--out", type=Path, required=True, help="study folder (rows.jsonl, …)")
     _add_scheduler(study)
-    study.add_argument("--samples", type=_positive_int, default=None, help="override the count")
+    study.add_argument("--samples", type=positive_int, default=None, help="override the count")
     study.add_argument("--controller", default=None, help="comma-separated controllers")
     add_gains_option(study)
     study.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -41,10 +40,10 @@ def add_commands(sub: Any) -> None:
     tune = sub.add_parser("tune", help="tune a controller's gains on sampled scenarios (optuna)")
     tune.add_argument("robot", metavar="ROBOT", help="robot name or URDF file")
     tune.add_argument("--controller", required=True, help="the controller to tune")
-    tune.add_argument("--trials", type=_positive_int, default=40, help="optuna trials")
+    tune.add_argument("--trials", type=positive_int, default=40, help="optuna trials")
     tune.add_argument("--config", type=Path, default=None, help="study file of the samples")
-    tune.add_argument("--samples", type=_positive_int, default=8, help="K samples per trial")
-    tune.add_argument("--holdout", type=_positive_int, default=40, help="held-out samples")
+    tune.add_argument("--samples", type=positive_int, default=8, help="K samples per trial")
+    tune.add_argument("--holdout", type=positive_int, default=40, help="held-out samples")
     tune.add_argument("--seed", type=int, default=0, help="seed of the sampler (TPE)")
     tune.add_argument("--out", type=Path, default=None, help="folder (default genfuzz-out/tune-…)")
     _add_scheduler(tune)
@@ -64,7 +63,7 @@ def apply_gains(args: argparse.Namespace, study: Study, names: Sequence[str]) ->
     """``study`` with ``--gains`` over its gains for the controllers that run."""
     if getattr(args, "gains", None) is None:
         return study
-    from .gains import load_gains, with_gains
+    from ..studies.gains import load_gains, with_gains
 
     gains = load_gains(args.gains)
     for name in gains:
@@ -81,18 +80,8 @@ def _add_scheduler(parser: argparse.ArgumentParser) -> None:
         "scheduler), processes (a process pool) or serial",
     )
     parser.add_argument(
-        "--workers", type=_positive_int, default=None, help="local workers (default: all cores)"
+        "--workers", type=positive_int, default=None, help="local workers (default: all cores)"
     )
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= 1")
-    return value
 
 
 def quiet_dask_logs() -> None:
@@ -162,18 +151,14 @@ class RowProgress:
         self.stream.flush()
 
 
-def _command(args: argparse.Namespace) -> str:
-    return "genfuzz " + " ".join(shlex.quote(a) for a in (getattr(args, "argv", None) or []))
-
-
 def cmd_study(args: argparse.Namespace) -> int:
     """``genfuzz study``."""
     from ..controllers.registry import parse_controllers
     from ..exceptions import ClusterError
-    from .executor import make_executor
-    from .gains import load_gains
-    from .spec import load_montecarlo
-    from .study import check_study_folder, plan_study, run_study
+    from ..studies.executor import make_executor
+    from ..studies.gains import load_gains
+    from ..studies.spec import load_montecarlo
+    from ..studies.study import check_study_folder, plan_study, run_study
 
     study = load_montecarlo(args.file)
     names = parse_controllers(args.controller) if args.controller else list(study.controllers)
@@ -202,7 +187,7 @@ def cmd_study(args: argparse.Namespace) -> int:
                 executor,
                 on_row=progress,
                 figures=not args.no_figures,
-                command=_command(args),
+                command=command_line(args),
                 source_file=args.file,
             )
         except KeyboardInterrupt:
@@ -218,7 +203,7 @@ def cmd_study(args: argparse.Namespace) -> int:
             return EXIT_FAILURE
         finally:
             executor.close()
-    from .report import markdown_table
+    from ..studies.report import markdown_table
 
     print(markdown_table(run.stats))
     print(
@@ -229,7 +214,7 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def _interrupted(out: Path, total: int, hint: str = "rerun the same command") -> None:
-    from .store import ROWS, RowStore
+    from ..studies.store import ROWS, RowStore
 
     kept = len(RowStore(out)) if out.is_dir() else 0
     print(
@@ -241,8 +226,8 @@ def _interrupted(out: Path, total: int, hint: str = "rerun the same command") ->
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """``genfuzz tune``."""
-    from .executor import make_executor
-    from .tune import check_tune, run_tune
+    from ..studies.executor import make_executor
+    from ..studies.tune import check_tune, run_tune
 
     out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
     check_tune(args.robot, args.controller, args.config, args.samples)  # before any cluster
@@ -261,7 +246,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 config=args.config,
                 progress=None if args.quiet else sys.stderr,
-                command=_command(args),
+                command=command_line(args),
             )
         except KeyboardInterrupt:
             print(
