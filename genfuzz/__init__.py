@@ -16,11 +16,15 @@ from .controllers import (  # noqa: E402
     AFISMCGains,
     ComputedTorque,
     Controller,
+    PDGravity,
+    SlidingMode,
+    SlotineLi,
     StepController,
     TrackingError,
     Universes,
 )
 from .exceptions import (  # noqa: E402
+    ClusterError,
     ConfigError,
     ControllerError,
     DimensionError,
@@ -28,11 +32,19 @@ from .exceptions import (  # noqa: E402
     FileProblem,
     GenfuzzError,
     InterruptedRun,
+    MemoryBudgetError,
+    MeshcatNotFound,
+    MuJoCoNotFound,
     OutputError,
     PlantError,
+    ReferenceFileError,
     RobotError,
+    RunFolderError,
     SimulationError,
+    StateFileError,
     UnknownRobotError,
+    VizError,
+    VizWarning,
 )
 from .metrics import Metrics, compute_metrics  # noqa: E402
 from .paper import (  # noqa: E402
@@ -40,29 +52,27 @@ from .paper import (  # noqa: E402
     PAPER_UNIVERSES,
     paper_computed_torque,
     paper_controller,
-    paper_reference,
-    paper_scenario,
 )
 from .plants import MuJoCoPlant, PinocchioPlant, Plant  # noqa: E402
-from .reference import Reference, ReferenceSample, Sinusoid  # noqa: E402
+from .reference import CsvReference, Reference, ReferenceSample, Sinusoid  # noqa: E402
 from .result import SimResult  # noqa: E402
 from .robot import JointInfo, Robot  # noqa: E402
 from .robots import available_robots, load_robot  # noqa: E402
-from .scenarios import Scenario  # noqa: E402
+from .scenarios import Scenario, paper_reference, paper_scenario  # noqa: E402
 from .sensing import Actuation, Sensing  # noqa: E402
 from .sim import simulate, simulate_scenario  # noqa: E402
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402
 
 __all__ = [
-    "PAPER_GAINS",
-    "PAPER_UNIVERSES",
     "AFISMCGains",
     "Actuation",
     "AdaptiveFuzzyISMC",
+    "ClusterError",
     "ComputedTorque",
     "ConfigError",
-    "ControllerError",
     "Controller",
+    "ControllerError",
+    "CsvReference",
     "DimensionError",
     "Disturbance",
     "DivergenceError",
@@ -71,27 +81,40 @@ __all__ = [
     "GenfuzzError",
     "InterruptedRun",
     "JointInfo",
+    "MemoryBudgetError",
+    "MeshcatNotFound",
     "Metrics",
+    "MuJoCoNotFound",
     "MuJoCoPlant",
     "OutputError",
+    "PAPER_GAINS",
+    "PAPER_UNIVERSES",
+    "PDGravity",
     "Payload",
     "PinocchioPlant",
     "Plant",
     "PlantError",
     "Reference",
+    "ReferenceFileError",
     "ReferenceSample",
     "Robot",
     "RobotError",
+    "RunFolderError",
     "Scenario",
-    "SimResult",
     "Sensing",
+    "SimResult",
     "SimulationError",
     "Sinusoid",
+    "SlidingMode",
+    "SlotineLi",
+    "StateFileError",
     "StepController",
     "TrackingError",
     "Uncertainty",
     "Universes",
     "UnknownRobotError",
+    "VizError",
+    "VizWarning",
     "__version__",
     "available_robots",
     "compute_metrics",

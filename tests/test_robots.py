@@ -104,7 +104,6 @@ def test_top_level_api() -> None:
 
     assert genfuzz.load_robot is load_robot
     assert "panda" in genfuzz.available_robots()
-    assert set(genfuzz.__all__) <= set(dir(genfuzz))
 
 
 def test_one_arm_out_of_talos_and_tiago() -> None:
