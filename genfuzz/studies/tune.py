@@ -122,8 +122,8 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
         study = parse_montecarlo(tomllib.loads(DEFAULT_TUNING_STUDY), source="<default tuning>")
     else:
         study = load_montecarlo(config)
-    config = replace(study.config, robots=(ConfigRobot(robot),))
-    return replace(study, config=config, samples=samples)
+    one_robot = replace(study.config, robots=(ConfigRobot(robot),))
+    return replace(study, config=one_robot, samples=samples)
 
 
 def check_tune(
