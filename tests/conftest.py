@@ -16,6 +16,23 @@ os.environ["GENFUZZ_LATENCY_WARNING"] = "0"
 TWOLINK = ROOT / "robots" / "twolink.urdf"
 
 
+def loaded_after(imports: str, prefixes: tuple[str, ...]) -> list[str]:
+    """The modules starting with ``prefixes`` that ``import IMPORTS`` loads in a new process."""
+    import subprocess
+    import sys
+
+    loaded = f"sorted(m for m in sys.modules if m.startswith({prefixes!r}))"
+    code = f"import sys, {imports}; print({loaded})"
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    return eval(proc.stdout)  # a printed list of names
+
+
 def paper_arm(q, dq, m1=1.0, m2=1.0, l1=1.0, l2=0.8, g=9.8):
     """M(q), C(q, q̇)q̇ and G(q) of the paper's Section 5 arm in closed form (PAPER.md)."""
     c2, s2 = np.cos(q[1]), np.sin(q[1])

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import inspect
-import os
-import subprocess
-import sys
 
 import genfuzz
 from genfuzz import exceptions
-from tests.conftest import ROOT
+from tests.conftest import loaded_after
 
 
 def test_all_is_sorted_unique_and_resolves() -> None:
@@ -59,12 +56,4 @@ def test_all_holds_no_internals() -> None:
 
 
 def test_importing_genfuzz_leaves_the_optional_parts_unloaded() -> None:
-    code = "import sys, genfuzz; print([m for m in ('mujoco', 'meshcat') if m in sys.modules])"
-    proc = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        check=True,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-    )
-    assert proc.stdout.strip() == "[]"
+    assert loaded_after("genfuzz", ("mujoco", "meshcat", "optuna", "distributed")) == []

@@ -20,7 +20,7 @@ from genfuzz.cli import main
 from genfuzz.exceptions import MeshcatNotFound, VizError, VizWarning
 from genfuzz.robots import load_robot
 from genfuzz.viz import RobotDrawing, load_run, replay_html, resolve_mesh, robot_shapes
-from tests.conftest import ROOT, TWOLINK, chain_urdf
+from tests.conftest import ROOT, TWOLINK, chain_urdf, loaded_after
 
 MISSING_MESH_URDF = """<?xml version="1.0"?>
 <robot name="meshless">
@@ -251,18 +251,8 @@ def test_speed_needs_viz(capsys) -> None:
 
 # ------------------------------------------------------------------ layering
 def test_simulation_knows_nothing_of_viz() -> None:
-    code = (
-        "import sys, genfuzz, genfuzz.sim, genfuzz.runner, genfuzz.controllers;"
-        "print(sorted(m for m in sys.modules if m.startswith(('genfuzz.viz', 'meshcat'))))"
-    )
-    proc = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        check=True,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-    )
-    assert proc.stdout.strip() == "[]"
+    imports = "genfuzz, genfuzz.sim, genfuzz.runner, genfuzz.controllers"
+    assert loaded_after(imports, ("genfuzz.viz", "meshcat")) == []
     package = Path(genfuzz.__file__).parent  # the installed one when tested from a wheel
     for path in [package / "sim.py", *(package / "controllers").glob("*.py")]:
         assert "viz" not in path.read_text(), path

@@ -3,8 +3,7 @@
 Each entry builds a controller for a robot and a scenario, with the paper's
 gains on the paper's arm and gains designed for the arm otherwise. The
 registry sits on top of ``controllers/``: it knows the scenarios (to tell
-Section 5 from an arm scenario), never the loop (``sim``), ``viz`` or
-``report``.
+Section 5 from an arm scenario), never the loop, the viewer or the reports.
 """
 
 from __future__ import annotations

@@ -321,21 +321,3 @@ def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
 def is_paper_scenario(robot: Robot, scenario: Scenario) -> bool:
     """Whether ``scenario`` is Section 5 or one of its variants on the paper's arm."""
     return scenario.name == "paper" or (is_paper_arm(robot) and scenario.name in SCENARIOS)
-
-
-__all__ = [
-    "REALISTIC_ACTUATION",
-    "REALISTIC_SENSING",
-    "SCENARIOS",
-    "arm_reference",
-    "arm_scenario",
-    "default_scenario",
-    "effort_shortfall",
-    "is_paper_arm",
-    "is_paper_scenario",
-    "parse_scenarios",
-    "pick_and_place_payload",
-    "reference_torque",
-    "scenario_variant",
-    "tip_point",
-]
