@@ -277,7 +277,7 @@ def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> st
     worst = int(np.argmax(over))
     if not over[worst] > 1.0:
         return None
-    from .robot import effort_unit
+    from ..robot import effort_unit
 
     unit = effort_unit(robot.units[worst])
     return (
