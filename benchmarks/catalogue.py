@@ -20,7 +20,7 @@ import numpy as np
 
 from genfuzz.metrics import compute_metrics
 from genfuzz.robots import CATALOGUE, load_robot
-from genfuzz.runner import CONTROLLERS
+from genfuzz.controllers.registry import CONTROLLERS
 from genfuzz.scenarios import default_scenario, scenario_variant
 from genfuzz.sim import simulate_scenario
 

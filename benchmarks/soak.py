@@ -51,7 +51,7 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
     robot = genfuzz.Robot.from_urdf(ROBOT, gravity=scenario.gravity)
     if scenario_name:
         scenario = scenario_variant(robot, scenario, scenario_name)
-    from genfuzz.runner import CONTROLLERS
+    from genfuzz.controllers.registry import CONTROLLERS
 
     controller = CONTROLLERS["afismc"](robot, scenario)
     memory: list[tuple[float, float]] = []

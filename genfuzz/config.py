@@ -66,8 +66,7 @@ from .controllers import Controller
 from .exceptions import ConfigError, DimensionError
 from .reference import Sinusoid
 from .robot import Robot
-from .scenario import Scenario
-from .scenarios import parse_scenarios, scenario_variant
+from .scenarios import Scenario, parse_scenarios, scenario_variant
 from .sensing import Actuation, Sensing
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 
@@ -99,7 +98,7 @@ _ACTUATION = tuple(f.name for f in fields(Actuation))
 
 
 @dataclass(frozen=True)
-class RobotSpec:
+class ConfigRobot:
     """A robot to load: a URDF path or a known name, and joints to lock or keep.
 
     Attributes:
@@ -147,7 +146,7 @@ class Study:
 
     """
 
-    robots: tuple[RobotSpec, ...] = ()
+    robots: tuple[ConfigRobot, ...] = ()
     scenarios: tuple[str, ...] | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     controllers: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -193,9 +192,9 @@ class Study:
             ConfigError: ``controllers.<name>: <what is wrong>``.
 
         """
-        from .runner import CONTROLLERS, with_gravity
+        from .controllers.registry import CONTROLLERS
 
-        robot = with_gravity(robot, scenario)
+        robot = robot.with_gravity(scenario.gravity)
         built: dict[str, Controller] = {}
         for name in names:
             gains = dict(self.controllers.get(name, {}))
@@ -351,7 +350,7 @@ def _table(key: str, value: Any) -> Mapping[str, Any]:
     return value
 
 
-def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
+def _robots(value: Any, base_dir: Path) -> tuple[ConfigRobot, ...]:
     if value is None:
         return ()
     items = value if isinstance(value, list) else [value]
@@ -382,7 +381,7 @@ def _robots(value: Any, base_dir: Path) -> tuple[RobotSpec, ...]:
         if item.endswith(".urdf") and not Path(item).is_absolute():
             item = str(base_dir / item)
         specs.append(
-            RobotSpec(
+            ConfigRobot(
                 item,
                 tuple(
                     (str(j), _checks.finite(f"{key}.lock.{j}", _number(f"{key}.lock.{j}", v)))
@@ -486,7 +485,7 @@ def _uncertainty(table: Mapping[str, Any]) -> Uncertainty:
 
 
 def _controllers(value: Any) -> dict[str, dict[str, Any]]:
-    from .runner import CONTROLLERS
+    from .controllers.registry import CONTROLLERS
 
     table = _table("controllers", value)
     out: dict[str, dict[str, Any]] = {}

@@ -20,132 +20,30 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from . import __version__, _checks, limits
+from . import limits
 from ._process import die_with_parent
-from .controllers import design
-from .controllers import (
-    AdaptiveFuzzyISMC,
-    ComputedTorque,
-    Controller,
-    PDGravity,
-    SlidingMode,
-    SlotineLi,
-)
+from .controllers import Controller
+from .controllers.registry import ADAPTIVE, CONTROLLERS, parse_controllers
 from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
-from .metrics import compute_metrics, step_latency
-from .paper import PAPER_KP, PAPER_KV, paper_computed_torque, paper_controller
+from .metrics import step_latency
 from .report import (
     adaptation_figure,
     error_comparison_figure,
     tracking_figure,
-    write_csv,
+    write_result_csv,
 )
-from .report.folder import check_output_folder, output_lock, safe_folder_name, staged_folder
-from .report.summary import RobotSummary, Summary
+from .report.folder import (
+    check_output_folder,
+    output_lock,
+    run_file_names,
+    staged_folder,
+    state_file,
+)
+from .report.summary import Summary, build_summary
 from .result import SimResult
 from .robot import Robot
-from .scenario import Scenario
-from .scenarios import is_paper_arm, is_paper_scenario
+from .scenarios import Scenario
 from .sim import Observer, Progress, simulate_scenario
-
-#: Builds a controller for a robot and scenario; keyword arguments override
-#: its gains (unknown ones raise :class:`ConfigError`).
-ControllerFactory = Callable[..., Controller]
-
-
-def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    # The paper's gains are for its loop: exact q and q̇ (an estimated q̇: D16).
-    if is_paper_scenario(robot, scenario) and scenario.sensing.ideal:
-        return paper_controller(**gains)
-    return AdaptiveFuzzyISMC.for_robot(
-        robot,
-        scenario.reference,
-        scenario.duration,
-        sensing=scenario.sensing,
-        dt=scenario.dt,
-        **gains,
-    )
-
-
-def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return AdaptiveFuzzyISMC.for_robot(
-        robot,
-        scenario.reference,
-        scenario.duration,
-        prior=True,
-        sensing=scenario.sensing,
-        dt=scenario.dt,
-        **gains,
-    )
-
-
-def _ctc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    if not gains:
-        return paper_computed_torque(robot)
-    _checks.known_gains(gains, ("kp", "kv"))
-    return ComputedTorque(robot, gains.get("kp", PAPER_KP), gains.get("kv", PAPER_KV))
-
-
-def _pdg(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return PDGravity.for_robot(robot, **gains)
-
-
-def _smc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return SlidingMode.for_robot(robot, **gains)
-
-
-def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
-    return SlotineLi.for_robot(robot, **gains)
-
-
-#: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
-CONTROLLERS: dict[str, ControllerFactory] = {
-    "afismc": _afismc,
-    "afismc-prior": _afismc_prior,
-    "ctc": _ctc,
-    "pdg": _pdg,
-    "smc": _smc,
-    "slotine-li": _slotine_li,
-}
-
-#: Controllers run when none are named: for the paper's arm, and for any other.
-PAPER_CONTROLLERS = ("afismc", "ctc")
-DEFAULT_CONTROLLERS = ("afismc", "afismc-prior", "ctc")
-
-
-def default_controllers(robot: Robot) -> tuple[str, ...]:
-    """The controllers ``genfuzz run`` uses when ``--controller`` is not given.
-
-    ``afismc`` is left out where it cannot hold the arm in sampled time
-    (:func:`~genfuzz.controllers.design.unmodelled_loop` says why).
-    """
-    if is_paper_arm(robot):
-        return PAPER_CONTROLLERS
-    if design.unmodelled_loop(robot) is not None:
-        return tuple(name for name in DEFAULT_CONTROLLERS if name != "afismc")
-    return DEFAULT_CONTROLLERS
-
-
-def parse_controllers(spec: str | Sequence[str]) -> list[str]:
-    """Controller names from ``"a,b"`` or a list, checked against :data:`CONTROLLERS`."""
-    names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
-    names = [s for s in names if s]
-    if names == ["all"]:
-        return list(CONTROLLERS)
-    if not names:
-        raise ConfigError("--controller", spec, "names no controller")
-    for name in names:
-        if name not in CONTROLLERS:
-            raise ConfigError(
-                "--controller",
-                name,
-                "is unknown",
-                message=f"unknown controller {name!r}; controllers: "
-                f"{', '.join(CONTROLLERS)} (or all)",
-            )
-    if len(set(names)) != len(names):
-        raise ConfigError("--controller", spec, "names a controller twice")
-    return names
 
 
 @dataclass
@@ -155,7 +53,7 @@ class RunReport:
     Attributes:
         out: Output folder.
         results: One result per controller, in run order.
-        summary: The content of ``summary.json``.
+        summary: What ``summary.json`` holds.
         files: Paths written.
         errors: Messages of controllers that diverged.
         interrupted: Whether Ctrl-C or SIGTERM stopped the run (what was simulated is
@@ -167,7 +65,7 @@ class RunReport:
 
     out: Path
     results: list[SimResult]
-    summary: dict[str, Any]
+    summary: Summary
     files: list[Path] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     interrupted: bool = False
@@ -191,7 +89,8 @@ def run(
     Args:
         robot: Nominal model (the plant is a copy with the scenario's uncertainty).
         scenario: What to track, for how long, under what uncertainty.
-        controllers: Names from :data:`CONTROLLERS`, or name → controller.
+        controllers: Names of :data:`~genfuzz.controllers.registry.CONTROLLERS`, or
+            name → controller.
         out: Folder for ``summary.json``, ``<name>.csv`` and PNG figures.
         figures: Whether to draw the figures.
         progress: Given a controller name, returns a progress callback.
@@ -212,7 +111,7 @@ def run(
             an adaptive controller (checked before any run).
 
     """
-    robot = with_gravity(robot, scenario)
+    robot = robot.with_gravity(scenario.gravity)
     check_run_size(robot.n, scenario)
     factories: dict[str, Callable[[], Controller]]
     if isinstance(controllers, Mapping):
@@ -242,10 +141,6 @@ def _given(controller: Controller) -> Controller:
     return controller
 
 
-#: Controllers of :data:`CONTROLLERS` whose learned state a run folder keeps.
-ADAPTIVE = ("afismc", "afismc-prior")
-
-
 def latency_warnings() -> bool:
     """Whether runs warn about steps over the period (``GENFUZZ_LATENCY_WARNING=0``: not).
 
@@ -253,11 +148,6 @@ def latency_warnings() -> bool:
     makes steps miss 1 ms; the test suite turns the warning off.
     """
     return os.environ.get("GENFUZZ_LATENCY_WARNING", "1").strip() != "0"
-
-
-def state_file(folder: str | Path, name: str) -> Path:
-    """Where a run folder keeps the learned state of controller ``name``."""
-    return Path(folder) / f"{name}.state.npz"
 
 
 def _run_locked(
@@ -315,7 +205,7 @@ def _run_locked(
     report = RunReport(
         out=out,
         results=results,
-        summary=summary.to_json(),
+        summary=summary,
         errors=errors,
         interrupted=interrupted,
         warnings=warnings,
@@ -343,7 +233,7 @@ def _run_locked(
         with _figure_workers(len(jobs), observer is None) as pool:
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
             for result in results:
-                write_csv(staging / f"{result.controller}.csv", result)
+                write_result_csv(staging / f"{result.controller}.csv", result)
             for name, blob in learned.items():
                 state_file(staging, name).write_bytes(blob)
             summary.write(staging / "summary.json")
@@ -355,28 +245,6 @@ def _run_locked(
         names = sorted(p.name for p in staging.iterdir())
     report.files = [out / name for name in names]
     return report
-
-
-def run_file_names(
-    controllers: Sequence[str], figures: bool = True, adaptive: Sequence[str] = ()
-) -> list[str]:
-    """The files a run of ``controllers`` writes into its folder (``adaptive``: their state)."""
-    names = ["summary.json", *(f"{c}.csv" for c in controllers)]
-    names += [state_file("", c).name for c in adaptive]
-    if figures:
-        names += [f"{kind}_{c}.png" for c in controllers for kind in ("tracking", "adaptation")]
-        names.append("errors.png")
-    return names
-
-
-def default_out(robot: Robot) -> Path:
-    """The output folder of ``genfuzz run`` without ``--out``: ``genfuzz-out/<robot>``.
-
-    The robot's name comes from its URDF, so it is made a single harmless
-    folder name (:func:`genfuzz.report.folder.safe_folder_name`): the input
-    never chooses where the output goes.
-    """
-    return Path("genfuzz-out") / safe_folder_name(robot.name)
 
 
 #: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
@@ -436,15 +304,6 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
-    """``robot``, or a copy with the scenario's gravity if it sets one."""
-    if scenario.gravity is None:
-        return robot
-    robot = robot.copy()
-    robot.set_gravity(scenario.gravity)
-    return robot
-
-
 def run_one(
     robot: Robot,
     scenario: Scenario,
@@ -457,7 +316,7 @@ def run_one(
 ) -> SimResult:
     """One closed-loop run of ``scenario`` on ``plant``; a divergence is kept in the result.
 
-    ``robot`` should carry the scenario's gravity (:func:`with_gravity`) when
+    ``robot`` should carry the scenario's gravity (:meth:`Robot.with_gravity`) when
     ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
     [s]; if it diverged, ``diverged`` is set and ``message`` says where.
 
@@ -481,60 +340,3 @@ def run_one(
         result = exc.result
     result.wall_s = time.perf_counter() - start
     return result
-
-
-def make_summary(robot: Robot, scenario: Scenario, results: Sequence[SimResult]) -> dict[str, Any]:
-    """The content of ``summary.json`` as a JSON object (:func:`build_summary`'s)."""
-    return build_summary(robot, scenario, results).to_json()
-
-
-def build_summary(
-    robot: Robot,
-    scenario: Scenario,
-    results: Sequence[SimResult],
-    *,
-    interrupted: bool = False,
-    plant: str = "pinocchio",
-) -> Summary:
-    """The :class:`~genfuzz.report.summary.Summary` of a run."""
-    controllers: dict[str, Any] = {}
-    for result in results:
-        metrics = compute_metrics(result, scenario.tail_s).to_dict()
-        metrics.update(
-            diverged=result.diverged,
-            stopped_at=result.stopped_at,
-            message=result.message,
-            wall_s=result.wall_s,
-        )
-        lat = step_latency(result, scenario.dt)
-        if lat is not None:
-            metrics["step_latency"] = lat.to_dict()
-        if "theta_f_norm" in result.telemetry and result.t.size:
-            metrics["final_rho"] = result.telemetry["rho"][-1].tolist()
-            metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
-            metrics["final_theta_m_norm"] = result.telemetry["theta_m_norm"][-1].tolist()
-        controllers[result.controller] = metrics
-    return Summary(
-        genfuzz_version=__version__,
-        robot=RobotSummary(
-            name=robot.name,
-            urdf=str(robot.urdf) if robot.urdf else None,
-            n=robot.n,
-            joint_names=robot.joint_names,
-            joint_units=robot.units,
-            locked=dict(robot.locked),
-            mimic={m.joint: [m.leader, m.multiplier, m.offset] for m in robot.mimic.values()},
-            effort_limit=robot.effort_limit.tolist(),
-            velocity_limit=robot.velocity_limit.tolist(),
-            gravity=robot.gravity_magnitude,
-        ),
-        scenario=scenario.name,
-        duration_s=scenario.duration,
-        dt_s=scenario.dt,
-        tail_s=scenario.tail_s,
-        controllers=controllers,
-        interrupted=interrupted,
-        plant=plant,
-        sensing=scenario.sensing.describe(),
-        actuation=scenario.actuation.describe(),
-    )

@@ -55,7 +55,7 @@ def test_realistic_loop_tracks_without_shaking_the_arm() -> None:
     """Issue 11: UR5, realistic sensing, 20 s: afismc-prior against computed torque."""
     from genfuzz.metrics import compute_metrics
     from genfuzz.robots import load_robot
-    from genfuzz.runner import CONTROLLERS
+    from genfuzz.controllers.registry import CONTROLLERS
     from genfuzz.scenarios import default_scenario, scenario_variant
     from genfuzz.sim import simulate_scenario
 

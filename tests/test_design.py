@@ -233,7 +233,7 @@ def test_unmodelled_loop_names_the_chain(write_urdf) -> None:
         "afismc left out: without a model its sampled loop is unstable on this arm at dt = 0.001 s"
     )
     assert note.endswith("> 1); afismc-prior and ctc use the URDF's model")
-    from genfuzz.runner import default_controllers
+    from genfuzz.controllers.registry import default_controllers
 
     assert default_controllers(chain) == ("afismc-prior", "ctc")
     assert default_controllers(load_robot("ur5")) == ("afismc", "afismc-prior", "ctc")

@@ -36,11 +36,11 @@ def test_divergence_is_recorded_and_the_others_still_run(tmp_path, twolink) -> N
 
 
 def test_cli_exit_code_on_divergence(tmp_path, monkeypatch, capsys) -> None:
-    from genfuzz import runner
     from genfuzz.cli import main
+    from genfuzz.controllers import registry
 
     monkeypatch.setitem(
-        runner.CONTROLLERS, "afismc", lambda robot, sc: paper_controller(m_law="printed")
+        registry.CONTROLLERS, "afismc", lambda robot, sc: paper_controller(m_law="printed")
     )
     code = main(
         [
@@ -271,18 +271,6 @@ def test_a_read_only_output_folder_is_refused_before_simulating(tmp_path, twolin
     assert str(info.value) == f"{locked}: is not writable"
 
 
-def test_the_default_folder_is_chosen_by_genfuzz_not_the_urdf() -> None:
-    from genfuzz.report.folder import safe_folder_name
-
-    assert safe_folder_name("/abs/path") == "abs_path"
-    assert safe_folder_name("../../x") == "x"
-    assert safe_folder_name("..") == "robot"
-    assert safe_folder_name("ur5") == "ur5"
-    assert safe_folder_name("a b\\c\x00") == "a_b_c"
-    assert safe_folder_name(".hidden") == "hidden"
-    assert len(safe_folder_name("x" * 500)) == 64
-
-
 def test_a_run_too_long_for_memory_is_refused_before_allocating(twolink) -> None:
     from genfuzz import ConfigError
     from genfuzz.runner import check_run_size
@@ -392,10 +380,10 @@ def test_a_step_over_the_period_is_one_warning_line(tmp_path, monkeypatch, capsy
                 time.sleep(3 * dt)
             return super().compute(q, dq, ddq_des, err, dt)
 
-    from genfuzz import runner
+    from genfuzz.controllers import registry
 
     monkeypatch.setenv("GENFUZZ_LATENCY_WARNING", "1")
-    monkeypatch.setitem(runner.CONTROLLERS, "ctc", lambda robot, sc, **g: Slow(robot, 50, 20))
+    monkeypatch.setitem(registry.CONTROLLERS, "ctc", lambda robot, sc, **g: Slow(robot, 50, 20))
     argv = ["run", str(TWOLINK), "--controller", "ctc", "--duration", "0.2", "--quiet"]
     assert main([*argv, "--no-figures", "--out", str(tmp_path / "o")]) == 0
     err = capsys.readouterr().err.splitlines()

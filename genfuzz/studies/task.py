@@ -20,11 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import RobotSpec
+from ..config import ConfigRobot
+from ..controllers.registry import CONTROLLERS
 from ..metrics import DEFAULT_TOLERANCE, compute_metrics
 from ..robot import Robot
-from ..runner import CONTROLLERS, run_one, with_gravity
-from ..scenario import Scenario
+from ..runner import run_one
+from ..scenarios import Scenario
 from .sample import make_sample, scalar_params
 from .spec import MonteCarloStudy, fingerprint, scenario_part
 
@@ -48,7 +49,7 @@ class RobotRef:
     lock: tuple[tuple[str, float], ...] = ()
 
     @classmethod
-    def from_spec(cls, spec: RobotSpec) -> RobotRef:
+    def from_spec(cls, spec: ConfigRobot) -> RobotRef:
         """The reference of a study file's robot: a path's text is read here."""
         from ..robots import CATALOGUE
         from ..urdf import read_urdf
@@ -75,7 +76,7 @@ class Task:
     Attributes:
         robot: The robot.
         scenario_data: :attr:`MonteCarloStudy.scenario_data`.
-        controller: Controller name (:data:`genfuzz.runner.CONTROLLERS`).
+        controller: Controller name (:data:`genfuzz.controllers.registry.CONTROLLERS`).
         gains: The controller's gain overrides as JSON (``"{}"``: its defaults).
         sample: Sample index.
         tolerance: Settling band of the metrics [rad].
@@ -131,7 +132,7 @@ def run_task(task: Task) -> Row:
     true, base = _robot_and_base(task.robot, task.scenario_data)
     sample = make_sample(study, true, base, task.sample)
     scenario = sample.scenario
-    nominal = with_gravity(sample.nominal, scenario)
+    nominal = sample.nominal.with_gravity(scenario.gravity)
     controller = CONTROLLERS[task.controller](nominal, scenario, **json.loads(task.gains))
     result = run_one(true, scenario, controller, task.controller)
     metrics = compute_metrics(result, scenario.tail_s, task.tolerance).to_dict()
@@ -193,7 +194,7 @@ def _robot_and_base(ref: RobotRef, scenario_data: str) -> tuple[Robot, Scenario]
     robot = ref.load()
     names = study.config.scenarios
     base = study.config.scenario(robot, names[0] if names else None)
-    return with_gravity(robot, base), base
+    return robot.with_gravity(base.gravity), base
 
 
 def _plain(value: Any) -> Any:

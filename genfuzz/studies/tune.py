@@ -42,10 +42,10 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..config import RobotSpec
+from ..config import ConfigRobot
+from ..controllers.registry import CONTROLLERS
 from ..exceptions import ConfigError
 from ..report import atomic_open, write_json
-from ..runner import CONTROLLERS, with_gravity
 from .executor import Executor
 from .spec import MonteCarloStudy, fingerprint, load_montecarlo, parse_montecarlo
 from .statistics import quantile, values
@@ -126,7 +126,8 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
         study = parse_montecarlo(tomllib.loads(DEFAULT_TUNING_STUDY), source="<default tuning>")
     else:
         study = load_montecarlo(config)
-    return replace(study, config=replace(study.config, robots=(RobotSpec(robot),)), samples=samples)
+    one_robot = replace(study.config, robots=(ConfigRobot(robot),))
+    return replace(study, config=one_robot, samples=samples)
 
 
 def check_tune(
@@ -151,7 +152,8 @@ def default_gains(study: MonteCarloStudy, controller: str) -> dict[str, Any]:
     robot = RobotRef.from_spec(study.config.robots[0]).load()
     names = study.config.scenarios
     base = study.config.scenario(robot, names[0] if names else None)
-    built = CONTROLLERS[controller](with_gravity(robot, base), base, **study.gains(controller))
+    model = robot.with_gravity(base.gravity)
+    built = CONTROLLERS[controller](model, base, **study.gains(controller))
     source = getattr(built, "gains", built)
     out: dict[str, Any] = {}
     for name in TUNABLE[controller]:

@@ -1,4 +1,4 @@
-"""Default scenarios, and the named variants a comparison runs.
+"""The default scenario of any arm, and the named variants a comparison runs.
 
 The default for an arbitrary arm (:func:`arm_scenario`):
 
@@ -51,13 +51,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import ConfigError
+from ..exceptions import ConfigError
+from ..reference import Reference, Sinusoid
+from ..robot import Robot
+from ..sensing import Actuation, Sensing
+from ..uncertainty import Disturbance, Friction, Payload, Uncertainty
 from .paper import paper_scenario
-from .reference import Reference, Sinusoid
-from .robot import Robot
 from .scenario import Scenario
-from .sensing import Actuation, Sensing
-from .uncertainty import Disturbance, Friction, Payload, Uncertainty
 
 #: Default duration of an arm scenario [s].
 ARM_DURATION = 30.0
@@ -232,9 +232,7 @@ def reference_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np
 
     Each entry is at least 1 % of the largest (and > 0).
     """
-    if scenario.gravity is not None:
-        robot = robot.copy()
-        robot.set_gravity(scenario.gravity)
+    robot = robot.with_gravity(scenario.gravity)
     peak = np.zeros(robot.n)
     for t in np.linspace(0.0, scenario.duration, samples):
         ref = scenario.reference(float(t))
@@ -249,9 +247,8 @@ def peak_torque(robot: Robot, scenario: Scenario, samples: int = 400) -> np.ndar
         Per joint [N·m or N], shape (n,).
 
     """
-    model = robot.copy()
-    if scenario.gravity is not None:
-        model.set_gravity(scenario.gravity)
+    model = robot.with_gravity(scenario.gravity)
+    model = robot.copy() if model is robot else model  # its own, for the payloads
     for p in scenario.uncertainty.payloads:
         j = p.joint if isinstance(p.joint, int) else robot.joint_names.index(p.joint)
         heaviest = float(np.max(p.masses))
@@ -280,7 +277,7 @@ def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> st
     worst = int(np.argmax(over))
     if not over[worst] > 1.0:
         return None
-    from .robot import effort_unit
+    from ..robot import effort_unit
 
     unit = effort_unit(robot.units[worst])
     return (
@@ -324,20 +321,3 @@ def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
 def is_paper_scenario(robot: Robot, scenario: Scenario) -> bool:
     """Whether ``scenario`` is Section 5 or one of its variants on the paper's arm."""
     return scenario.name == "paper" or (is_paper_arm(robot) and scenario.name in SCENARIOS)
-
-
-__all__ = [
-    "REALISTIC_ACTUATION",
-    "REALISTIC_SENSING",
-    "SCENARIOS",
-    "arm_reference",
-    "arm_scenario",
-    "default_scenario",
-    "is_paper_arm",
-    "is_paper_scenario",
-    "parse_scenarios",
-    "pick_and_place_payload",
-    "reference_torque",
-    "scenario_variant",
-    "tip_point",
-]
