@@ -192,6 +192,21 @@ def test_make_arm_then_run_it(tmp_path, capsys) -> None:
         assert c["diverged"] is False and "saturated_steps" in c
 
 
+def test_a_long_chain_runs_without_afismc_and_says_why(tmp_path, capsys) -> None:
+    """make-arm 12: afismc cannot hold it without a model (D17); the prior does."""
+    urdf = tmp_path / "arm12.urdf"
+    assert main(["make-arm", "12", "--out", str(urdf)]) == 0
+    out = tmp_path / "run"
+    argv = ["run", str(urdf), "--duration", "1", "--no-figures", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "note: planar12: afismc left out: without a model its sampled loop is unstable" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["controllers"]) == ["afismc-prior", "ctc"]
+    prior = summary["controllers"]["afismc-prior"]
+    assert not prior["diverged"] and max(prior["rms_error_tail"]) < 0.02
+
+
 def test_continuous_joint_urdf_runs_end_to_end(tmp_path, write_urdf) -> None:
     from tests.conftest import chain_urdf
 
