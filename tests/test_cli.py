@@ -197,7 +197,7 @@ def test_a_long_chain_runs_without_afismc_and_says_why(tmp_path, capsys) -> None
     urdf = tmp_path / "arm12.urdf"
     assert main(["make-arm", "12", "--out", str(urdf)]) == 0
     out = tmp_path / "run"
-    argv = ["run", str(urdf), "--duration", "1", "--no-figures", "--quiet", "--out", str(out)]
+    argv = ["run", str(urdf), "--duration", "4", "--no-figures", "--quiet", "--out", str(out)]
     assert main(argv) == 0
     err = capsys.readouterr().err
     assert "note: planar12: afismc left out: without a model its sampled loop is unstable" in err
