@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from genfuzz.exceptions import DivergenceError
 from genfuzz.metrics import compute_metrics
 from genfuzz.robots import CATALOGUE, load_robot
 from genfuzz.controllers.registry import CONTROLLERS
@@ -42,7 +43,11 @@ def measure(name: str, duration: float, scenario_name: str | None) -> dict[str, 
     rows: dict[str, dict] = {}
     for controller in CONTROLLER_NAMES:
         start = time.perf_counter()
-        result = simulate_scenario(robot, CONTROLLERS[controller](robot, scenario), scenario)
+        try:
+            result = simulate_scenario(robot, CONTROLLERS[controller](robot, scenario), scenario)
+        except DivergenceError:
+            rows[controller] = {"n": robot.n, "diverged": True, "torque_share": float("nan")}
+            continue
         m = compute_metrics(result, tail_s=duration * scenario.tail_fraction)
         tail = np.array([np.inf if x is None else x for x in m.rms_error_tail])
         worst = int(np.argmax(tail))

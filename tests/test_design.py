@@ -206,23 +206,37 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
     rate = np.array([[2.0, 1.0], [1.0, 0.001]])
     a_bound, m_inv = np.array([100.0, 10.0]), np.array([5000.0, 10.0])
     gain = dt * dt * m_inv * (rate * a_bound[None, :] ** 2).sum(axis=1)  # row 0: 100.5, row 1: 0.1
-    factor = design.sampled_rate(rate, a_bound, m_inv, dt)
+    factor = design.sampled_rate(rate, a_bound, m_inv, dt, dt)
     cap = design.SAMPLED_RATE_GAIN
+    assert cap < gain[0]
     assert factor == pytest.approx([cap / gain[0], 1.0])
     scaled = rate * factor[:, None]
     assert dt * dt * m_inv[0] * (scaled[0] * a_bound**2).sum() == pytest.approx(cap)
+    # A loop lagging T = 5 dt allows (1/5)² of it: row 1 (g = 0.1) is scaled too.
+    slow = design.sampled_rate(rate, a_bound, m_inv, dt, 5 * dt)
+    assert slow == pytest.approx([cap / 25 / gain[0], min(1.0, cap / 25 / gain[1])])
     # On the catalogue's arms nothing changes; on a 16-link chain the rows are scaled to the cap.
     for robot, changed in ((load_robot("ur5"), False), (Robot.from_urdf(write_urdf(planar_urdf(16))), True)):
         ref = arm_reference(robot)
         u = design.universes_for(robot, ref, 10.0)
         b = design.model_bounds(robot, u)
-        g = design.gains_for(robot, u, prior=True)
+        g = design.gains_for(robot, u, prior=True, dt=dt, lag=dt)
         rate_m = np.asarray(g.gamma_m)
         a = np.maximum(2.0 * b.f_max, design.F_FLOOR)
         steps = dt * dt * b.m_inv_max * (rate_m * a[None, :] ** 2).sum(axis=1)
         assert np.all(steps <= cap * (1 + 1e-9))
         unscaled = design.M_RATE * np.maximum(2.0 * b.m_res, design.M_FLOOR * np.sqrt(np.outer(np.diag(b.m_max), np.diag(b.m_max))))
         assert np.allclose(rate_m, unscaled) != changed
+
+
+def test_loop_lag_adds_what_the_loop_delays() -> None:
+    from genfuzz.scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING
+
+    dt = 1e-3
+    assert design.loop_lag(None, None, dt) == dt
+    lag = design.loop_lag(REALISTIC_SENSING, REALISTIC_ACTUATION, dt)
+    # the sample, one measurement and one command delay, the 0.5 ms drive, 1/(2π 50 Hz)
+    assert lag == pytest.approx(3 * dt + 0.5e-3 + 1.0 / (2 * np.pi * 50.0))
 
 
 def test_unmodelled_loop_names_the_chain(write_urdf) -> None:

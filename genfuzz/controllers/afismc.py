@@ -13,7 +13,7 @@ from ..fuzzy import FuzzyApproximator, Structure
 from ..fuzzy import structure as fuzzy_structure
 from ..reference import Reference
 from ..robot import Robot
-from ..sensing import Sensing
+from ..sensing import Actuation, Sensing
 from . import design
 from .controller import Controller, TrackingError
 from .gains import M_LAWS, AFISMCGains, Universes
@@ -199,6 +199,7 @@ class AdaptiveFuzzyISMC(Controller):
         memory_budget: int | None = None,
         name: str | None = None,
         sensing: Sensing | None = None,
+        actuation: Actuation | None = None,
         dt: float = 1e-3,
         **gain_overrides: Any,
     ) -> AdaptiveFuzzyISMC:
@@ -225,6 +226,9 @@ class AdaptiveFuzzyISMC(Controller):
             sensing: What the controller will see; an estimated or noisy q̇
                 sets the sliding loop by its bandwidth
                 (:func:`~genfuzz.controllers.design.surface`). Exact if None.
+            actuation: What the drives will do with the torque (delay, lag);
+                with the sensing's delays it slows M̂'s law
+                (:func:`~genfuzz.controllers.design.sampled_rate`). Ideal if None.
             dt: Controller period [s].
             **gain_overrides: Changes to the derived :class:`AFISMCGains`.
 
@@ -240,7 +244,8 @@ class AdaptiveFuzzyISMC(Controller):
         )
         universes = universes or design.universes_for(robot, reference, duration, sets)
         bandwidth = float("inf") if sensing is None else sensing.velocity_bandwidth(dt)
-        gains = design.gains_for(robot, universes, prior, bandwidth, dt)
+        lag = design.loop_lag(sensing, actuation, dt)
+        gains = design.gains_for(robot, universes, prior, bandwidth, dt, lag)
         if gain_overrides:
             gains = gains.replace(**gain_overrides)
         ctrl = cls(

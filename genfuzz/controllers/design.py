@@ -52,6 +52,7 @@ import numpy as np
 
 from ..reference import Reference
 from ..robot import Robot
+from ..sensing import Actuation, Sensing
 from .gains import AFISMCGains, Universes
 
 #: Relative margin added to each side of the reference's range.
@@ -228,6 +229,7 @@ def gains_for(
     prior: bool = False,
     velocity_bandwidth: float = float("inf"),
     dt: float = 1e-3,
+    lag: float | None = None,
 ) -> AFISMCGains:
     """Default gains for ``robot`` (see the module docstring).
 
@@ -238,6 +240,7 @@ def gains_for(
         velocity_bandwidth: ω_v of the q̇ the controller sees [rad/s]
             (inf: exact; :func:`surface`).
         dt: Controller period [s].
+        lag: The loop's lag T [s] (:func:`loop_lag`); dt if None.
 
     """
     f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max = model_bounds(robot, universes)
@@ -252,7 +255,8 @@ def gains_for(
         bound_f = np.maximum(2.0 * f_res, F_FLOOR)
         bound_m = np.maximum(2.0 * m_res, m_floor)
         rate_m = M_RATE * bound_m  # M̂'s law multiplies a: slow on a long chain
-    rate_m = rate_m * sampled_rate(rate_m, np.maximum(2.0 * f_max, F_FLOOR), m_inv_max, dt)[:, None]
+    a_bound = np.maximum(2.0 * f_max, F_FLOOR)
+    rate_m = rate_m * sampled_rate(rate_m, a_bound, m_inv_max, dt, lag or dt)[:, None]
     kappa = np.full(robot.n, PHI_SAMPLING)
     if not prior:
         kappa = sampled_layer(m_min, np.diag(bound_m), coupling)
@@ -290,12 +294,30 @@ def sampled_layer(m_min: np.ndarray, m_bound: np.ndarray, coupling: np.ndarray) 
     )
 
 
-#: Largest worst-case gain g of one step of M̂'s law (:func:`sampled_rate`, D17).
-SAMPLED_RATE_GAIN = 30.0
+#: Largest worst-case gain g of one step of M̂'s law with no lag but the sample's
+#: (:func:`sampled_rate`, D17); a loop lagging T allows (dt / T)² of it.
+SAMPLED_RATE_GAIN = 3.0
+
+
+def loop_lag(sensing: Sensing | None, actuation: Actuation | None, dt: float) -> float:
+    """T [s]: how late the torque answers the arm's state in the loop the controller will see.
+
+    The sample itself (dt), the measurement and command delays, the drive's
+    time constant, and 1/ω_v of an estimated or noisy q̇.
+    """
+    lag = dt
+    if sensing is not None:
+        lag += sensing.delay * dt
+        bandwidth = sensing.velocity_bandwidth(dt)
+        if np.isfinite(bandwidth):
+            lag += 1.0 / bandwidth
+    if actuation is not None:
+        lag += actuation.delay * dt + actuation.time_constant
+    return lag
 
 
 def sampled_rate(
-    rate_m: np.ndarray, a_bound: np.ndarray, m_inv_max: np.ndarray, dt: float
+    rate_m: np.ndarray, a_bound: np.ndarray, m_inv_max: np.ndarray, dt: float, lag: float
 ) -> np.ndarray:
     r"""Factor per row of γ_m that bounds the gain of one step of M̂'s law (D17), shape (n,).
 
@@ -303,20 +325,27 @@ def sampled_rate(
     q̈_i by (M⁻¹)_ii times that and s_i, one step on, by
     :math:`g_i = dt^2 (M^{-1})_{ii} \sum_j \gamma_{m,ij} a_j^2` times s_i: with a
     at its bound (M_f = 2 max |F|) and (M⁻¹)_ii at its largest, a worst
-    case. Rows with g_i > :data:`SAMPLED_RATE_GAIN` are scaled to it.
-    Measured: the catalogue's arms have g ≤ 7.5 (TIAGo's arm) and
-    ``make-arm 12`` 77, all learning well; ``make-arm 20`` diverged in
-    0.05 s at g = 1 020 and held the arm at 306 and below.
+    case. M̂'s law and the arm then ring at about √g_i / dt, which a loop
+    lagging T holds while √g_i T / dt stays small: rows with
+    g_i > :data:`SAMPLED_RATE_GAIN` (dt / T)² are scaled to it
+    (:func:`loop_lag`). Measured, exact loop: the catalogue's arms have
+    g ≤ 7.5 (TIAGo's arm) and learn well; ``make-arm 20`` diverged in 0.05 s
+    at g = 1 020 and held the arm at 306 and below. Realistic loop
+    (T = 6.7 dt): afismc-prior diverged on SO-ARM100's gripper (g = 2.5),
+    SO-ARM101's wrist (0.95) and TIAGo's wrist (4.7); a cap of 0.22 still
+    lost SO-ARM100 (its rows couple through M⁻¹), 3 (dt/T)² = 0.067 holds all three.
 
     Args:
         rate_m: γ_m,ij, shape (n, n).
         a_bound: Bound of |a_j| [rad/s²], shape (n,).
         m_inv_max: max (M⁻¹)_ii [1/(kg·m²)], shape (n,).
         dt: Controller period [s].
+        lag: T [s], :func:`loop_lag` (dt: no lag but the sample's).
 
     """
     gain = dt * dt * m_inv_max * (rate_m * a_bound[None, :] ** 2).sum(axis=1)
-    return np.minimum(1.0, SAMPLED_RATE_GAIN / np.maximum(gain, 1e-300))
+    cap = SAMPLED_RATE_GAIN * (dt / max(lag, dt)) ** 2
+    return np.minimum(1.0, cap / np.maximum(gain, 1e-300))
 
 
 #: Samples of the arm's configurations for :func:`unmodelled_loop`.

@@ -38,6 +38,7 @@ def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
         scenario.reference,
         scenario.duration,
         sensing=scenario.sensing,
+        actuation=scenario.actuation,
         dt=scenario.dt,
         **gains,
     )
@@ -50,6 +51,7 @@ def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
         scenario.duration,
         prior=True,
         sensing=scenario.sensing,
+        actuation=scenario.actuation,
         dt=scenario.dt,
         **gains,
     )
