@@ -41,6 +41,22 @@ class Reference(abc.ABC):
     def __call__(self, t: float) -> ReferenceSample:
         """Desired position, velocity and acceleration at time ``t`` [s]."""
 
+    def sample(self, ts: np.ndarray) -> ReferenceSample:
+        """The reference at each time of ``ts`` [s], shape (K,): arrays of shape (K, n).
+
+        Row k holds exactly what ``self(ts[k])`` gives (the same floating-point
+        numbers); :func:`genfuzz.simulate` reads the reference this way, a block
+        of steps at a time. This default calls :meth:`__call__` per time; the
+        references of genfuzz evaluate the whole block at once.
+        """
+        samples = [self(float(t)) for t in np.asarray(ts, dtype=float)]
+        n = self.n
+        if not samples:
+            return ReferenceSample(np.empty((0, n)), np.empty((0, n)), np.empty((0, n)))
+        return ReferenceSample(
+            *(np.array([np.asarray(s[i], dtype=float) for s in samples]) for i in range(3))
+        )
+
     def bounds(self, duration: float, samples: int = 2001) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper q_d over [0, duration], each of shape (n,), by sampling."""
         ts = np.linspace(0.0, duration, samples)
@@ -123,6 +139,37 @@ class Sinusoid(Reference):
             ddq=-a * w * w * sin,
         )
 
+    def sample(self, ts: np.ndarray) -> ReferenceSample:
+        """:meth:`__call__` at every time of ``ts``, (K, n) arrays, in one pass.
+
+        Element by element the same operations as :meth:`__call__` (the ramp's
+        polynomials in Python floats, as there), so the same numbers.
+        """
+        ts = np.asarray(ts, dtype=float)
+        w = np.asarray(self.omega)
+        arg = w * ts[:, None] + self.phase
+        sin, cos = np.sin(arg), np.cos(arg)
+        a = np.asarray(self.amplitude)
+        q = self.offset + a * sin
+        dq = a * w * cos
+        ddq = -a * w * w * sin
+        ramp = self.ramp
+        if ramp > 0.0:
+            rows = np.flatnonzero(ts < ramp)
+            if rows.size:
+                coef = np.empty((3, rows.size))
+                for j, t in enumerate(ts[rows].tolist()):
+                    u = max(t, 0.0) / ramp
+                    coef[0, j] = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+                    coef[1, j] = 30.0 * u**2 * (1.0 - u) ** 2 / ramp
+                    coef[2, j] = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / ramp**2
+                r, dr, ddr = coef[0][:, None], coef[1][:, None], coef[2][:, None]
+                s, c = sin[rows], cos[rows]
+                q[rows] = self.offset + r * a * s
+                dq[rows] = a * (dr * s + r * w * c)
+                ddq[rows] = a * (ddr * s + 2.0 * dr * w * c - r * w * w * s)
+        return ReferenceSample(q, dq, ddq)
+
 
 class CsvReference(Reference):
     """A reference from a CSV file of ``t`` and q_d per joint.
@@ -176,6 +223,20 @@ class CsvReference(Reference):
         return ReferenceSample(
             np.asarray(self._spline(t)), np.asarray(self._d1(t)), np.asarray(self._d2(t))
         )
+
+    def sample(self, ts: np.ndarray) -> ReferenceSample:
+        """:meth:`__call__` at every time of ``ts``, (K, n) arrays (the spline on all at once)."""
+        ts = np.asarray(ts, dtype=float)
+        q = np.empty((ts.size, self._n))
+        dq, ddq = np.zeros_like(q), np.zeros_like(q)
+        before, after = ts <= self.t_start, ts >= self.t_end
+        q[before] = self._first
+        q[after & ~before] = self._last
+        inside = np.flatnonzero(~(before | after))
+        if inside.size:
+            t_in = ts[inside]
+            q[inside], dq[inside], ddq[inside] = self._spline(t_in), self._d1(t_in), self._d2(t_in)
+        return ReferenceSample(q, dq, ddq)
 
 
 #: Memory per CSV cell [bytes]: the value, the spline's 4 coefficients and

@@ -186,26 +186,32 @@ def simulate(
     shape = (n,)
     latency = rec.latency
     clock = _time.perf_counter
-    k = 0
+    k = k0 = size = 0
     t = 0.0
+    ref_q = ref_dq = ref_ddq = np.empty((0, n))
     collecting = gc.isenabled()
     gc.disable()  # no collection pause inside a step: the loop allocates no cycles
     try:
         for k in range(steps):
             t = k * dt
-            ref = ref0 if k == 0 else reference(t)
+            j = k - k0
+            if j == size:  # the next block of the reference, evaluated at once
+                k0, j = k, 0
+                ref_q, ref_dq, ref_ddq = _reference_block(reference, k, min(steps, k + _BLOCK), dt)
+                size = ref_q.shape[0]
+            q_des, dq_des, ddq_des = ref_q[j], ref_dq[j], ref_ddq[j]
             q, dq = plant.q, plant.dq
             if sensor is None:
                 yq, ydq = q, dq
             else:
                 yq, ydq = sensor.measure(q, dq)
             t0 = clock()
-            tau_cmd = step(yq, ydq, ref.q, ref.dq, ref.ddq, dt)
+            tau_cmd = step(yq, ydq, q_des, dq_des, ddq_des, dt)
             latency[k] = clock() - t0
             if type(tau_cmd) is not np.ndarray or tau_cmd.dtype != f64 or tau_cmd.shape != shape:
                 tau_cmd = _torque(tau_cmd, n, label, t, rec, k)
             row = k // every if k % every == 0 else -1
-            status = _post(rec.data, row, q, dq, ref.q, ref.dq, tau_cmd, work, has_limit)
+            status = _post(rec.data, row, q, dq, q_des, dq_des, tau_cmd, work, has_limit)
             if status == _NOT_FINITE:
                 raise _diverged(
                     robot, t, tau_cmd, "controller returned a non-finite torque", rec, k
@@ -223,7 +229,7 @@ def simulate(
                 if telemetry is not None:
                     rec.store_telemetry(row, telemetry())
             if observer is not None:
-                observer(t, q, ref.q)
+                observer(t, q, q_des)
             plant.advance(tau, dt)
             status = _check_state(plant.q, plant.dq, runaway)
             if status != _OK:
@@ -304,6 +310,19 @@ def simulate_scenario(
         sensing=scenario.sensing,
         actuation=scenario.actuation,
     )
+
+
+# --------------------------------------------------------------- reference
+#: Steps of the reference evaluated at once (:meth:`Reference.sample`).
+_BLOCK = 1024
+
+
+def _reference_block(
+    reference: Reference, k0: int, k1: int, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, q̇_d, q̈_d at t_k = k dt for k0 <= k < k1, each a float (k1 − k0, n) array."""
+    sample = reference.sample(np.arange(k0, k1) * dt)
+    return tuple(np.ascontiguousarray(a, dtype=float) for a in sample)  # type: ignore[return-value]
 
 
 # ------------------------------------------------------------------ checks

@@ -155,3 +155,34 @@ def test_a_reference_too_wide_to_interpolate_stops_being_read(tmp_path, monkeypa
         f"{path}: 13 rows × 100 columns would take 0.104 MB to interpolate, over the limit "
         "of 0.1 MB (set GENFUZZ_MAX_RUN_MB to raise it)"
     )
+
+
+def _check_sample(ref, ts) -> None:
+    block = ref.sample(ts)
+    for k, t in enumerate(ts):
+        one = ref(float(t))
+        for i in range(3):  # the same numbers, bit for bit: the loop reads blocks
+            np.testing.assert_array_equal(block[i][k], one[i])
+
+
+def test_sample_equals_calls_sinusoid() -> None:
+    ts = np.arange(-3, 2500) * 1e-3
+    _check_sample(Sinusoid(np.array([1.0, 0.8]), omega=1.0, phase=np.array([0.0, np.pi / 2])), ts)
+    ramped = Sinusoid(np.array([0.3, 0.2, 0.1]), omega=np.array([1.0, 2.0, 0.5]), ramp=1.5)
+    _check_sample(ramped, ts)
+    assert ramped.sample(np.empty(0)).q.shape == (0, 3)
+
+
+def test_sample_equals_calls_csv_and_the_default(tmp_path) -> None:
+    t = np.linspace(0.0, 2.0, 21)
+    path = tmp_path / "ref.csv"
+    np.savetxt(path, np.column_stack([t, np.sin(t), np.cos(2 * t)]), delimiter=",",
+               header="t,a,b", comments="")  # fmt: skip
+    ref = CsvReference(path)
+    ts = np.arange(-5, 2100) * 1e-3
+    _check_sample(ref, ts)
+
+    class Plain(CsvReference):  # the base's sample: one call per time
+        sample = CsvReference.__mro__[1].sample
+
+    _check_sample(Plain(path), ts[::50])
