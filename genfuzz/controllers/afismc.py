@@ -175,6 +175,7 @@ class AdaptiveFuzzyISMC(Controller):
         """
         from . import _kernels
 
+        self._kernel = _kernels.afismc_step
         nan = np.full(self.n, np.nan)
         z = np.zeros(self.n)
         _kernels.afismc_step(
@@ -336,19 +337,18 @@ class AdaptiveFuzzyISMC(Controller):
         """
         if not self.fast:
             return self.compute_reference(q, dq, ddq_des, err, dt)
-        from . import _kernels
-
         prior = self.nominal is not None
         if prior:
             self._nominal_terms(q, dq)
-        status = _kernels.afismc_step(
-            q, dq, ddq_des, err.e, err.de, err.ie, self._gains, self.rho, self._scalars,
+        e, de, ie = err
+        status = self._kernel(
+            q, dq, ddq_des, e, de, ie, self._gains, self.rho, self._scalars,
             self._rates, self._rates_m, self._m_law, dt, self._x, self.f_hat.kernel_state(),
             self.m_hat.kernel_state(),
             prior, self._f0, self._m0, self._fgain, self._mgain, self._fy, self._my,
             self.torque_limit, self._hold, self._s, self._a, self._tau,
         )  # fmt: skip
-        if status != _kernels.OK:  # not finite: the reference path raises what it raises
+        if status:  # not finite (status NONFINITE): the reference path raises what it raises
             return self.compute_reference(q, dq, ddq_des, err, dt)
         self.s = self._s.copy()
         self.last_a = self._a.copy()

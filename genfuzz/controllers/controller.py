@@ -50,14 +50,26 @@ class TrackingError(NamedTuple):
 
 
 _F64 = np.dtype(np.float64)
+_INF = float("inf")
 
 
 @nb.njit(cache=True, nogil=True)
-def _all_finite(
-    q: np.ndarray, dq: np.ndarray, q_des: np.ndarray, dq_des: np.ndarray, ddq_des: np.ndarray
-) -> bool:
-    """Whether every entry of the five step inputs is finite (one pass, no allocation)."""
-    for i in range(q.shape[0]):
+def _errors(
+    q: np.ndarray,
+    dq: np.ndarray,
+    q_des: np.ndarray,
+    dq_des: np.ndarray,
+    ddq_des: np.ndarray,
+    ie: np.ndarray,
+) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Whether the five inputs are finite, and new arrays e = q − q_d, ė = q̇ − q̇_d, a copy of ∫e.
+
+    One pass: the same subtractions as numpy's ``q - q_des`` and ``dq - dq_des``.
+    """
+    n = q.shape[0]
+    e, de, ie_now = np.empty(n), np.empty(n), np.empty(n)
+    finite = True
+    for i in range(n):
         if not (
             np.isfinite(q[i])
             and np.isfinite(dq[i])
@@ -65,8 +77,21 @@ def _all_finite(
             and np.isfinite(dq_des[i])
             and np.isfinite(ddq_des[i])
         ):
-            return False
-    return True
+            finite = False
+        e[i] = q[i] - q_des[i]
+        de[i] = dq[i] - dq_des[i]
+        ie_now[i] = ie[i]
+    return finite, e, de, ie_now
+
+
+@nb.njit(cache=True, nogil=True)
+def _integrate(ie: np.ndarray, e: np.ndarray, dt: float, gate: np.ndarray) -> None:  # pragma: no cover
+    """ie += e (dt gate), in place: numpy's ``ie += e * (dt * gate)`` element by element.
+
+    With a gate of ones that is ``ie += e * dt`` exactly (dt · 1 = dt).
+    """
+    for i in range(ie.shape[0]):
+        ie[i] += e[i] * (dt * gate[i])
 
 
 class Controller(abc.ABC):
@@ -91,7 +116,11 @@ class Controller(abc.ABC):
         self.n = int(n)
         self._ie = np.zeros(self.n)
         z = np.zeros(self.n)
-        _all_finite(z, z, z, z, z)  # compiled (or loaded from the cache) now, not on a step
+        # Compiled (or loaded from the cache) now, not on a step.
+        _errors(z, z, z, z, z, z)
+        _integrate(z.copy(), z, 1e-3, z)
+        self._shape = (self.n,)
+        self._ones = np.ones(self.n)  # the gate of ∫e when no subclass holds it
         #: 1 where ∫e integrates this step, 0 where a subclass holds it (anti-windup).
         self._ie_gate: np.ndarray | None = None
 
@@ -119,36 +148,34 @@ class Controller(abc.ABC):
             DimensionError: An array does not have shape (n,).
 
         """
-        if not (isinstance(dt, (float, int)) and 0.0 < dt < float("inf")):
-            raise ConfigError("dt", dt, "must be a finite number > 0")
-        n = self.n
-        shape = (n,)
+        if type(dt) is not float or not 0.0 < dt < _INF:
+            if not (isinstance(dt, (float, int)) and 0.0 < dt < _INF):
+                raise ConfigError("dt", dt, "must be a finite number > 0")
+        shape = self._shape
         arr, f64 = np.ndarray, _F64
         if not (  # already float vectors of shape (n,): nothing to convert
-            type(q) is arr and q.dtype == f64 and q.shape == shape
-            and type(dq) is arr and dq.dtype == f64 and dq.shape == shape
-            and type(q_des) is arr and q_des.dtype == f64 and q_des.shape == shape
-            and type(dq_des) is arr and dq_des.dtype == f64 and dq_des.shape == shape
-            and type(ddq_des) is arr and ddq_des.dtype == f64 and ddq_des.shape == shape
+            type(q) is arr and q.dtype is f64 and q.shape == shape
+            and type(dq) is arr and dq.dtype is f64 and dq.shape == shape
+            and type(q_des) is arr and q_des.dtype is f64 and q_des.shape == shape
+            and type(dq_des) is arr and dq_des.dtype is f64 and dq_des.shape == shape
+            and type(ddq_des) is arr and ddq_des.dtype is f64 and ddq_des.shape == shape
         ):  # fmt: skip
+            n = self.n
             q = _checks.state("q", q, n)
             dq = _checks.state("dq", dq, n)
             q_des = _checks.state("q_des", q_des, n)
             dq_des = _checks.state("dq_des", dq_des, n)
             ddq_des = _checks.state("ddq_des", ddq_des, n)
-        if not _all_finite(q, dq, q_des, dq_des, ddq_des):
+        finite, e, de, ie = _errors(q, dq, q_des, dq_des, ddq_des, self._ie)
+        if not finite:
             for name, value in (
                 ("q", q), ("dq", dq), ("q_des", q_des), ("dq_des", dq_des), ("ddq_des", ddq_des)
             ):  # fmt: skip
                 if not np.isfinite(value).all():
                     raise ConfigError(name, value, "must be finite")
-        e = q - q_des
-        err = TrackingError(e, dq - dq_des, self._ie.copy())
-        tau = self.compute(q, dq, ddq_des, err, float(dt))
-        if self._ie_gate is None:
-            self._ie += e * dt
-        else:
-            self._ie += e * (dt * self._ie_gate)
+        tau = self.compute(q, dq, ddq_des, TrackingError(e, de, ie), float(dt))
+        gate = self._ie_gate
+        _integrate(self._ie, e, dt, self._ones if gate is None else gate)  # ∫e += e dt (gated)
         return tau
 
     @abc.abstractmethod

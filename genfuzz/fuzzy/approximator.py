@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numba as nb
 import numpy as np
 
 from .. import _checks
@@ -103,6 +104,7 @@ class FuzzyApproximator:
         #: The output each entry of the Σθ² array belongs to.
         self._sumsq_output = np.array([o for g in groups for o in g.outputs], dtype=np.int64)
         self._y = np.zeros(self.n_outputs)
+        self.norms()  # its kernel compiled (or loaded from the cache) now, not on a step
 
     @property
     def systems(self) -> list[FuzzySystem]:
@@ -187,10 +189,7 @@ class FuzzyApproximator:
 
         From the sums of squares the passes keep (no pass over the consequents).
         """
-        sq = np.bincount(
-            self._sumsq_output, weights=np.maximum(self._sumsq, 0.0), minlength=self.n_outputs
-        )
-        return np.sqrt(sq)
+        return _output_norms(self._sumsq, self._sumsq_output, self.n_outputs)
 
     def max_abs(self) -> float:
         """Max |θ| over every consequent."""
@@ -274,3 +273,17 @@ class FuzzyApproximator:
             return self(x)
         _kernels.output(self._pack, self._y)
         return self._y.copy()
+
+
+@nb.njit(cache=True, nogil=True)
+def _output_norms(sumsq: np.ndarray, output: np.ndarray, n_outputs: int) -> np.ndarray:  # pragma: no cover
+    """sqrt of Σ max(sumsq, 0) per output: ``np.bincount(output, max(sumsq, 0))``, same order."""
+    out = np.zeros(n_outputs)
+    for i in range(sumsq.shape[0]):
+        v = sumsq[i]
+        if v < 0.0:  # np.maximum(v, 0): NaN stays NaN
+            v = 0.0
+        out[output[i]] += v
+    for j in range(n_outputs):
+        out[j] = np.sqrt(out[j])
+    return out
