@@ -43,7 +43,7 @@ Progress = Callable[[float], None]
 #: Observer of every sample: t [s], q (n,) [rad] and q_des (n,) [rad] (e.g. a live viewer).
 Observer = Callable[[float, np.ndarray, np.ndarray], None]
 
-# Status codes of the loop's compiled checks.
+# Status codes of the loop's compiled checks (PinocchioPlant's state check returns the same).
 _OK, _SATURATED, _NOT_FINITE, _RUNAWAY = 0, 1, 2, 3
 
 
@@ -185,7 +185,11 @@ def simulate(
     tau_sat = work[1]
     shape = (n,)
     latency = rec.latency
+    checked_advance = None
+    if isinstance(plant, PinocchioPlant) and type(plant).advance is PinocchioPlant.advance:
+        checked_advance = plant._advance
     clock = _time.perf_counter
+    ndarray, data, store_telemetry = np.ndarray, rec.data, rec.store_telemetry
     k = k0 = size = 0
     t = 0.0
     ref_q = ref_dq = ref_ddq = np.empty((0, n))
@@ -208,10 +212,10 @@ def simulate(
             t0 = clock()
             tau_cmd = step(yq, ydq, q_des, dq_des, ddq_des, dt)
             latency[k] = clock() - t0
-            if type(tau_cmd) is not np.ndarray or tau_cmd.dtype != f64 or tau_cmd.shape != shape:
+            if type(tau_cmd) is not ndarray or tau_cmd.dtype is not f64 or tau_cmd.shape != shape:
                 tau_cmd = _torque(tau_cmd, n, label, t, rec, k)
-            row = k // every if k % every == 0 else -1
-            status = _post(rec.data, row, q, dq, q_des, dq_des, tau_cmd, work, has_limit)
+            row = k if every == 1 else (k // every if k % every == 0 else -1)
+            status = _post(data, row, q, dq, q_des, dq_des, tau_cmd, work, has_limit)
             if status == _NOT_FINITE:
                 raise _diverged(
                     robot, t, tau_cmd, "controller returned a non-finite torque", rec, k
@@ -227,11 +231,14 @@ def simulate(
                 if measured is not None:
                     measured[0, row], measured[1, row] = yq, ydq
                 if telemetry is not None:
-                    rec.store_telemetry(row, telemetry())
+                    store_telemetry(row, telemetry())
             if observer is not None:
                 observer(t, q, q_des)
-            plant.advance(tau, dt)
-            status = _check_state(plant.q, plant.dq, runaway)
+            if checked_advance is None:
+                plant.advance(tau, dt)
+                status = _check_state(plant.q, plant.dq, runaway)
+            else:  # the plant's last stage checks the state it writes: one call less
+                status = checked_advance(tau, dt, runaway)
             if status != _OK:
                 q, dq = plant.q, plant.dq
                 if status == _NOT_FINITE:

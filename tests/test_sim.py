@@ -183,3 +183,13 @@ def test_interrupt_keeps_the_samples(twolink) -> None:
         simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), 1.0, observer=stop)
     res = info.value.result
     assert res is not None and res.t.size == 50 and res.stopped_at == pytest.approx(0.05)
+
+
+def test_the_plants_state_check_speaks_the_loops_codes() -> None:
+    from genfuzz import sim
+    from genfuzz.plants import _kernels
+
+    assert (_kernels.OK, _kernels.NOT_FINITE, _kernels.RUNAWAY) == (
+        sim._OK, sim._NOT_FINITE, sim._RUNAWAY
+    )  # fmt: skip
+    assert np.zeros(2).dtype is np.dtype(np.float64)  # the loop's dtype test is `is`

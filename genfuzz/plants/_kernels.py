@@ -68,21 +68,47 @@ def stage(
     _input(W, tau, out + 1, t + c, mode, out + 2)
 
 
+#: Codes of the state check (those of ``genfuzz.sim``'s loop).
+OK, NOT_FINITE, RUNAWAY = 0, 2, 3
+
+
+@njit(cache=True, inline="always")
+def _check(W: np.ndarray, runaway: np.ndarray | None) -> int:
+    """OK; RUNAWAY where some |W[V]| > runaway; NOT_FINITE where the state is not finite."""
+    status = OK
+    if runaway is not None:
+        for i in range(W.shape[1]):
+            if not (np.isfinite(W[Q, i]) and np.isfinite(W[V, i])):
+                return NOT_FINITE
+            if abs(W[V, i]) > runaway[i]:
+                status = RUNAWAY
+    return status
+
+
 @njit(cache=True)
-def finish(W: np.ndarray, a4: np.ndarray, h: float) -> None:  # pragma: no cover - compiled
-    """The RK4 update of the state rows: q += h/6 Σ w_k v_k, v += h/6 Σ w_k a_k."""
+def finish(
+    W: np.ndarray, a4: np.ndarray, h: float, runaway: np.ndarray | None = None
+) -> int:  # pragma: no cover - compiled
+    """The RK4 update of the state rows: q += h/6 Σ w_k v_k, v += h/6 Σ w_k a_k.
+
+    Returns the new state's check against ``runaway`` (see :func:`_check`).
+    """
     w = h / 6.0
     for i in range(W.shape[1]):
         W[Q, i] += w * (W[V, i] + 2.0 * W[STAGE + 4, i] + 2.0 * W[STAGE + 7, i] + W[STAGE + 10, i])
         W[V, i] += w * (W[ACC, i] + 2.0 * W[ACC + 1, i] + 2.0 * W[ACC + 2, i] + a4[i])
+    return _check(W, runaway)
 
 
 @njit(cache=True)
-def euler(W: np.ndarray, a: np.ndarray, h: float) -> None:  # pragma: no cover - compiled
-    """Semi-implicit Euler of the state rows: v += h a, then q += h v."""
+def euler(
+    W: np.ndarray, a: np.ndarray, h: float, runaway: np.ndarray | None = None
+) -> int:  # pragma: no cover - compiled
+    """Semi-implicit Euler of the state rows: v += h a, then q += h v; then the check."""
     for i in range(W.shape[1]):
         W[V, i] += h * a[i]
         W[Q, i] += h * W[V, i]
+    return _check(W, runaway)
 
 
 @njit(cache=True)

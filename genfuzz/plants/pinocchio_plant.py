@@ -16,6 +16,8 @@ from .plant import Plant
 #: Integrators of :class:`PinocchioPlant`.
 INTEGRATORS = ("rk4", "euler")
 
+_F64 = np.dtype(np.float64)
+
 
 class PinocchioPlant(Plant):
     r"""The true arm on Pinocchio: the nominal model plus the uncertainty.
@@ -81,15 +83,20 @@ class PinocchioPlant(Plant):
         self._steady = (np.inf, -np.inf)  # [lo, hi): masses constant there (nothing yet)
         self._mode, self._W = work_array(self.n, self.uncertainty)
         self._cfg = robot.configuration if robot._continuous else None
-        rows = tuple(self._W[:15])  # row views, made once
+        W = self._W
+        rows = tuple(W[_kernels.STAGE + 2 : _kernels.STAGE + 12])  # u1 .. u4: views, made once
         self._fast = (
             self.robot.model,
             self.robot.data,
             self._cfg,
             self._mode,
-            self._W,
+            W,
+            W[_kernels.Q],
+            W[_kernels.V],
             rows,
             self.robot.dynamics_solver,  # pin.aba (or with mimic joints, the constrained one)
+            self.integrator == "euler",
+            self.substeps,
         )
         self._q = np.zeros(self.n)
         self._dq = np.zeros(self.n)
@@ -127,14 +134,23 @@ class PinocchioPlant(Plant):
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """``substeps`` steps of the integrator over ``dt`` [s], ``tau`` [N·m] (n,) held."""
-        if type(tau) is not np.ndarray or tau.dtype != np.float64:
+        self._advance(tau, dt, None)
+
+    def _advance(self, tau: np.ndarray, dt: float, runaway: np.ndarray | None) -> int:
+        """:meth:`advance`; with ``runaway`` [rad/s] (n,), also the new state's check.
+
+        Returns the check of :func:`_kernels.finish`: ``_kernels.OK`` (always when
+        ``runaway`` is None), ``RUNAWAY`` (some |q̇| > runaway) or ``NOT_FINITE``.
+        """
+        if type(tau) is not np.ndarray or tau.dtype is not _F64:
             tau = np.ascontiguousarray(tau, dtype=float)
-        h = dt / self.substeps
+        model, data, cfg, mode, W, q, v, rows, aba, euler, substeps = self._fast
+        u1, q2, v2, u2, q3, v3, u3, q4, v4, u4 = rows
+        stage, finish = _kernels.stage, _kernels.finish
+        h = dt / substeps
         t0 = self._t
-        model, data, cfg, mode, W, rows, aba = self._fast
-        q, v, _, _, _, u1, q2, v2, u2, q3, v3, u3, q4, v4, u4 = rows
-        stage = _kernels.stage
-        for i in range(self.substeps):
+        status = 0
+        for i in range(substeps):
             t = t0 + i * h
             lo, hi = self._steady
             if not lo <= t < hi:
@@ -143,16 +159,24 @@ class PinocchioPlant(Plant):
                 _kernels.begin(W, tau, t, mode)
             else:
                 u1 = tau
-            if self.integrator == "euler":
-                _kernels.euler(W, aba(model, data, q if cfg is None else cfg(q), v, u1), h)
-                continue
-            stage(W, aba(model, data, q if cfg is None else cfg(q), v, u1), 1, h, t, mode, tau)
-            stage(W, aba(model, data, q2 if cfg is None else cfg(q2), v2, u2), 2, h, t, mode, tau)
-            stage(W, aba(model, data, q3 if cfg is None else cfg(q3), v3, u3), 3, h, t, mode, tau)
-            _kernels.finish(W, aba(model, data, q4 if cfg is None else cfg(q4), v4, u4), h)
+            if euler:
+                status = _kernels.euler(
+                    W, aba(model, data, q if cfg is None else cfg(q), v, u1), h, runaway
+                )
+            elif cfg is None:
+                stage(W, aba(model, data, q, v, u1), 1, h, t, mode, tau)
+                stage(W, aba(model, data, q2, v2, u2), 2, h, t, mode, tau)
+                stage(W, aba(model, data, q3, v3, u3), 3, h, t, mode, tau)
+                status = finish(W, aba(model, data, q4, v4, u4), h, runaway)
+            else:
+                stage(W, aba(model, data, cfg(q), v, u1), 1, h, t, mode, tau)
+                stage(W, aba(model, data, cfg(q2), v2, u2), 2, h, t, mode, tau)
+                stage(W, aba(model, data, cfg(q3), v3, u3), 3, h, t, mode, tau)
+                status = finish(W, aba(model, data, cfg(q4), v4, u4), h, runaway)
         self._t = t0 + dt
         state = W[:2].copy()  # fresh arrays: callers may keep them
-        self._q, self._dq = state[0], state[1]
+        self._q, self._dq = state
+        return status  # type: ignore[no-any-return]
 
     # ------------------------------------------------------------ helpers
     def acceleration(self, t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
