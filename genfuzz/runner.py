@@ -14,7 +14,7 @@ import os
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -39,6 +39,7 @@ from .report import (
     tracking_figure,
     write_csv,
 )
+from .report.figures import preload as preload_figures
 from .report.folder import check_output_folder, output_lock, safe_folder_name, staged_folder
 from .report.summary import RobotSummary, Summary
 from .result import SimResult
@@ -209,9 +210,11 @@ def run(
                 raise StateFileError(
                     f"{path}: no learned state of {name!r} in {warm_start} (run it there first)"
                 )
-    with output_lock(out):
+    # The figure workers start now and import matplotlib while the arm simulates.
+    jobs = 2 * len(factories) + 1 if figures else 0
+    with output_lock(out), _figure_workers(jobs, observer is None) as pool:
         return _run_locked(
-            robot, scenario, factories, out, figures, progress, observer, plant, states
+            robot, scenario, factories, out, figures, progress, observer, plant, states, pool
         )
 
 
@@ -247,6 +250,7 @@ def _run_locked(
     observer: Callable[[str], Observer | None] | None,
     plant: str = "pinocchio",
     states: dict[str, Path] | None = None,
+    workers: ProcessPoolExecutor | None = None,
 ) -> RunReport:
     from .controllers import state as state_files
 
@@ -317,7 +321,7 @@ def _run_locked(
             jobs.append((error_comparison_figure, (results, staging / "errors.png", units)))
         # Figures draw in forked workers while this process writes the data files;
         # not beside a live viewer (its threads), nor on one core.
-        with _figure_workers(len(jobs), observer is None) as pool:
+        with nullcontext(workers if len(jobs) >= 2 else None) as pool:
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
             for result in results:
                 write_csv(staging / f"{result.controller}.csv", result)
@@ -405,12 +409,19 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
     # Ctrl-C is the parent's to handle (it cancels the work and keeps the old
     # folder); the workers die with it however it ends.
     pool = ProcessPoolExecutor(
-        max_workers=2, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+        max_workers=2, mp_context=context, initializer=_figure_worker, initargs=(os.getpid(),)
     )
     try:
+        pool.submit(int)  # forks both workers now (fork starts them all at the first job)
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _figure_worker(parent: int) -> None:
+    """A figure worker's start: dies with ``parent``, imports matplotlib before any job."""
+    die_with_parent(parent)
+    preload_figures()
 
 
 def with_gravity(robot: Robot, scenario: Scenario) -> Robot:

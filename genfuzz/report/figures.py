@@ -25,6 +25,15 @@ def _pyplot() -> Any:
     return plt
 
 
+def preload() -> None:
+    """Import matplotlib (Agg) and load its font now, before the first figure (a worker's start)."""
+    plt = _pyplot()
+    fig = plt.figure(figsize=(1, 1))
+    fig.text(0.5, 0.5, "q̇ τ ‖θ‖")  # the default font, loaded and cached
+    fig.canvas.draw()
+    plt.close(fig)
+
+
 def _every(result: SimResult) -> int:
     return max(1, result.t.size // MAX_POINTS)
 
