@@ -313,3 +313,20 @@ def test_step_allocations_do_not_grow_with_the_rule_count() -> None:
     assert large[0] > 500 * small[0]
     assert large[1] < 64 * 1024 and large[1] < 2 * small[1] + 4096  # peak: a few arrays
     assert abs(large[2]) < 4096 and abs(small[2]) < 4096  # nothing kept per step
+
+
+def test_a_copied_controller_steps_like_the_original() -> None:
+    import copy
+
+    from genfuzz.paper import paper_controller
+
+    ctrl = paper_controller()
+    args = (np.array([0.3, -0.2]), np.array([0.1, 0.0]), np.zeros(2), np.zeros(2), np.zeros(2))
+    ctrl.step(*args, 1e-3)
+    twin = copy.deepcopy(ctrl)
+    assert np.shares_memory(twin._hold, twin._work) and twin._ie_gate is twin._hold
+    for _ in range(5):
+        np.testing.assert_array_equal(ctrl.step(*args, 1e-3), twin.step(*args, 1e-3))
+    twin.reset()
+    ctrl.reset()
+    np.testing.assert_array_equal(ctrl.step(*args, 1e-3), twin.step(*args, 1e-3))

@@ -174,3 +174,19 @@ def test_corner_offsets_are_the_active_order() -> None:
     rules = RuleBase.uniform([-1, -1, -1], [1, 1, 1], sets=[3, 5, 4])
     ids, _ = rules.active(np.array([0.3, -0.2, 0.9]))
     np.testing.assert_array_equal(ids - ids[0], rules.corner_offsets())
+
+
+def test_kernel_arrays_unpack_to_the_kernel_state() -> None:
+    import copy
+
+    from genfuzz.fuzzy import _kernels
+    from genfuzz.paper import paper_controller
+
+    for approx in (paper_controller().f_hat, paper_controller().m_hat):
+        for a in (approx, copy.deepcopy(approx)):
+            pack, unpacked = a.kernel_state(), _kernels.unpack(a.kernel_arrays())
+            assert len(pack) == len(unpacked) == len(_kernels.PACK_FIELDS)
+            for field, mine, kernel in zip(_kernels.PACK_FIELDS, pack, unpacked):
+                assert mine.shape == kernel.shape and mine.dtype == kernel.dtype, field
+                assert np.shares_memory(mine, kernel), field  # one state, not two copies
+                np.testing.assert_array_equal(mine, kernel)

@@ -2,7 +2,8 @@
 
 Same law and same order of operations as ``AdaptiveFuzzyISMC.compute_reference``
 (equation numbers of Ho, Wong & Rad 2007); tested equal to it to 1e-12.
-An approximator is passed as the tuple of ``FuzzyApproximator.kernel_state()``.
+The controller calls :func:`afismc_step`, which passes :func:`afismc_law` views of its
+work array and of the approximators' arenas (``FuzzyApproximator.kernel_arrays()``).
 The step reads and writes only the firing consequents and preallocated
 scratch: it allocates nothing and creates no rule.
 """
@@ -23,8 +24,86 @@ OK, NONFINITE = 0, -1
 GRADIENT, PRINTED, PRINTED_TAU = 0, 1, 2
 
 
+#: The controller's own arrays (gains and scratch of :func:`afismc_law`), in the
+#: order of its work array; their shapes are :func:`work_shapes`.
+WORK_FIELDS = (
+    "gains", "scalars", "rates", "rates_m", "x", "f0", "m0", "fgain", "mgain", "fy", "my",
+    "hold", "s", "a", "tau",
+)  # fmt: skip
+
+
+def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
+    """Shape of each of :data:`WORK_FIELDS` for n joints (the layout :func:`afismc_step` reads)."""
+    return (
+        (4, n), (2,), (3, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
+        (n,), (n,), (n,), (n,),
+    )  # fmt: skip
+
+
 @_jit
 def afismc_step(
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq_des: np.ndarray,
+    e: np.ndarray,
+    de: np.ndarray,
+    ie: np.ndarray,
+    rho: np.ndarray,
+    limit: np.ndarray,
+    work: np.ndarray,
+    m_law: int,
+    dt: float,
+    fc: tuple,  # type: ignore[type-arg]
+    mc: tuple,  # type: ignore[type-arg]
+    prior: bool,
+) -> int:  # pragma: no cover - compiled
+    """:func:`afismc_law` on the controller's work array (:func:`work_shapes`) and compact packs.
+
+    Few arrays cross the call (numba unboxes each one, ~0.1 µs): the
+    controller's gains and scratch are views of ``work``, the approximators'
+    packs views of their arenas (``FuzzyApproximator.kernel_arrays()``).
+    """
+    n = q.shape[0]
+    nn = n * n
+    o = 0
+    gains = work[o : o + 4 * n].reshape((4, n))
+    o += 4 * n
+    scalars = work[o : o + 2]
+    o += 2
+    rates = work[o : o + 3 * n].reshape((3, n))
+    o += 3 * n
+    rates_m = work[o : o + nn]
+    o += nn
+    x = work[o : o + 2 * n]
+    o += 2 * n
+    f0 = work[o : o + n]
+    o += n
+    m0 = work[o : o + nn].reshape((n, n))
+    o += nn
+    fgain = work[o : o + n]
+    o += n
+    mgain = work[o : o + nn]
+    o += nn
+    f_hat = work[o : o + n]
+    o += n
+    m_hat = work[o : o + nn]
+    o += nn
+    hold = work[o : o + n]
+    o += n
+    s = work[o : o + n]
+    o += n
+    a = work[o : o + n]
+    o += n
+    tau = work[o : o + n]
+    return afismc_law(
+        q, dq, ddq_des, e, de, ie, gains, rho, scalars, rates, rates_m, m_law, dt, x,
+        fk.unpack(fc), fk.unpack(mc), prior, f0, m0, fgain, mgain, f_hat, m_hat, limit, hold,
+        s, a, tau,
+    )  # fmt: skip
+
+
+@_jit
+def afismc_law(
     q: np.ndarray,
     dq: np.ndarray,
     ddq_des: np.ndarray,

@@ -14,6 +14,7 @@ from ..fuzzy import structure as fuzzy_structure
 from ..reference import Reference
 from ..robot import Robot
 from . import design
+from ._kernels import WORK_FIELDS, work_shapes
 from .controller import Controller, TrackingError
 from .gains import M_LAWS, AFISMCGains, Universes
 
@@ -140,26 +141,23 @@ class AdaptiveFuzzyISMC(Controller):
         self._k = np.asarray(g.k)
         self._phi = np.asarray(g.phi)
         self._eta = np.asarray(g.eta)
-        self._x = np.empty(2 * self.n)
         self.fast = bool(fast)
-        self._gains = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
-        self._scalars = np.array([g.gamma_rho, g.rho_deadzone])
-        self._rates = np.array([g.gamma_f, g.rho_max, g.phi_sampling], dtype=float)  # (3, n)
-        self._rates_m = np.ravel(g.gamma_m).astype(float)  # (n·n,), row-major
         self._m_law = M_LAWS.index(g.m_law)
         n = self.n
-        self._s, self._a, self._tau = np.empty(n), np.empty(n), np.empty(n)
-        self._fgain, self._mgain = np.empty(n), np.empty(n * n)
-        self._fy, self._my = np.empty(n), np.empty(n * n)
-        self._f0, self._m0 = np.zeros(n), np.zeros((n, n))
+        # The kernel's gains and scratch: views of one work array (few arrays per call).
+        self._work = np.zeros(sum(int(np.prod(sh)) for sh in work_shapes(n)))
+        self._bind_work()
+        self._gains[...] = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
+        self._scalars[...] = (g.gamma_rho, g.rho_deadzone)
+        self._rates[...] = np.array([g.gamma_f, g.rho_max, g.phi_sampling], dtype=float)  # (3, n)
+        self._rates_m[...] = np.ravel(g.gamma_m).astype(float)  # (n·n,), row-major
         if torque_limit is None:
             self.torque_limit = np.full(n, np.inf)
         else:
             self.torque_limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
             if not np.all(self.torque_limit > 0):  # NaN fails too
                 raise ConfigError("torque_limit", torque_limit, "must be > 0 (inf for none)")
-        self._hold = np.ones(n)  # 1: adapt this step; 0: the last torque was clipped
-        self._ie_gate = self._hold
+        self._hold[...] = 1.0  # 1: adapt this step; 0: the last torque was clipped
         #: Joints and robot this controller was built for (None if not from a robot).
         self.joint_names: list[str] | None = None
         self.robot_name: str | None = None
@@ -167,6 +165,25 @@ class AdaptiveFuzzyISMC(Controller):
         self.reset()
         if self.fast:
             self._load_kernel()
+
+    def _bind_work(self) -> None:
+        """The kernel's gains and scratch (``_kernels.WORK_FIELDS``) as views of ``_work``."""
+        o = 0
+        for name, shape in zip(WORK_FIELDS, work_shapes(self.n)):
+            size = int(np.prod(shape))
+            setattr(self, f"_{name}", self._work[o : o + size].reshape(shape))
+            o += size
+        self._ie_gate = self._hold  # ∫e holds where the last torque was clipped
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for name in ("_ie_gate", *(f"_{f}" for f in WORK_FIELDS)):
+            state.pop(name, None)  # views of _work: rebuilt from it, not copied apart
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_work()
 
     def _load_kernel(self) -> None:
         """Compile (or load from numba's cache) the step now, not on the first step.
@@ -179,10 +196,8 @@ class AdaptiveFuzzyISMC(Controller):
         nan = np.full(self.n, np.nan)
         z = np.zeros(self.n)
         _kernels.afismc_step(
-            nan, z, z, z, z, z, self._gains, self.rho.copy(), self._scalars, self._rates,
-            self._rates_m, self._m_law, 1e-3, self._x, self.f_hat.kernel_state(),
-            self.m_hat.kernel_state(), False, self._f0, self._m0, self._fgain, self._mgain,
-            self._fy, self._my, self.torque_limit, self._hold.copy(), self._s, self._a, self._tau,
+            nan, z, z, z, z, z, self.rho.copy(), self.torque_limit, self._work.copy(),
+            self._m_law, 1e-3, self.f_hat.kernel_arrays(), self.m_hat.kernel_arrays(), False,
         )  # fmt: skip
 
     @classmethod
@@ -342,11 +357,8 @@ class AdaptiveFuzzyISMC(Controller):
             self._nominal_terms(q, dq)
         e, de, ie = err
         status = self._kernel(
-            q, dq, ddq_des, e, de, ie, self._gains, self.rho, self._scalars,
-            self._rates, self._rates_m, self._m_law, dt, self._x, self.f_hat.kernel_state(),
-            self.m_hat.kernel_state(),
-            prior, self._f0, self._m0, self._fgain, self._mgain, self._fy, self._my,
-            self.torque_limit, self._hold, self._s, self._a, self._tau,
+            q, dq, ddq_des, e, de, ie, self.rho, self.torque_limit, self._work, self._m_law, dt,
+            self.f_hat.kernel_arrays(), self.m_hat.kernel_arrays(), prior,
         )  # fmt: skip
         if status:  # not finite (status NONFINITE): the reference path raises what it raises
             return self.compute_reference(q, dq, ddq_des, err, dt)

@@ -43,6 +43,50 @@ PACK_FIELDS = (
     "ck", "cached_k", "obound", "ofloor",
 )  # fmt: skip
 
+#: Fields shared with the fuzzy systems (their own arrays); the others live in two
+#: arenas, one int64 and one float64 (:func:`unpack`).
+SHARED_FIELDS = (12, 13, 22, 23)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _view(arena: np.ndarray, layout: np.ndarray, k: int) -> np.ndarray:  # pragma: no cover
+    """Field k (1-D) of an arena: ``layout[k]`` = offset, length."""
+    o = layout[k, 0]
+    return arena[o : o + layout[k, 1]]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _view2(arena: np.ndarray, layout: np.ndarray, k: int) -> np.ndarray:  # pragma: no cover
+    """Field k (2-D, C order) of an arena: ``layout[k]`` = offset, rows, columns."""
+    o, a, b = layout[k, 0], layout[k, 1], layout[k, 2]
+    return arena[o : o + a * b].reshape((a, b))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _view3(arena: np.ndarray, layout: np.ndarray, k: int) -> np.ndarray:  # pragma: no cover
+    """Field k (3-D, C order) of an arena: ``layout[k]`` = offset and the three lengths."""
+    o, a, b, c = layout[k, 0], layout[k, 1], layout[k, 2], layout[k, 3]
+    return arena[o : o + a * b * c].reshape((a, b, c))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def unpack(c: tuple) -> tuple:  # type: ignore[type-arg] # pragma: no cover - compiled
+    """The packed tuple (:data:`PACK_FIELDS`) of a compact one, as views (nothing copied).
+
+    ``c`` = (int64 arena, float64 arena, layout (24, 4), values, sumsq, obound,
+    ofloor), from ``FuzzyApproximator.kernel_arrays()``: 7 arrays cross the
+    call instead of 24 (numba unboxes every array of every call, ~0.1 µs each).
+    """
+    ia, fa, lay = c[0], c[1], c[2]
+    return (
+        _view2(ia, lay, 0), _view(ia, lay, 1), _view2(ia, lay, 2), _view(ia, lay, 3),
+        _view2(fa, lay, 4), _view2(fa, lay, 5), _view2(fa, lay, 6), _view2(ia, lay, 7),
+        _view2(ia, lay, 8), _view2(ia, lay, 9), _view(ia, lay, 10), _view(ia, lay, 11),
+        c[3], c[4], _view(ia, lay, 14), _view2(fa, lay, 15), _view(fa, lay, 16),
+        _view(fa, lay, 17), _view(ia, lay, 18), _view3(fa, lay, 19), _view2(ia, lay, 20),
+        _view2(ia, lay, 21), c[5], c[6],
+    )  # fmt: skip
+
 
 @_jit
 def locate(x: np.ndarray, pack: tuple) -> bool:  # type: ignore[type-arg]

@@ -100,7 +100,8 @@ class FuzzyApproximator:
             )
             v += rules * k
             s += k
-        self._pack = self._make_pack()
+        self._arrays = _compact(self._make_pack())
+        self._pack = _views(self._arrays)
         #: The output each entry of the Σθ² array belongs to.
         self._sumsq_output = np.array([o for g in groups for o in g.outputs], dtype=np.int64)
         self._y = np.zeros(self.n_outputs)
@@ -205,6 +206,19 @@ class FuzzyApproximator:
         """The packed arrays of ``_kernels`` (fields :data:`_kernels.PACK_FIELDS`)."""
         return self._pack
 
+    def kernel_arrays(self) -> tuple:  # type: ignore[type-arg]
+        """The same state in 7 arrays (``_kernels.unpack`` gives the packed tuple, as views)."""
+        return self._arrays
+
+    def __getstate__(self) -> dict:  # type: ignore[type-arg]
+        state = self.__dict__.copy()
+        del state["_pack"]  # views of the arenas: rebuilt from them, not copied apart
+        return state
+
+    def __setstate__(self, state: dict) -> None:  # type: ignore[type-arg]
+        self.__dict__.update(state)
+        self._pack = _views(self._arrays)
+
     def _make_pack(self) -> tuple:  # type: ignore[type-arg]
         groups = self.approximation.groups
         count = len(groups)
@@ -287,3 +301,46 @@ def _output_norms(sumsq: np.ndarray, output: np.ndarray, n_outputs: int) -> np.n
     for j in range(n_outputs):
         out[j] = np.sqrt(out[j])
     return out
+
+
+def _compact(pack: tuple) -> tuple:  # type: ignore[type-arg]
+    """The 7 arrays of ``_kernels.unpack``: the fields copied into two arenas and their layout."""
+    shared = _kernels.SHARED_FIELDS
+    layout = np.zeros((len(pack), 4), dtype=np.int64)
+    sizes = {np.dtype(np.int64): 0, np.dtype(np.float64): 0}
+    for k, a in enumerate(pack):
+        if k not in shared:
+            kind = np.dtype(np.float64 if k in _FLOAT_FIELDS else np.int64)
+            assert a.dtype == kind and a.ndim == _NDIM[k] and a.flags.c_contiguous, k
+            layout[k, 0] = sizes[a.dtype]
+            layout[k, 1 : 1 + a.ndim] = a.shape
+            sizes[a.dtype] += a.size
+    ints = np.empty(sizes[np.dtype(np.int64)], dtype=np.int64)
+    floats = np.empty(sizes[np.dtype(np.float64)])
+    for k, a in enumerate(pack):
+        if k not in shared:
+            arena = ints if a.dtype == np.int64 else floats
+            arena[layout[k, 0] : layout[k, 0] + a.size] = a.ravel()
+    return (ints, floats, layout, *(pack[k] for k in shared))
+
+
+def _views(arrays: tuple) -> tuple:  # type: ignore[type-arg]
+    """The packed tuple of ``_kernels`` over the arenas of :func:`_compact` (the same memory)."""
+    ints, floats, layout = arrays[:3]
+    shared = dict(zip(_kernels.SHARED_FIELDS, arrays[3:]))
+    pack = []
+    for k in range(layout.shape[0]):
+        if k in shared:
+            pack.append(shared[k])
+            continue
+        arena = floats if k in _FLOAT_FIELDS else ints
+        dims = tuple(int(d) for d in layout[k, 1 : 1 + _NDIM[k]])
+        o = int(layout[k, 0])
+        pack.append(arena[o : o + int(np.prod(dims))].reshape(dims))
+    return tuple(pack)
+
+
+#: Fields of the float64 arena (the others, not shared, are int64).
+_FLOAT_FIELDS = (4, 5, 6, 15, 16, 17, 19)
+#: Dimensions of each field, as ``_kernels.unpack`` views them.
+_NDIM = (2, 1, 2, 1, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 2, 1, 1, 1, 3, 2, 2, 1, 1)
