@@ -13,7 +13,7 @@ import multiprocessing
 import os
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from functools import partial
@@ -210,12 +210,15 @@ def run(
                 raise StateFileError(
                     f"{path}: no learned state of {name!r} in {warm_start} (run it there first)"
                 )
-    # The figure workers start now and import matplotlib while the arm simulates.
+    # The figure workers start now and import matplotlib while the arm simulates; each
+    # run's files are written by them while the next controller runs.
     jobs = 2 * len(factories) + 1 if figures else 0
     with output_lock(out), _figure_workers(jobs, observer is None) as pool:
-        return _run_locked(
-            robot, scenario, factories, out, figures, progress, observer, plant, states, pool
-        )
+        with staged_folder(out) as staging:
+            return _run_locked(
+                robot, scenario, factories, out, figures, progress, observer, plant, states,
+                pool, staging,
+            )  # fmt: skip
 
 
 def _given(controller: Controller) -> Controller:
@@ -251,7 +254,13 @@ def _run_locked(
     plant: str = "pinocchio",
     states: dict[str, Path] | None = None,
     workers: ProcessPoolExecutor | None = None,
+    staging: Path | None = None,
 ) -> RunReport:
+    """The runs and their files; ``staging``, when given, is the (entered) staged folder.
+
+    With ``workers`` and ``staging``, each run's CSV and figures are written by
+    the workers as soon as it ends, while the next controller runs.
+    """
     from .controllers import state as state_files
 
     results: list[SimResult] = []
@@ -259,6 +268,7 @@ def _run_locked(
     warnings: list[str] = []
     learned: dict[str, bytes] = {}
     interrupted = False
+    early: list[Future[Any]] = []  # files of finished runs, being written by the workers
     for name, factory in factories.items():
         controller = factory()  # built just before its run: one learned state at a time
         if states is not None and name in states:
@@ -289,6 +299,9 @@ def _run_locked(
         if hasattr(controller, "save"):
             learned[name] = state_files.dumps(controller)  # type: ignore[arg-type]
         results.append(result)
+        if workers is not None and staging is not None:
+            draw = figures and bool(results[0].t.size)
+            early += _write_early(workers, staging, result, draw, robot.units)
         del controller
         if interrupted:
             break
@@ -301,11 +314,11 @@ def _run_locked(
         interrupted=interrupted,
         warnings=warnings,
     )
-    with staged_folder(out) as staging:
+    with nullcontext(staging) if staging is not None else staged_folder(out) as staging:
         jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
         if figures and results and results[0].t.size:
             units = robot.units
-            for result in results:
+            for result in results if not early else ():
                 jobs.append(
                     (
                         tracking_figure,
@@ -319,11 +332,13 @@ def _run_locked(
                     )
                 )
             jobs.append((error_comparison_figure, (results, staging / "errors.png", units)))
-        # Figures draw in forked workers while this process writes the data files;
-        # not beside a live viewer (its threads), nor on one core.
-        with nullcontext(workers if len(jobs) >= 2 else None) as pool:
+        # Figures draw in forked workers while this process writes the data files (or
+        # the workers wrote each run's already); not beside a live viewer (its threads),
+        # nor on one core.
+        with nullcontext(workers if len(jobs) >= 2 or early else None) as pool:
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
-            for result in results:
+            pending += early
+            for result in results if not early else ():
                 write_csv(staging / f"{result.controller}.csv", result)
             for name, blob in learned.items():
                 state_file(staging, name).write_bytes(blob)
@@ -419,9 +434,31 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
 
 
 def _figure_worker(parent: int) -> None:
-    """A figure worker's start: dies with ``parent``, imports matplotlib before any job."""
+    """A figure worker's start: dies with ``parent``, imports matplotlib before any job.
+
+    It runs at a lower priority: beside a simulation it takes the idle core,
+    not the loop's (whose step latency the run records).
+    """
     die_with_parent(parent)
+    try:
+        os.nice(10)
+    except OSError:  # pragma: no cover - not permitted here
+        pass
     preload_figures()
+
+
+def _write_early(
+    pool: ProcessPoolExecutor, staging: Path, result: SimResult, draw: bool, units: Any
+) -> list[Future[Any]]:
+    """Submit the CSV of ``result`` and, with ``draw``, its two figures to the workers."""
+    name = result.controller
+    futures = [pool.submit(write_csv, staging / f"{name}.csv", result)]
+    if draw:
+        futures.append(pool.submit(tracking_figure, result, staging / f"tracking_{name}.png", units))
+        futures.append(
+            pool.submit(adaptation_figure, result, staging / f"adaptation_{name}.png", units)
+        )
+    return futures
 
 
 def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
