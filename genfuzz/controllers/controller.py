@@ -61,15 +61,14 @@ def _errors(
     dq_des: np.ndarray,
     ddq_des: np.ndarray,
     ie: np.ndarray,
-) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """Whether the five inputs are finite, and new arrays e = q − q_d, ė = q̇ − q̇_d, a copy of ∫e.
+    out: np.ndarray,
+) -> bool:  # pragma: no cover - compiled
+    """Whether the five inputs are finite; out (3, n) = e = q − q_d, ė = q̇ − q̇_d, a copy of ∫e.
 
     One pass: the same subtractions as numpy's ``q - q_des`` and ``dq - dq_des``.
     """
-    n = q.shape[0]
-    e, de, ie_now = np.empty(n), np.empty(n), np.empty(n)
     finite = True
-    for i in range(n):
+    for i in range(q.shape[0]):
         if not (
             np.isfinite(q[i])
             and np.isfinite(dq[i])
@@ -78,10 +77,10 @@ def _errors(
             and np.isfinite(ddq_des[i])
         ):
             finite = False
-        e[i] = q[i] - q_des[i]
-        de[i] = dq[i] - dq_des[i]
-        ie_now[i] = ie[i]
-    return finite, e, de, ie_now
+        out[0, i] = q[i] - q_des[i]
+        out[1, i] = dq[i] - dq_des[i]
+        out[2, i] = ie[i]
+    return finite
 
 
 @nb.njit(cache=True, nogil=True)
@@ -117,9 +116,10 @@ class Controller(abc.ABC):
         self._ie = np.zeros(self.n)
         z = np.zeros(self.n)
         # Compiled (or loaded from the cache) now, not on a step.
-        _errors(z, z, z, z, z, z)
+        _errors(z, z, z, z, z, z, np.empty((3, self.n)))
         _integrate(z.copy(), z, 1e-3, z)
         self._shape = (self.n,)
+        self._shape3 = (3, self.n)
         self._ones = np.ones(self.n)  # the gate of ∫e when no subclass holds it
         #: 1 where ∫e integrates this step, 0 where a subclass holds it (anti-windup).
         self._ie_gate: np.ndarray | None = None
@@ -166,7 +166,9 @@ class Controller(abc.ABC):
             q_des = _checks.state("q_des", q_des, n)
             dq_des = _checks.state("dq_des", dq_des, n)
             ddq_des = _checks.state("ddq_des", ddq_des, n)
-        finite, e, de, ie = _errors(q, dq, q_des, dq_des, ddq_des, self._ie)
+        errors = np.empty(self._shape3)  # new each step: the TrackingError may be kept
+        finite = _errors(q, dq, q_des, dq_des, ddq_des, self._ie, errors)
+        e, de, ie = errors[0], errors[1], errors[2]
         if not finite:
             for name, value in (
                 ("q", q), ("dq", dq), ("q_des", q_des), ("dq_des", dq_des), ("ddq_des", ddq_des)
