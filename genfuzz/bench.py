@@ -313,6 +313,7 @@ def loop_breakdown(duration: float) -> list[dict[str, Any]]:
     the run's torques, timed apart) and the rest: the loop itself (checks,
     saturation, recording).
     """
+    from . import sim as sim_module
     from .paper import paper_computed_torque, paper_controller, paper_scenario
     from .plants import PinocchioPlant
     from .robot import Robot
@@ -330,8 +331,10 @@ def loop_breakdown(duration: float) -> list[dict[str, Any]]:
         steps = res.t.size
         total = (time.perf_counter() - t0) / steps * 1e6
         t0 = time.perf_counter()
-        for k in range(steps):
-            sc.reference(k * sc.dt)
+        for k0 in range(0, steps, sim_module._BLOCK):  # as the loop reads it: a block at a time
+            sim_module._reference_block(
+                sc.reference, k0, min(steps, k0 + sim_module._BLOCK), sc.dt
+            )
         reference = (time.perf_counter() - t0) / steps * 1e6
         plant = PinocchioPlant(robot, sc.uncertainty)
         plant.reset(sc.q0, np.zeros(robot.n))
