@@ -190,6 +190,7 @@ def simulate(
         checked_advance = plant._advance
     clock = _time.perf_counter
     ndarray, data, store_telemetry = np.ndarray, rec.data, rec.store_telemetry
+    both = measured is not None and actuator is not None
     k = k0 = size = 0
     t = 0.0
     ref_q = ref_dq = ref_ddq = np.empty((0, n))
@@ -225,10 +226,12 @@ def simulate(
             tau = tau_sat
             if actuator is not None:
                 tau = actuator.apply(tau_sat)
-                if row >= 0:
-                    rec.tau[row] = tau
             if row >= 0:
-                if measured is not None:
+                if both:  # the measured state and the applied torque in one pass
+                    _record_real(measured, data, row, yq, ydq, tau)
+                elif actuator is not None:
+                    rec.tau[row] = tau
+                elif measured is not None:
                     measured[0, row], measured[1, row] = yq, ydq
                 if telemetry is not None:
                     store_telemetry(row, telemetry())
@@ -436,6 +439,22 @@ def _post(
             data[4, row, i] = work[1, i]
             data[5, row, i] = tau_cmd[i]
     return status
+
+
+@njit(cache=True)
+def _record_real(
+    measured: np.ndarray,
+    data: np.ndarray,
+    row: int,
+    q_meas: np.ndarray,
+    dq_meas: np.ndarray,
+    tau: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Sample ``row`` of the measured state (``measured`` (2, T, n)) and the applied τ (data[4])."""
+    for i in range(tau.shape[0]):
+        measured[0, row, i] = q_meas[i]
+        measured[1, row, i] = dq_meas[i]
+        data[4, row, i] = tau[i]
 
 
 @njit(cache=True)
