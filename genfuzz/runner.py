@@ -336,6 +336,8 @@ def _run_locked(
         # the workers wrote each run's already); not beside a live viewer (its threads),
         # nor on one core.
         with nullcontext(workers if len(jobs) >= 2 or early else None) as pool:
+            if pool is not None:
+                _release_workers(pool)
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
             pending += early
             for result in results if not early else ():
@@ -436,15 +438,32 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
 def _figure_worker(parent: int) -> None:
     """A figure worker's start: dies with ``parent``, imports matplotlib before any job.
 
-    It runs at a lower priority: beside a simulation it takes the idle core,
-    not the loop's (whose step latency the run records).
+    While the arm simulates, both workers keep to one core (the last one
+    allowed), so that the loop, whose step latency the run records, has a
+    core of its own; :func:`_release_workers` lets them use every core after.
     """
     die_with_parent(parent)
-    try:
-        os.nice(10)
-    except OSError:  # pragma: no cover - not permitted here
-        pass
+    cpus = sorted(_allowed_cpus())
+    if len(cpus) >= 2:
+        os.sched_setaffinity(0, {cpus[-1]})
     preload_figures()
+
+
+def _allowed_cpus() -> set[int]:
+    """The CPUs this process may run on (all of them where affinity is not supported)."""
+    if hasattr(os, "sched_getaffinity"):
+        return os.sched_getaffinity(0)
+    return set()
+
+
+def _release_workers(pool: ProcessPoolExecutor) -> None:
+    """The figure workers may use every core of this process again (the runs are over)."""
+    cpus = _allowed_cpus()
+    for pid in list(getattr(pool, "_processes", None) or ()):
+        try:
+            os.sched_setaffinity(pid, cpus)
+        except OSError:  # gone, or not ours to change
+            pass
 
 
 def _write_early(
