@@ -450,8 +450,8 @@ def _figure_worker(parent: int) -> None:
 
 
 def _allowed_cpus() -> set[int]:
-    """The CPUs this process may run on (all of them where affinity is not supported)."""
-    if hasattr(os, "sched_getaffinity"):
+    """The CPUs this process may run on (none known where affinity is not supported)."""
+    if hasattr(os, "sched_getaffinity") and hasattr(os, "sched_setaffinity"):
         return os.sched_getaffinity(0)
     return set()
 
@@ -459,6 +459,8 @@ def _allowed_cpus() -> set[int]:
 def _release_workers(pool: ProcessPoolExecutor) -> None:
     """The figure workers may use every core of this process again (the runs are over)."""
     cpus = _allowed_cpus()
+    if len(cpus) < 2:
+        return
     for pid in list(getattr(pool, "_processes", None) or ()):
         try:
             os.sched_setaffinity(pid, cpus)
