@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from .. import _checks
@@ -39,10 +40,23 @@ class ComputedTorque(Controller):
         self.robot = robot
         self.kp = _checks.positive_vector("kp", kp, robot.n)
         self.kv = _checks.positive_vector("kv", kv, robot.n)
+        z = np.zeros(robot.n)
+        _acceleration(z, z, z, z, z)  # compiled (or loaded from the cache) now, not on a step
 
     def compute(
         self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
     ) -> np.ndarray:
         # e = q − q_d in TrackingError; the stable law uses q_d − q = −e.
-        acc = ddq_des - self.kv * err.de - self.kp * err.e  # (n,) [rad/s²]
+        acc = _acceleration(ddq_des, self.kv, err.de, self.kp, err.e)  # (n,) [rad/s²]
         return self.robot.inverse_dynamics(q, dq, acc)  # M acc + C q̇ + G [N·m]
+
+
+@nb.njit(cache=True, nogil=True)
+def _acceleration(
+    ddq_des: np.ndarray, kv: np.ndarray, de: np.ndarray, kp: np.ndarray, e: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """q̈_d − k_v ė − k_p e, a new (n,) array: numpy's expression, element by element."""
+    acc = np.empty(ddq_des.shape[0])
+    for i in range(acc.shape[0]):
+        acc[i] = ddq_des[i] - kv[i] * de[i] - kp[i] * e[i]
+    return acc
