@@ -18,10 +18,10 @@ import time
 
 import numpy as np
 
+from genfuzz.controllers.registry import CONTROLLERS
 from genfuzz.exceptions import DivergenceError
 from genfuzz.metrics import compute_metrics
 from genfuzz.robots import CATALOGUE, load_robot
-from genfuzz.controllers.registry import CONTROLLERS
 from genfuzz.scenarios import default_scenario, scenario_variant
 from genfuzz.sim import simulate_scenario
 
@@ -85,7 +85,8 @@ def main() -> None:
             cells.append(text + mark)
         label = f"{name} `--joints '{ARMS[name][0]}'`" if name in ARMS else name
         shares = f"{rows['afismc']['torque_share']:.2f}, {rows['afismc-prior']['torque_share']:.2f}"
-        print(f"| {label} | {rows['afismc']['n']} | " + " | ".join(cells) + f" | {shares} |", flush=True)
+        row = f"| {label} | {rows['afismc']['n']} | " + " | ".join(cells) + f" | {shares} |"
+        print(row, flush=True)
     sys.exit(0 if ok else 1)
 
 

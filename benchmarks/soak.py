@@ -57,7 +57,8 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
     memory: list[tuple[float, float]] = []
     start, cpu_start = time.perf_counter(), time.process_time()
     # The "rule" projection bounds each consequent: its smallest and largest per output.
-    low = {k: np.full(a.n_outputs, np.inf) for k, a in (("f", controller.f_hat), ("m", controller.m_hat))}
+    approximators = (("f", controller.f_hat), ("m", controller.m_hat))
+    low = {k: np.full(a.n_outputs, np.inf) for k, a in approximators}
     high = {k: np.full(v.shape, -np.inf) for k, v in low.items()}
 
     def progress(fraction: float) -> None:
@@ -75,7 +76,6 @@ def soak(hours: float, record_every: int = 1000, scenario_name: str | None = Non
     minutes = result.t // 600.0  # per 10 minutes
     rss = np.array([m for _, m in memory])
     after_warmup = rss[len(rss) // 10 :]
-    n = robot.n
     max_f = np.max(tel["theta_f_norm"], axis=0)  # (n,), per F̂ system
     max_m = np.max(tel["theta_m_norm"], axis=0)  # (n·n,), per M̂ entry
     bound_f, bound_m = controller.f_hat.bound, controller.m_hat.bound  # (n,), (n·n,)

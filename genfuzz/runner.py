@@ -13,8 +13,8 @@ import multiprocessing
 import os
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -32,6 +32,7 @@ from .report import (
     tracking_figure,
     write_result_csv,
 )
+from .report.figures import preload as preload_figures
 from .report.folder import (
     check_output_folder,
     output_lock,
@@ -131,10 +132,15 @@ def run(
                 raise StateFileError(
                     f"{path}: no learned state of {name!r} in {warm_start} (run it there first)"
                 )
-    with output_lock(out):
-        return _run_locked(
-            robot, scenario, factories, out, figures, progress, observer, plant, states
-        )
+    # The figure workers start now and import matplotlib while the arm simulates; each
+    # run's files are written by them while the next controller runs.
+    jobs = 2 * len(factories) + 1 if figures else 0
+    with output_lock(out), _figure_workers(jobs, observer is None) as pool:
+        with staged_folder(out) as staging:
+            return _run_locked(
+                robot, scenario, factories, out, figures, progress, observer, plant, states,
+                pool, staging,
+            )  # fmt: skip
 
 
 def _given(controller: Controller) -> Controller:
@@ -160,7 +166,14 @@ def _run_locked(
     observer: Callable[[str], Observer | None] | None,
     plant: str = "pinocchio",
     states: dict[str, Path] | None = None,
+    workers: ProcessPoolExecutor | None = None,
+    staging: Path | None = None,
 ) -> RunReport:
+    """The runs and their files; ``staging``, when given, is the (entered) staged folder.
+
+    With ``workers`` and ``staging``, each run's CSV and figures are written by
+    the workers as soon as it ends, while the next controller runs.
+    """
     from .controllers import state as state_files
 
     results: list[SimResult] = []
@@ -168,6 +181,7 @@ def _run_locked(
     warnings: list[str] = []
     learned: dict[str, bytes] = {}
     interrupted = False
+    early: list[Future[Any]] = []  # files of finished runs, being written by the workers
     for name, factory in factories.items():
         controller = factory()  # built just before its run: one learned state at a time
         if states is not None and name in states:
@@ -198,6 +212,9 @@ def _run_locked(
         if hasattr(controller, "save"):
             learned[name] = state_files.dumps(controller)  # type: ignore[arg-type]
         results.append(result)
+        if workers is not None and staging is not None:
+            draw = figures and bool(results[0].t.size)
+            early += _write_early(workers, staging, result, draw, robot.units)
         del controller
         if interrupted:
             break
@@ -210,11 +227,11 @@ def _run_locked(
         interrupted=interrupted,
         warnings=warnings,
     )
-    with staged_folder(out) as staging:
+    with nullcontext(staging) if staging is not None else staged_folder(out) as staging:
         jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
         if figures and results and results[0].t.size:
             units = robot.units
-            for result in results:
+            for result in results if not early else ():
                 jobs.append(
                     (
                         tracking_figure,
@@ -228,11 +245,15 @@ def _run_locked(
                     )
                 )
             jobs.append((error_comparison_figure, (results, staging / "errors.png", units)))
-        # Figures draw in forked workers while this process writes the data files;
-        # not beside a live viewer (its threads), nor on one core.
-        with _figure_workers(len(jobs), observer is None) as pool:
+        # Figures draw in forked workers while this process writes the data files (or
+        # the workers wrote each run's already); not beside a live viewer (its threads),
+        # nor on one core.
+        with nullcontext(workers if len(jobs) >= 2 or early else None) as pool:
+            if pool is not None:
+                _release_workers(pool)
             pending = [pool.submit(fn, *args) for fn, args in jobs] if pool else []
-            for result in results:
+            pending += early
+            for result in results if not early else ():
                 write_result_csv(staging / f"{result.controller}.csv", result)
             for name, blob in learned.items():
                 state_file(staging, name).write_bytes(blob)
@@ -296,12 +317,70 @@ def _figure_workers(jobs: int, allowed: bool) -> Iterator[ProcessPoolExecutor | 
     # Ctrl-C is the parent's to handle (it cancels the work and keeps the old
     # folder); the workers die with it however it ends.
     pool = ProcessPoolExecutor(
-        max_workers=2, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+        max_workers=2, mp_context=context, initializer=_figure_worker, initargs=(os.getpid(),)
     )
     try:
+        pool.submit(int)  # forks both workers now (fork starts them all at the first job)
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _figure_worker(parent: int) -> None:
+    """A figure worker's start: dies with ``parent``, imports matplotlib before any job.
+
+    While the arm simulates, both workers keep to one core (the last one
+    allowed), so that the loop, whose step latency the run records, has a
+    core of its own; :func:`_release_workers` lets them use every core after.
+    """
+    die_with_parent(parent)
+    cpus = sorted(_allowed_cpus())
+    if len(cpus) >= 2:
+        os.sched_setaffinity(0, {cpus[-1]})
+    preload_figures()
+
+
+def _allowed_cpus() -> set[int]:
+    """The CPUs this process may run on (none known where affinity is not supported)."""
+    if hasattr(os, "sched_getaffinity") and hasattr(os, "sched_setaffinity"):
+        return os.sched_getaffinity(0)
+    return set()
+
+
+def _release_workers(pool: ProcessPoolExecutor) -> None:
+    """The figure workers may use every core of this process again (the runs are over)."""
+    cpus = _allowed_cpus()
+    if len(cpus) < 2:
+        return
+    for pid in list(getattr(pool, "_processes", None) or ()):
+        try:
+            os.sched_setaffinity(pid, cpus)
+        except OSError:  # gone, or not ours to change
+            pass
+
+
+def _write_early(
+    pool: ProcessPoolExecutor, staging: Path, result: SimResult, draw: bool, units: Any
+) -> list[Future[Any]]:
+    """Submit the CSV of ``result`` and, with ``draw``, its two figures to the workers."""
+    name = result.controller
+    futures = [pool.submit(write_result_csv, staging / f"{name}.csv", result)]
+    if draw:
+        tracking = staging / f"tracking_{name}.png"
+        futures.append(pool.submit(tracking_figure, result, tracking, units))
+        futures.append(
+            pool.submit(adaptation_figure, result, staging / f"adaptation_{name}.png", units)
+        )
+    return futures
+
+
+def with_gravity(robot: Robot, scenario: Scenario) -> Robot:
+    """``robot``, or a copy with the scenario's gravity if it sets one."""
+    if scenario.gravity is None:
+        return robot
+    robot = robot.copy()
+    robot.set_gravity(scenario.gravity)
+    return robot
 
 
 def run_one(

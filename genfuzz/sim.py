@@ -43,7 +43,7 @@ Progress = Callable[[float], None]
 #: Observer of every sample: t [s], q (n,) [rad] and q_des (n,) [rad] (e.g. a live viewer).
 Observer = Callable[[float, np.ndarray, np.ndarray], None]
 
-# Status codes of the loop's compiled checks.
+# Status codes of the loop's compiled checks (PinocchioPlant's state check returns the same).
 _OK, _SATURATED, _NOT_FINITE, _RUNAWAY = 0, 1, 2, 3
 
 
@@ -185,27 +185,38 @@ def simulate(
     tau_sat = work[1]
     shape = (n,)
     latency = rec.latency
+    checked_advance = None
+    if isinstance(plant, PinocchioPlant) and type(plant).advance is PinocchioPlant.advance:
+        checked_advance = plant._advance
     clock = _time.perf_counter
-    k = 0
+    ndarray, data, store_telemetry = np.ndarray, rec.data, rec.store_telemetry
+    both = measured is not None and actuator is not None
+    k = k0 = size = 0
     t = 0.0
+    ref_q = ref_dq = ref_ddq = np.empty((0, n))
     collecting = gc.isenabled()
     gc.disable()  # no collection pause inside a step: the loop allocates no cycles
     try:
         for k in range(steps):
             t = k * dt
-            ref = ref0 if k == 0 else reference(t)
+            j = k - k0
+            if j == size:  # the next block of the reference, evaluated at once
+                k0, j = k, 0
+                ref_q, ref_dq, ref_ddq = _reference_block(reference, k, min(steps, k + _BLOCK), dt)
+                size = ref_q.shape[0]
+            q_des, dq_des, ddq_des = ref_q[j], ref_dq[j], ref_ddq[j]
             q, dq = plant.q, plant.dq
             if sensor is None:
                 yq, ydq = q, dq
             else:
                 yq, ydq = sensor.measure(q, dq)
             t0 = clock()
-            tau_cmd = step(yq, ydq, ref.q, ref.dq, ref.ddq, dt)
+            tau_cmd = step(yq, ydq, q_des, dq_des, ddq_des, dt)
             latency[k] = clock() - t0
-            if type(tau_cmd) is not np.ndarray or tau_cmd.dtype != f64 or tau_cmd.shape != shape:
+            if type(tau_cmd) is not ndarray or tau_cmd.dtype is not f64 or tau_cmd.shape != shape:
                 tau_cmd = _torque(tau_cmd, n, label, t, rec, k)
-            row = k // every if k % every == 0 else -1
-            status = _post(rec.data, row, q, dq, ref.q, ref.dq, tau_cmd, work, has_limit)
+            row = k if every == 1 else (k // every if k % every == 0 else -1)
+            status = _post(data, row, q, dq, q_des, dq_des, tau_cmd, work, has_limit)
             if status == _NOT_FINITE:
                 raise _diverged(
                     robot, t, tau_cmd, "controller returned a non-finite torque", rec, k
@@ -215,17 +226,23 @@ def simulate(
             tau = tau_sat
             if actuator is not None:
                 tau = actuator.apply(tau_sat)
-                if row >= 0:
-                    rec.tau[row] = tau
             if row >= 0:
-                if measured is not None:
+                if both:  # the measured state and the applied torque in one pass
+                    assert measured is not None
+                    _record_real(measured, data, row, yq, ydq, tau)
+                elif actuator is not None:
+                    rec.tau[row] = tau
+                elif measured is not None:
                     measured[0, row], measured[1, row] = yq, ydq
                 if telemetry is not None:
-                    rec.store_telemetry(row, telemetry())
+                    store_telemetry(row, telemetry())
             if observer is not None:
-                observer(t, q, ref.q)
-            plant.advance(tau, dt)
-            status = _check_state(plant.q, plant.dq, runaway)
+                observer(t, q, q_des)
+            if checked_advance is None:
+                plant.advance(tau, dt)
+                status = _check_state(plant.q, plant.dq, runaway)
+            else:  # the plant's last stage checks the state it writes: one call less
+                status = checked_advance(tau, dt, runaway)
             if status != _OK:
                 q, dq = plant.q, plant.dq
                 if status == _NOT_FINITE:
@@ -302,6 +319,19 @@ def simulate_scenario(
         sensing=scenario.sensing,
         actuation=scenario.actuation,
     )
+
+
+# --------------------------------------------------------------- reference
+#: Steps of the reference evaluated at once (:meth:`Reference.sample`).
+_BLOCK = 1024
+
+
+def _reference_block(
+    reference: Reference, k0: int, k1: int, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, q̇_d, q̈_d at t_k = k dt for k0 <= k < k1, each a float (k1 − k0, n) array."""
+    sample = reference.sample(np.arange(k0, k1) * dt)
+    return tuple(np.ascontiguousarray(a, dtype=float) for a in sample)  # type: ignore[return-value]
 
 
 # ------------------------------------------------------------------ checks
@@ -408,6 +438,22 @@ def _post(
             data[4, row, i] = work[1, i]
             data[5, row, i] = tau_cmd[i]
     return status
+
+
+@njit(cache=True)
+def _record_real(
+    measured: np.ndarray,
+    data: np.ndarray,
+    row: int,
+    q_meas: np.ndarray,
+    dq_meas: np.ndarray,
+    tau: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Sample ``row`` of the measured state (``measured`` (2, T, n)) and the applied τ (data[4])."""
+    for i in range(tau.shape[0]):
+        measured[0, row, i] = q_meas[i]
+        measured[1, row, i] = dq_meas[i]
+        data[4, row, i] = tau[i]
 
 
 @njit(cache=True)

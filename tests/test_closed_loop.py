@@ -53,9 +53,9 @@ def test_converges_on_an_untuned_plant() -> None:
 
 def test_realistic_loop_tracks_without_shaking_the_arm() -> None:
     """Issue 11: UR5, realistic sensing, 20 s: afismc-prior against computed torque."""
+    from genfuzz.controllers.registry import CONTROLLERS
     from genfuzz.metrics import compute_metrics
     from genfuzz.robots import load_robot
-    from genfuzz.controllers.registry import CONTROLLERS
     from genfuzz.scenarios import default_scenario, scenario_variant
     from genfuzz.sim import simulate_scenario
 

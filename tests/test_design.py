@@ -177,7 +177,8 @@ def test_surface_places_the_sliding_loop() -> None:
         noisy = design.surface(kappa, REALISTIC_SENSING.velocity_bandwidth(dt), dt, prior=flag)
         assert np.all(noisy.c == 16.0) and np.all(noisy.k == 128.0)
         assert noisy.kappa == pytest.approx([0.008, 0.008])
-    slow = design.surface(kappa, Sensing(velocity="difference", cutoff_hz=5.0).velocity_bandwidth(dt), dt, prior=True)
+    five_hz = Sensing(velocity="difference", cutoff_hz=5.0).velocity_bandwidth(dt)
+    slow = design.surface(kappa, five_hz, dt, prior=True)
     p = 2.0 * np.pi * 5.0 / 10.0  # a decade under a 5 Hz estimate
     assert slow.c == pytest.approx([2.0 * p] * 2) and slow.k == pytest.approx([2.0 * p * p] * 2)
     # Inside the layer (gain K = p): e''' + (c + K) e'' + (cK + k) e' + kK e = 0.
@@ -216,7 +217,8 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
     slow = design.sampled_rate(rate, a_bound, m_inv, dt, 5 * dt)
     assert slow == pytest.approx([cap / 25 / gain[0], min(1.0, cap / 25 / gain[1])])
     # On the catalogue's arms nothing changes; on a 16-link chain the rows are scaled to the cap.
-    for robot, changed in ((load_robot("ur5"), False), (Robot.from_urdf(write_urdf(planar_urdf(16))), True)):
+    chain = Robot.from_urdf(write_urdf(planar_urdf(16)))
+    for robot, changed in ((load_robot("ur5"), False), (chain, True)):
         ref = arm_reference(robot)
         u = design.universes_for(robot, ref, 10.0)
         b = design.model_bounds(robot, u)
@@ -225,7 +227,9 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
         a = np.maximum(2.0 * b.f_max, design.F_FLOOR)
         steps = dt * dt * b.m_inv_max * (rate_m * a[None, :] ** 2).sum(axis=1)
         assert np.all(steps <= cap * (1 + 1e-9))
-        unscaled = design.M_RATE * np.maximum(2.0 * b.m_res, design.M_FLOOR * np.sqrt(np.outer(np.diag(b.m_max), np.diag(b.m_max))))
+        diag = np.diag(b.m_max)
+        floor = design.M_FLOOR * np.sqrt(np.outer(diag, diag))
+        unscaled = design.M_RATE * np.maximum(2.0 * b.m_res, floor)
         assert np.allclose(rate_m, unscaled) != changed
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numba as nb
 import numpy as np
 
 from .. import _checks
@@ -99,10 +100,12 @@ class FuzzyApproximator:
             )
             v += rules * k
             s += k
-        self._pack = self._make_pack()
+        self._arrays = _compact(self._make_pack())
+        self._pack = _views(self._arrays)
         #: The output each entry of the Σθ² array belongs to.
         self._sumsq_output = np.array([o for g in groups for o in g.outputs], dtype=np.int64)
         self._y = np.zeros(self.n_outputs)
+        self.norms()  # its kernel compiled (or loaded from the cache) now, not on a step
 
     @property
     def systems(self) -> list[FuzzySystem]:
@@ -187,10 +190,7 @@ class FuzzyApproximator:
 
         From the sums of squares the passes keep (no pass over the consequents).
         """
-        sq = np.bincount(
-            self._sumsq_output, weights=np.maximum(self._sumsq, 0.0), minlength=self.n_outputs
-        )
-        return np.sqrt(sq)
+        return _output_norms(self._sumsq, self._sumsq_output, self.n_outputs)
 
     def extremes(self) -> tuple[np.ndarray, np.ndarray]:
         """Smallest and largest consequent per output, each shape (n_outputs,).
@@ -223,6 +223,19 @@ class FuzzyApproximator:
     def kernel_state(self) -> tuple:  # type: ignore[type-arg]
         """The packed arrays of ``_kernels`` (fields :data:`_kernels.PACK_FIELDS`)."""
         return self._pack
+
+    def kernel_arrays(self) -> tuple:  # type: ignore[type-arg]
+        """The same state in 7 arrays (``_kernels.unpack`` gives the packed tuple, as views)."""
+        return self._arrays
+
+    def __getstate__(self) -> dict:  # type: ignore[type-arg]
+        state = self.__dict__.copy()
+        del state["_pack"]  # views of the arenas: rebuilt from them, not copied apart
+        return state
+
+    def __setstate__(self, state: dict) -> None:  # type: ignore[type-arg]
+        self.__dict__.update(state)
+        self._pack = _views(self._arrays)
 
     def _make_pack(self) -> tuple:  # type: ignore[type-arg]
         groups = self.approximation.groups
@@ -292,3 +305,62 @@ class FuzzyApproximator:
             return self(x)
         _kernels.output(self._pack, self._y)
         return self._y.copy()
+
+
+@nb.njit(cache=True, nogil=True)
+def _output_norms(  # pragma: no cover
+    sumsq: np.ndarray, output: np.ndarray, n_outputs: int
+) -> np.ndarray:
+    """√(Σ max(sumsq, 0)) per output: ``np.bincount(output, max(sumsq, 0))``, same order."""
+    out = np.zeros(n_outputs)
+    for i in range(sumsq.shape[0]):
+        v = sumsq[i]
+        if v < 0.0:  # np.maximum(v, 0): NaN stays NaN
+            v = 0.0
+        out[output[i]] += v
+    for j in range(n_outputs):
+        out[j] = np.sqrt(out[j])
+    return out
+
+
+def _compact(pack: tuple) -> tuple:  # type: ignore[type-arg]
+    """The 7 arrays of ``_kernels.unpack``: the fields copied into two arenas and their layout."""
+    shared = _kernels.SHARED_FIELDS
+    layout = np.zeros((len(pack), 4), dtype=np.int64)
+    sizes = {np.dtype(np.int64): 0, np.dtype(np.float64): 0}
+    for k, a in enumerate(pack):
+        if k not in shared:
+            kind = np.dtype(np.float64 if k in _FLOAT_FIELDS else np.int64)
+            assert a.dtype == kind and a.ndim == _NDIM[k] and a.flags.c_contiguous, k
+            layout[k, 0] = sizes[a.dtype]
+            layout[k, 1 : 1 + a.ndim] = a.shape
+            sizes[a.dtype] += a.size
+    ints = np.empty(sizes[np.dtype(np.int64)], dtype=np.int64)
+    floats = np.empty(sizes[np.dtype(np.float64)])
+    for k, a in enumerate(pack):
+        if k not in shared:
+            arena = ints if a.dtype == np.int64 else floats
+            arena[layout[k, 0] : layout[k, 0] + a.size] = a.ravel()
+    return (ints, floats, layout, *(pack[k] for k in shared))
+
+
+def _views(arrays: tuple) -> tuple:  # type: ignore[type-arg]
+    """The packed tuple of ``_kernels`` over the arenas of :func:`_compact` (the same memory)."""
+    ints, floats, layout = arrays[:3]
+    shared = dict(zip(_kernels.SHARED_FIELDS, arrays[3:]))
+    pack = []
+    for k in range(layout.shape[0]):
+        if k in shared:
+            pack.append(shared[k])
+            continue
+        arena = floats if k in _FLOAT_FIELDS else ints
+        dims = tuple(int(d) for d in layout[k, 1 : 1 + _NDIM[k]])
+        o = int(layout[k, 0])
+        pack.append(arena[o : o + int(np.prod(dims))].reshape(dims))
+    return tuple(pack)
+
+
+#: Fields of the float64 arena (the others, not shared, are int64).
+_FLOAT_FIELDS = (4, 5, 6, 15, 16, 17, 19)
+#: Dimensions of each field, as ``_kernels.unpack`` views them.
+_NDIM = (2, 1, 2, 1, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 2, 1, 1, 1, 3, 2, 2, 1, 1)
