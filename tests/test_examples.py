@@ -47,7 +47,7 @@ def test_example_runs(tmp_path, name: str) -> None:
 
 
 def test_monte_carlo_study_runs(tmp_path) -> None:
-    """examples/monte_carlo.toml, as a user runs it, on 2 of its 200 samples.
+    """examples/monte_carlo.toml, as a user runs it, on 2 of its 40 samples.
 
     The whole study takes a few minutes on two cores (docs/studies.md); CI runs
     the same file with ``--samples 2`` to keep its cost under a minute.
