@@ -274,7 +274,7 @@ def realistic_ratio(duration: float, repeats: int) -> tuple[list[float], str]:
 
 
 class _TimedStep:
-    """A controller whose ``step`` and ``telemetry`` are timed [µs] (inside the closed loop)."""
+    """A controller whose ``step`` and ``telemetry_row`` are timed [µs] (inside the closed loop)."""
 
     def __init__(self, controller: Any) -> None:
         self.controller = controller
@@ -284,7 +284,7 @@ class _TimedStep:
         self.telemetry_times: list[float] = []
         has = getattr(controller, "telemetry", None) is not None
         self.telemetry: Callable[[], dict[str, np.ndarray]] | None = (
-            self._telemetry if has else None
+            controller.telemetry if has else None
         )
 
     def reset(self) -> None:
@@ -298,11 +298,10 @@ class _TimedStep:
         self.times.append((time.perf_counter() - t0) * 1e6)
         return tau  # type: ignore[no-any-return]
 
-    def _telemetry(self) -> dict[str, np.ndarray]:
+    def telemetry_row(self, out: np.ndarray) -> None:
         t0 = time.perf_counter()
-        out = self.controller.telemetry()
+        self.controller.telemetry_row(out)
         self.telemetry_times.append((time.perf_counter() - t0) * 1e6)
-        return out  # type: ignore[no-any-return]
 
 
 def loop_breakdown(duration: float) -> list[dict[str, Any]]:

@@ -18,13 +18,14 @@ from __future__ import annotations
 import gc
 import time as _time
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
 from numba import njit
 
 from . import _checks
-from .controllers.controller import Controller, StepController
+from .controllers.controller import Controller, StepController, flatten_telemetry
 from .exceptions import ConfigError, ControllerError, DivergenceError, InterruptedRun
 from .plants import PLANTS, PinocchioPlant, Plant, make_plant
 from .plants.pinocchio_plant import INTEGRATORS
@@ -171,9 +172,16 @@ def simulate(
     controller.reset()
     label = str(name or getattr(controller, "name", type(controller).__name__))
     rec = _Recorder(steps, robot, label, dt, duration, int(record_every), sensor is not None)
+    # The controller's telemetry, one flat row per recorded step (None: it has none).
     telemetry = getattr(controller, "telemetry", None)
-    if getattr(type(controller), "telemetry", None) is Controller.telemetry:
-        telemetry = None  # the base's: always empty
+    telemetry_row = getattr(controller, "telemetry_row", None)
+    if getattr(type(controller), "telemetry", None) is Controller.telemetry or not callable(
+        telemetry
+    ):
+        telemetry_row = None  # the base's: always empty
+    elif telemetry_row is None:  # a step controller of the protocol: no row method of its own
+        telemetry_row = partial(_flat_telemetry, telemetry)
+    tel_rows: np.ndarray | None = None
     measured = rec.measured
     step = controller.step
     every = rec.every
@@ -189,7 +197,7 @@ def simulate(
     if isinstance(plant, PinocchioPlant) and type(plant).advance is PinocchioPlant.advance:
         checked_advance = plant._advance
     clock = _time.perf_counter
-    ndarray, data, store_telemetry = np.ndarray, rec.data, rec.store_telemetry
+    ndarray, data = np.ndarray, rec.data
     both = measured is not None and actuator is not None
     k = k0 = size = 0
     t = 0.0
@@ -234,8 +242,11 @@ def simulate(
                     rec.tau[row] = tau
                 elif measured is not None:
                     measured[0, row], measured[1, row] = yq, ydq
-                if telemetry is not None:
-                    store_telemetry(row, telemetry())
+                if telemetry_row is not None:
+                    if tel_rows is None:  # the layout of the first telemetry
+                        assert telemetry is not None
+                        tel_rows = rec.telemetry_rows(telemetry())
+                    telemetry_row(tel_rows[row])
             if observer is not None:
                 observer(t, q, q_des)
             if checked_advance is None:
@@ -468,6 +479,11 @@ def _check_state(q: np.ndarray, dq: np.ndarray, runaway: np.ndarray) -> int:  # 
     return status
 
 
+def _flat_telemetry(telemetry: Callable[[], dict[str, np.ndarray]], out: np.ndarray) -> None:
+    """``telemetry()`` into the row ``out`` (a controller with no ``telemetry_row``)."""
+    flatten_telemetry(telemetry(), out)
+
+
 def _committed(shape: tuple[int, ...], dtype: Any = np.float64) -> np.ndarray:
     """Zeros of ``shape``, every page written (resident now, not at its first sample)."""
     arr = np.empty(shape, dtype=dtype)
@@ -496,8 +512,8 @@ class _Recorder:
         self.data = _committed((6, *shape))
         self.q, self.dq, self.q_des, self.dq_des, self.tau, self.tau_cmd = self.data
         self.measured = _committed((2, *shape)) if measured else None  # q, q̇ the controller got
-        self.telemetry: dict[str, np.ndarray] = {}
-        self._views: dict[str, np.ndarray] = {}
+        self._telemetry_layout: list[tuple[str, int]] = []
+        self._telemetry_block = np.empty((0, 0))
         self.steps = steps
         self.joint_names = robot.joint_names
         self.label = label
@@ -507,18 +523,20 @@ class _Recorder:
         self.latency = _committed((steps * every,), np.float32)  # [s] per controller step
         self.start = _time.perf_counter()
 
-    def store_telemetry(self, row: int, telemetry: dict[str, np.ndarray]) -> None:
-        views = self._views
-        try:  # the same keys and shapes as before: one assignment each
-            for key, value in telemetry.items():
-                views[key][row] = value
-        except (KeyError, ValueError):
-            for key, value in telemetry.items():
-                arr = self.telemetry.get(key)
-                if arr is None:
-                    arr = self.telemetry[key] = np.full((self.steps, np.size(value)), np.nan)
-                arr[row] = np.ravel(value)
-                views[key] = arr.reshape(self.steps, *np.shape(value))  # a view: (T, *shape)
+    def telemetry_rows(self, first: dict[str, np.ndarray]) -> np.ndarray:
+        """The (steps, Σ sizes) block of flat telemetry rows, laid out as ``first``."""
+        self._telemetry_layout = [(key, int(np.size(value))) for key, value in first.items()]
+        total = sum(size for _, size in self._telemetry_layout)
+        self._telemetry_block = np.full((self.steps, total), np.nan)
+        return self._telemetry_block
+
+    def _telemetry(self, count: int) -> dict[str, np.ndarray]:
+        """Name → (count, size) of the recorded rows."""
+        out, o = {}, 0
+        for key, size in self._telemetry_layout:
+            out[key] = self._telemetry_block[:count, o : o + size].copy()
+            o += size
+        return out
 
     def result(self, steps_done: int) -> SimResult:
         count = -(-steps_done // self.every)
@@ -533,7 +551,7 @@ class _Recorder:
             dq_des=self.dq_des[:count].copy(),
             tau=self.tau[:count].copy(),
             tau_cmd=self.tau_cmd[:count].copy(),
-            telemetry={k: v[:count].copy() for k, v in self.telemetry.items()},
+            telemetry=self._telemetry(count),
             duration=self.duration,
             wall_s=_time.perf_counter() - self.start,
             saturated_steps=self.saturated,

@@ -193,3 +193,47 @@ def test_the_plants_state_check_speaks_the_loops_codes() -> None:
         sim._OK, sim._NOT_FINITE, sim._RUNAWAY
     )  # fmt: skip
     assert np.zeros(2).dtype is np.dtype(np.float64)  # the loop's dtype test is `is`
+
+
+def test_telemetry_rows_are_what_telemetry_says(twolink) -> None:
+    """The loop records afismc's telemetry through its flat row: the dict's values, in order."""
+    sc = paper_scenario()
+    ctrl = paper_controller()
+    res = simulate(twolink, ctrl, sc.reference, 0.3, q0=sc.q0)
+    last = ctrl.telemetry()
+    for key, value in last.items():
+        np.testing.assert_array_equal(res.telemetry[key][-1], np.ravel(value))
+    np.testing.assert_allclose(last["theta_f_norm"], ctrl.f_hat.norms(), rtol=1e-12, atol=0)
+    np.testing.assert_allclose(last["theta_m_norm"], ctrl.m_hat.norms(), rtol=1e-12, atol=0)
+    row = np.empty(sum(np.size(v) for v in last.values()))
+    ctrl.telemetry_row(row)
+    np.testing.assert_array_equal(row, np.concatenate([np.ravel(v) for v in last.values()]))
+
+
+class _Signals(Controller):
+    """A user controller with telemetry and no row method of its own."""
+
+    name = "signals"
+
+    def __init__(self, grow_at: int | None = None):
+        super().__init__(2)
+        self.k, self.grow_at = 0, grow_at
+
+    def compute(self, q, dq, ddq_des, err, dt):
+        self.k += 1
+        return np.zeros(2)
+
+    def telemetry(self):
+        size = 3 if self.grow_at is not None and self.k >= self.grow_at else 2
+        return {"k": np.array([float(self.k)]), "e": np.full(size, 0.5)}
+
+
+def test_a_user_controllers_telemetry_is_recorded_and_a_changed_shape_refused(twolink) -> None:
+    from genfuzz.exceptions import DimensionError
+
+    sc = paper_scenario()
+    res = simulate(twolink, _Signals(), sc.reference, 0.01, q0=sc.q0)
+    np.testing.assert_array_equal(res.telemetry["k"][:, 0], np.arange(1, 11))
+    assert res.telemetry["e"].shape == (10, 2)
+    with pytest.raises(DimensionError):
+        simulate(twolink, _Signals(grow_at=5), sc.reference, 0.01, q0=sc.q0)

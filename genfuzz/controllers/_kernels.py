@@ -28,7 +28,7 @@ GRADIENT, PRINTED, PRINTED_TAU = 0, 1, 2
 #: order of its work array; their shapes are :func:`work_shapes`.
 WORK_FIELDS = (
     "gains", "scalars", "rates", "rates_m", "x", "f0", "m0", "fgain", "mgain", "fy", "my",
-    "hold", "s", "a", "tau",
+    "hold", "s", "a", "tau", "fnorm", "mnorm",
 )  # fmt: skip
 
 
@@ -36,7 +36,7 @@ def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
     """Shape of each of :data:`WORK_FIELDS` for n joints (the layout :func:`afismc_step` reads)."""
     return (
         (4, n), (2,), (3, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
-        (n,), (n,), (n,), (n,),
+        (n,), (n,), (n,), (n,), (n,), (n * n,),
     )  # fmt: skip
 
 
@@ -95,11 +95,19 @@ def afismc_step(
     a = work[o : o + n]
     o += n
     tau = work[o : o + n]
-    return afismc_law(
+    o += n
+    fnorm = work[o : o + n]
+    o += n
+    mnorm = work[o : o + nn]
+    fp, mp = fk.unpack(fc), fk.unpack(mc)
+    status = afismc_law(
         q, dq, ddq_des, e, de, ie, gains, rho, scalars, rates, rates_m, m_law, dt, x,
-        fk.unpack(fc), fk.unpack(mc), prior, f0, m0, fgain, mgain, f_hat, m_hat, limit, hold,
-        s, a, tau,
+        fp, mp, prior, f0, m0, fgain, mgain, f_hat, m_hat, limit, hold, s, a, tau,
     )  # fmt: skip
+    if status == OK:  # ‖θ‖ per output for the telemetry, while the packs are at hand
+        fk.norms_into(fp, fnorm)
+        fk.norms_into(mp, mnorm)
+    return status
 
 
 @_jit

@@ -104,6 +104,9 @@ class AdaptiveFuzzyISMC(Controller):
     _s: np.ndarray
     _a: np.ndarray
     _tau: np.ndarray
+    _fnorm: np.ndarray
+    _mnorm: np.ndarray
+    _norms: np.ndarray
 
     name = "afismc"
 
@@ -192,10 +195,12 @@ class AdaptiveFuzzyISMC(Controller):
             setattr(self, f"_{name}", self._work[o : o + size].reshape(shape))
             o += size
         self._ie_gate = self._hold  # ∫e holds where the last torque was clipped
+        n = self.n
+        self._norms = self._work[self._work.size - n - n * n :]  # ‖θ_f,i‖ then ‖θ_m,ij‖
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for name in ("_ie_gate", *(f"_{f}" for f in WORK_FIELDS)):
+        for name in ("_ie_gate", "_norms", *(f"_{f}" for f in WORK_FIELDS)):
             state.pop(name, None)  # views of _work: rebuilt from it, not copied apart
         return state
 
@@ -303,6 +308,7 @@ class AdaptiveFuzzyISMC(Controller):
         self.s = np.zeros(self.n)
         self.last_a = np.zeros(self.n)
         self._hold[:] = 1.0
+        self._norms_current = False
         if self._initial is not None:
             theta_f, theta_m, rho, ie, s = self._initial
             self.f_hat.load_values(theta_f)
@@ -394,12 +400,14 @@ class AdaptiveFuzzyISMC(Controller):
             return self.compute_reference(q, dq, ddq_des, err, dt)
         self.s = self._s.copy()
         self.last_a = self._a.copy()
+        self._norms_current = True  # the kernel wrote ‖θ‖ per output into the work array
         return self._tau.copy()
 
     def compute_reference(
         self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
     ) -> np.ndarray:
         """The law in plain numpy, through the :class:`FuzzyApproximator` API (the reference)."""
+        self._norms_current = False  # telemetry reads the approximators' own norms
         g, n = self.gains, self.n
         s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
         phi = self._phi
@@ -443,9 +451,27 @@ class AdaptiveFuzzyISMC(Controller):
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """S (n,), ρ (n,), ‖θ_f_i‖ (n,), ‖θ_m_ij‖ (n·n,) after the last step."""
+        n = self.n
+        norms = self._current_norms()
         return {
             "s": self.s.copy(),
             "rho": self.rho.copy(),
-            "theta_f_norm": self.f_hat.norms(),
-            "theta_m_norm": self.m_hat.norms(),
+            "theta_f_norm": norms[:n].copy(),
+            "theta_m_norm": norms[n:].copy(),
         }
+
+    def telemetry_row(self, out: np.ndarray) -> None:
+        """:meth:`telemetry` flattened into ``out`` (shape (2n + n + n²,)), with no dict."""
+        n = self.n
+        out[:n] = self.s
+        out[n : 2 * n] = self.rho
+        out[2 * n :] = self._current_norms()
+
+    def _current_norms(self) -> np.ndarray:
+        """‖θ_f,i‖ then ‖θ_m,ij‖, shape (n + n²,): the compiled step's, else computed."""
+        if not self._norms_current:
+            n = self.n
+            self._norms[:n] = self.f_hat.norms()
+            self._norms[n:] = self.m_hat.norms()
+            self._norms_current = True
+        return self._norms

@@ -9,7 +9,7 @@ import numba as nb
 import numpy as np
 
 from .. import _checks
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, DimensionError
 
 
 @runtime_checkable
@@ -93,6 +93,21 @@ def _integrate(  # pragma: no cover
     """
     for i in range(ie.shape[0]):
         ie[i] += e[i] * (dt * gate[i])
+
+
+def flatten_telemetry(telemetry: dict[str, np.ndarray], out: np.ndarray) -> None:
+    """Each value of ``telemetry`` raveled, in order, into ``out``.
+
+    Raises:
+        DimensionError: The values do not fill ``out`` exactly.
+
+    """
+    flat = [np.ravel(v) for v in telemetry.values()]
+    size = sum(v.size for v in flat)
+    if size != out.size:
+        raise DimensionError("telemetry", (out.size,), (size,))
+    if flat:
+        np.concatenate(flat, out=out)
 
 
 class Controller(abc.ABC):
@@ -204,3 +219,16 @@ class Controller(abc.ABC):
     def telemetry(self) -> dict[str, np.ndarray]:
         """Internal signals after the last step, name → array (for recording)."""
         return {}
+
+    def telemetry_row(self, out: np.ndarray) -> None:
+        """:meth:`telemetry` flattened into ``out``: each value raveled, in order.
+
+        The loop's recorder calls this every recorded step, with the layout of
+        the first :meth:`telemetry`; a controller whose signals are arrays at
+        hand overrides it to skip building the dict.
+
+        Raises:
+            DimensionError: The telemetry no longer fills ``out`` (it changed shape).
+
+        """
+        flatten_telemetry(self.telemetry(), out)

@@ -225,6 +225,19 @@ def output(pack: tuple, y: np.ndarray) -> None:  # type: ignore[type-arg]
             y[gout[g, o]] += acc
 
 
+@_jit
+def norms_into(pack: tuple, out: np.ndarray) -> None:  # type: ignore[type-arg]
+    """‖θ_j‖ per output into ``out`` (n_outputs,), from the sums of squares the passes keep."""
+    gd, gout, gk, gsstart, sumsq = pack[1], pack[2], pack[3], pack[11], pack[13]
+    for j in range(out.shape[0]):
+        out[j] = 0.0
+    for g in range(gd.shape[0]):
+        for o in range(gk[g]):
+            out[gout[g, o]] += max(sumsq[gsstart[g] + o], 0.0)
+    for j in range(out.shape[0]):
+        out[j] = np.sqrt(out[j])
+
+
 @_jit_sum
 def adapt(
     pack: tuple,  # type: ignore[type-arg]
