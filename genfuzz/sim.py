@@ -26,7 +26,13 @@ from numba import njit
 
 from . import _checks
 from .controllers.controller import Controller, StepController, flatten_telemetry
-from .exceptions import ConfigError, ControllerError, DivergenceError, InterruptedRun
+from .exceptions import (
+    ConfigError,
+    ControllerError,
+    DimensionError,
+    DivergenceError,
+    InterruptedRun,
+)
 from .plants import PLANTS, PinocchioPlant, Plant, make_plant
 from .plants.pinocchio_plant import INTEGRATORS
 from .reference import Reference
@@ -246,7 +252,10 @@ def simulate(
                     if tel_rows is None:  # the layout of the first telemetry
                         assert telemetry is not None
                         tel_rows = rec.telemetry_rows(telemetry())
-                    telemetry_row(tel_rows[row])
+                    try:
+                        telemetry_row(tel_rows[row])
+                    except DimensionError as err:  # the samples so far are kept
+                        raise _telemetry_changed(label, t, err, rec, k) from None
             if observer is not None:
                 observer(t, q, q_des)
             if checked_advance is None:
@@ -343,6 +352,17 @@ def _reference_block(
     """q_d, q̇_d, q̈_d at t_k = k dt for k0 <= k < k1, each a float (k1 − k0, n) array."""
     sample = reference.sample(np.arange(k0, k1) * dt)
     return tuple(np.ascontiguousarray(a, dtype=float) for a in sample)  # type: ignore[return-value]
+
+
+def _telemetry_changed(
+    label: str, t: float, err: DimensionError, rec: _Recorder, k: int
+) -> ControllerError:
+    """The ControllerError of a telemetry that no longer fits its first layout."""
+    result = rec.result(k)
+    result.stopped_at = t
+    exc = ControllerError(label, t, f"its telemetry changed shape ({err})", result)
+    result.message = str(exc)
+    return exc
 
 
 # ------------------------------------------------------------------ checks

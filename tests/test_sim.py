@@ -229,11 +229,17 @@ class _Signals(Controller):
 
 
 def test_a_user_controllers_telemetry_is_recorded_and_a_changed_shape_refused(twolink) -> None:
-    from genfuzz.exceptions import DimensionError
+    from genfuzz.exceptions import ControllerError
 
     sc = paper_scenario()
     res = simulate(twolink, _Signals(), sc.reference, 0.01, q0=sc.q0)
     np.testing.assert_array_equal(res.telemetry["k"][:, 0], np.arange(1, 11))
     assert res.telemetry["e"].shape == (10, 2)
-    with pytest.raises(DimensionError):
+    with pytest.raises(ControllerError) as info:
         simulate(twolink, _Signals(grow_at=5), sc.reference, 0.01, q0=sc.q0)
+    assert str(info.value).startswith(
+        "controller 'signals' at t = 0.004 s: its telemetry changed shape"
+    )
+    kept = info.value.result
+    assert kept is not None and kept.t.shape == (4,)  # the steps before it
+    np.testing.assert_array_equal(kept.telemetry["k"][:, 0], [1, 2, 3, 4])
