@@ -166,20 +166,17 @@ def run_request(args: argparse.Namespace) -> RunRequest:
         ReferenceFileError: ``--reference`` has another joint count than the robot.
 
     """
-    from ..controllers.registry import default_controllers, parse_controllers
+    from ..controllers.registry import default_controllers_and_notes, parse_controllers
     from ..report.folder import default_out
 
     study = load_study_arg(args)
     robot = _robot(args, study)
-    names = parse_controllers(
-        args.controller or list(study.controllers) or ",".join(default_controllers(robot))
-    )
     notes: tuple[str, ...] = ()
-    if not (args.controller or study.controllers) and "afismc" not in names:
-        from ..controllers.design import unmodelled_loop
-
-        left_out = unmodelled_loop(robot)
-        notes = (left_out,) if left_out else ()
+    spec = args.controller or list(study.controllers)
+    if not spec:
+        defaults, notes = default_controllers_and_notes(robot)
+        spec = ",".join(defaults)
+    names = parse_controllers(spec)
     study = structure_gains(args, apply_gains(args, study, names))
     base = None
     if args.reference is not None:

@@ -95,16 +95,22 @@ DEFAULT_CONTROLLERS = ("afismc", "afismc-prior", "ctc")
 
 
 def default_controllers(robot: Robot) -> tuple[str, ...]:
-    """The controllers ``genfuzz run`` uses when ``--controller`` is not given.
+    """The controllers ``genfuzz run`` uses when ``--controller`` is not given."""
+    return default_controllers_and_notes(robot)[0]
+
+
+def default_controllers_and_notes(robot: Robot) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """:func:`default_controllers`, and one line per controller they leave out, saying why.
 
     ``afismc`` is left out where it cannot hold the arm in sampled time
-    (:func:`~genfuzz.controllers.design.unmodelled_loop` says why).
+    (:func:`~genfuzz.controllers.design.unmodelled_loop`).
     """
     if is_paper_arm(robot):
-        return PAPER_CONTROLLERS
-    if design.unmodelled_loop(robot) is not None:
-        return tuple(name for name in DEFAULT_CONTROLLERS if name != "afismc")
-    return DEFAULT_CONTROLLERS
+        return PAPER_CONTROLLERS, ()
+    left_out = design.unmodelled_loop(robot)
+    if left_out is not None:
+        return tuple(name for name in DEFAULT_CONTROLLERS if name != "afismc"), (left_out,)
+    return DEFAULT_CONTROLLERS, ()
 
 
 def parse_controllers(spec: str | Sequence[str]) -> list[str]:
