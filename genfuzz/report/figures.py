@@ -127,6 +127,9 @@ def adaptation_figure(
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         if arr.shape[1] <= 12:
+            # The legend spans the panel's width: room above the curves so it hides none.
+            low, high = ax.get_ylim()
+            ax.set_ylim(low, high + 0.3 * (high - low))
             ax.legend(loc="upper right", fontsize=7, ncol=min(arr.shape[1], 7))
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(_title(result, "error and adaptation"))
