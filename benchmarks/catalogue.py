@@ -4,10 +4,13 @@ Prints a Markdown table (docs/design.md quotes it): per robot, the worst
 joint's tail RMS error of each controller and the largest |τ| as a share of
 its effort limit, marking the issue's thresholds (afismc ≤ 0.03 rad,
 afismc-prior ≤ 0.01 rad). A robot that is more than an arm runs with the
-selection ``genfuzz robots`` suggests (:data:`ARMS`). Exits 1 if a run
-diverges or a threshold is missed.
+selection ``genfuzz robots`` suggests (:data:`ARMS`); ``--robots`` also takes
+URDF paths. A controller ``genfuzz run`` leaves out of its defaults on an arm
+(``registry.default_controllers_and_notes``) is not run: its cell says "left
+out" and the note is printed under the table. Exits 1 if a run diverges or a
+threshold is missed.
 
-    python benchmarks/catalogue.py [--duration 20] [--scenario realistic] [--robots ur5,panda]
+    python benchmarks/catalogue.py [--duration 20] [--scenario realistic] [--robots ur5,a.urdf]
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import time
 
 import numpy as np
 
-from genfuzz.controllers.registry import CONTROLLERS
+from genfuzz.controllers.registry import CONTROLLERS, default_controllers_and_notes
 from genfuzz.exceptions import DivergenceError
 from genfuzz.metrics import compute_metrics
 from genfuzz.robots import CATALOGUE, load_robot
@@ -34,14 +37,23 @@ THRESHOLDS = {"afismc": 0.03, "afismc-prior": 0.01}
 CONTROLLER_NAMES = ("afismc", "afismc-prior", "ctc")
 
 
-def measure(name: str, duration: float, scenario_name: str | None) -> dict[str, dict]:
-    """Each controller's worst tail RMS [rad], its joint, max |τ|/limit and divergence."""
+def measure(
+    name: str, duration: float, scenario_name: str | None
+) -> tuple[dict[str, dict], tuple[str, ...]]:
+    """Each controller's worst tail RMS [rad], its joint, max |τ|/limit and divergence.
+
+    Also the notes of the controllers ``genfuzz run`` leaves out (their rows say so).
+    """
     robot = load_robot(name, joints=ARMS.get(name))
     scenario = default_scenario(robot, duration)
     if scenario_name:
         scenario = scenario_variant(robot, scenario, scenario_name)
+    defaults, notes = default_controllers_and_notes(robot)
     rows: dict[str, dict] = {}
     for controller in CONTROLLER_NAMES:
+        if controller not in defaults:
+            rows[controller] = {"n": robot.n, "left_out": True, "torque_share": float("nan")}
+            continue
         start = time.perf_counter()
         try:
             result = simulate_scenario(robot, CONTROLLERS[controller](robot, scenario), scenario)
@@ -60,7 +72,7 @@ def measure(name: str, duration: float, scenario_name: str | None) -> dict[str, 
             "chattering": float(np.sum(m.chattering)),
             "wall_s": time.perf_counter() - start,
         }
-    return rows
+    return rows, notes
 
 
 def main() -> None:
@@ -73,20 +85,30 @@ def main() -> None:
     print("| robot | n | afismc | afismc-prior | ctc | max\\|τ\\|/limit (afismc, prior) |")
     print("|---|---:|---:|---:|---:|---:|")
     ok = True
+    left_out = []
     for name in args.robots.split(","):
-        rows = measure(name, args.duration, args.scenario)
+        rows, notes = measure(name, args.duration, args.scenario)
+        left_out += [f"{name}: {note}" for note in notes]
         cells = []
         for controller in CONTROLLER_NAMES:
             r = rows[controller]
+            if r.get("left_out"):
+                cells.append("left out")
+                continue
             missed = r["diverged"] or r["tail"] > THRESHOLDS.get(controller, np.inf)
             ok &= not missed
             mark = " ✗" if missed else ""
             text = "diverged" if r["diverged"] else f"{r['tail']:.4f} ({r['joint']})"
             cells.append(text + mark)
         label = f"{name} `--joints '{ARMS[name][0]}'`" if name in ARMS else name
-        shares = f"{rows['afismc']['torque_share']:.2f}, {rows['afismc-prior']['torque_share']:.2f}"
+        shares = ", ".join(
+            "–" if np.isnan(rows[c]["torque_share"]) else f"{rows[c]['torque_share']:.2f}"
+            for c in ("afismc", "afismc-prior")
+        )
         row = f"| {label} | {rows['afismc']['n']} | " + " | ".join(cells) + f" | {shares} |"
         print(row, flush=True)
+    for note in left_out:
+        print(f"\n{note}")
     sys.exit(0 if ok else 1)
 
 

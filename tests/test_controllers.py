@@ -213,6 +213,8 @@ class _Nominal:
         (4, {"projection": "ball", "bound_f": 1.0}, "local", False),
         (2, {"rho_deadzone": 0.8, "rho_max": 2.0}, "full", False),
         (2, {"phi_sampling": 0.4, "gamma_rho": 50.0}, "full", True),
+        (2, {"phi_sampling": 0.4, "layer_inertia": 0.3, "gamma_rho": 50.0}, "full", False),
+        (3, {"phi_sampling": 0.3, "layer_inertia": [0.1, 2.0, 0.0], "rho0": 4.0}, "local", True),
         (2, {"m_law": "printed"}, "full", False),
         (2, {"m_law": "printed-tau"}, "full", False),
     ],
@@ -285,6 +287,24 @@ def test_sampled_boundary_layer_widens_with_rho(fast: bool) -> None:
     widened = -0.5 * 0.05 - 5.0 * (s / (5.0 * dt / 0.4))
     assert taus[0.0][0] == pytest.approx(fixed)
     assert taus[0.4][0] == pytest.approx(widened)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_layer_inertia_bounds_the_layer_by_what_m_hat_holds(fast: bool) -> None:
+    """κ_i ≤ b_i / m̂_ii at each step (D15): the layer's torque gain, not its κ, is bounded."""
+    base = paper_controller().gains.replace(
+        rho0=5.0, eta=0.0, gamma_rho=1e-12, phi_sampling=0.4, projection="rule"
+    )
+    z = np.zeros(2)
+    q = np.array([0.05, 0.0])  # s = c e = 0.06 at rest
+    dt = 1e-2
+    s = 1.2 * 0.05
+    for floor, b, kappa in ((2.0, 0.2, 0.1), (0.1, 0.2, 0.4), (2.0, 0.0, 0.4)):
+        gains = base.replace(m_floor=floor, layer_inertia=b)  # M̂'s diagonal starts at the floor
+        ctrl = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
+        ctrl.step(q, z, z, z, z, dt)
+        widened = -0.5 * 0.05 - 5.0 * min(s / (5.0 * dt / kappa), 1.0)
+        assert ctrl.last_a[0] == pytest.approx(widened), (floor, b)
 
 
 def test_step_allocations_do_not_grow_with_the_rule_count() -> None:

@@ -169,8 +169,10 @@ def test_surface_places_the_sliding_loop() -> None:
     exact = Sensing().velocity_bandwidth(dt)
     assert exact == np.inf
     assert Sensing(dq_noise_std=1e-3).velocity_bandwidth(dt) == pytest.approx(np.pi / dt)
-    bare = design.surface(kappa, exact, dt, prior=False)  # learning M̂ from its floor
-    assert np.all(bare.c == 8.0) and np.all(bare.k == 8.0) and np.all(bare.kappa == kappa)
+    bare = design.surface(kappa, exact, dt, prior=False)  # learning M̂ from its floor: p = 4
+    assert np.all(bare.c == 8.0) and np.all(bare.k == 32.0) and np.all(bare.kappa == kappa)
+    on_surface = np.roots([1.0, bare.c[0], bare.k[0]])  # ë + c ė + k e = 0
+    assert sorted(on_surface, key=lambda z: z.imag) == pytest.approx([-4 - 4j, -4 + 4j])
     prior = design.surface(kappa, exact, dt, prior=True)  # p = 8 /s
     assert np.all(prior.c == 16.0) and np.all(prior.k == 128.0) and np.all(prior.kappa == kappa)
     for flag in (False, True):  # a noisy q̇: p = 8 and the layer's gain at most p
@@ -255,3 +257,9 @@ def test_unmodelled_loop_names_the_chain(write_urdf) -> None:
 
     assert default_controllers(chain) == ("afismc-prior", "ctc")
     assert default_controllers(load_robot("ur5")) == ("afismc", "afismc-prior", "ctc")
+    # Two aligned wrist rolls make a light mode no diagonal (M⁻¹)_ii M_ii shows alone (0.65).
+    tiago = load_robot("tiago", joints=["arm_*"])
+    note = design.unmodelled_loop(tiago)
+    assert note is not None and "the mode of joints 'arm_5_joint' and 'arm_7_joint'" in note
+    assert default_controllers(tiago) == ("afismc-prior", "ctc")
+    assert design.unmodelled_loop(load_robot("xarm7")) is None  # 0.93: it tracks

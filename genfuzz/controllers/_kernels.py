@@ -35,7 +35,7 @@ WORK_FIELDS = (
 def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
     """Shape of each of :data:`WORK_FIELDS` for n joints (the layout :func:`afismc_step` reads)."""
     return (
-        (4, n), (2,), (3, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
+        (4, n), (2,), (4, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
         (n,), (n,), (n,), (n,), (n,), (n * n,),
     )  # fmt: skip
 
@@ -70,8 +70,8 @@ def afismc_step(
     o += 4 * n
     scalars = work[o : o + 2]
     o += 2
-    rates = work[o : o + 3 * n].reshape((3, n))
-    o += 3 * n
+    rates = work[o : o + 4 * n].reshape((4, n))
+    o += 4 * n
     rates_m = work[o : o + nn]
     o += nn
     x = work[o : o + 2 * n]
@@ -108,6 +108,21 @@ def afismc_step(
         fk.norms_into(fp, fnorm)
         fk.norms_into(mp, mnorm)
     return status
+
+
+@_jit
+def layer_kappa(rates: np.ndarray, m_hat: np.ndarray, i: int, n: int) -> float:
+    """κ_i of the sampled layer this step: rates[2, i], and at most b_i / m̂_ii (D15).
+
+    The layer's loop gain is κ (M⁻¹M̂)_ii: with b_i = 0.8 min M_ii it stays
+    at most 0.8 (M⁻¹)_ii min M_ii however far M̂'s box lets m̂_ii go.
+    """
+    kappa = rates[2, i]
+    b = rates[3, i]
+    m_ii = m_hat[i * n + i]
+    if b > 0.0 and m_ii > 0.0:
+        kappa = min(kappa, b / m_ii)
+    return kappa
 
 
 @_jit
@@ -153,7 +168,8 @@ def afismc_law(
         gains: Rows c, k, Φ, η, shape (4, n).
         rho: ρ, shape (n,), updated in place.
         scalars: γ_ρ, ρ dead zone.
-        rates: Rows γ_f,i, ρ_max,i and κ_i of the sampled layer, shape (3, n).
+        rates: Rows γ_f,i, ρ_max,i, κ_i of the sampled layer and its inertia
+            b_i [kg·m²] (κ_i ≤ b_i / m̂_ii at each step where b_i > 0), shape (4, n).
         rates_m: γ_m,ij row-major, shape (n·n,).
         m_law: GRADIENT, PRINTED or PRINTED_TAU.
         dt: Step [s].
@@ -186,11 +202,16 @@ def afismc_law(
     if not fk.locate(x, fp) or not fk.locate(q, mp):
         return NONFINITE
     gamma_rho, rho_deadzone = scalars[0], scalars[1]
+    fk.output(mp, m_hat)  # M̂(q) at the current θ_m, (n·n,)
+    if prior:  # the fuzzy systems hold the residual over the nominal model (D11)
+        for i in range(n):
+            for j in range(n):
+                m_hat[i * n + j] += m0[i, j]
     v = tau  # v' is kept in tau until τ is formed
     for i in range(n):
         c, k, phi, eta = gains[0, i], gains[1, i], gains[2, i], gains[3, i]
         si = c * e[i] + de[i] + k * ie[i]  # (13)
-        kappa = rates[2, i]
+        kappa = layer_kappa(rates, m_hat, i, n)
         if kappa > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
             phi = max(phi, (rho[i] + eta) * dt / kappa)
         sat = min(max(si / phi, -1.0), 1.0)
@@ -199,12 +220,9 @@ def afismc_law(
         fgain[i] = rates[0, i] * si * hold[i]  # (26): θ̇_fi = γ_f s_i ξ
     # F̂(q, q̇) at the current θ_f, and its update (26) in the same pass.
     fk.adapt(fp, fgain, dt, f_hat, True)
-    fk.output(mp, m_hat)  # M̂(q), (n·n,)
-    if prior:  # the fuzzy systems hold the residual over the nominal model (D11)
+    if prior:
         for i in range(n):
             f_hat[i] += f0[i]
-            for j in range(n):
-                m_hat[i * n + j] += m0[i, j]
     for i in range(n):
         a[i] = v[i] - f_hat[i]
     for i in range(n):
@@ -224,8 +242,9 @@ def afismc_law(
     fk.adapt(mp, mgain, dt, m_hat, False)
     for i in range(n):
         zone = rho_deadzone
-        if zone > 0.0 and rates[2, i] > 0.0:  # the dead zone is the layer, however wide (D8)
-            zone = max(zone, (rho[i] + gains[3, i]) * dt / rates[2, i])
+        kappa = layer_kappa(rates, m_hat, i, n)  # m_hat is still M̂ before this step's update
+        if zone > 0.0 and kappa > 0.0:  # the dead zone is the layer, however wide (D8)
+            zone = max(zone, (rho[i] + gains[3, i]) * dt / kappa)
         growth = max(abs(s[i]) - zone, 0.0)  # (28), with the optional dead zone
         rho[i] = min(rho[i] + dt * gamma_rho * growth * hold[i], rates[1, i])
         lim = limit[i]  # anti-windup (D15): clip, and hold joint i's laws next step

@@ -170,7 +170,9 @@ class AdaptiveFuzzyISMC(Controller):
         self._bind_work()
         self._gains[...] = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
         self._scalars[...] = (g.gamma_rho, g.rho_deadzone)
-        self._rates[...] = np.array([g.gamma_f, g.rho_max, g.phi_sampling], dtype=float)  # (3, n)
+        self._rates[...] = np.array(
+            [g.gamma_f, g.rho_max, g.phi_sampling, g.layer_inertia], dtype=float
+        )  # (4, n)
         self._rates_m[...] = np.ravel(g.gamma_m).astype(float)  # (n·n,), row-major
         if torque_limit is None:
             self.torque_limit = np.full(n, np.inf)
@@ -409,15 +411,6 @@ class AdaptiveFuzzyISMC(Controller):
         """The law in plain numpy, through the :class:`FuzzyApproximator` API (the reference)."""
         self._norms_current = False  # telemetry reads the approximators' own norms
         g, n = self.gains, self.n
-        s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
-        phi = self._phi
-        kappa = np.asarray(g.phi_sampling)
-        wide = np.where(kappa > 0.0, (self.rho + self._eta) * dt / np.where(kappa > 0, kappa, 1), 0)
-        if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
-            phi = np.maximum(phi, wide)
-        sat = np.clip(s / phi, -1.0, 1.0)
-        v = ddq_des - self._c * err.de - self._k * err.e - (self.rho + self._eta) * sat  # (39)
-
         x = np.concatenate((q, dq))
         f_act = self.f_hat.activate(x)
         m_act = self.m_hat.activate(q)
@@ -426,6 +419,20 @@ class AdaptiveFuzzyISMC(Controller):
         if self.nominal is not None:  # the fuzzy systems hold the residual (D11)
             f_hat = f_hat + self.nominal.drift(q, dq)
             m_hat = m_hat + self.nominal.mass_matrix(q)
+
+        s = self._c * err.e + err.de + self._k * err.ie  # (13), (n,) [rad/s]
+        phi = self._phi
+        kappa = np.array(g.phi_sampling, dtype=float)
+        m_ii = np.diag(m_hat)
+        online = (np.asarray(g.layer_inertia) > 0.0) & (m_ii > 0.0)
+        if np.any(online):  # κ_i ≤ b_i / m̂_ii: the layer's torque gain is bounded (D15)
+            ratio = np.asarray(g.layer_inertia) / np.where(online, m_ii, 1.0)
+            kappa = np.where(online, np.minimum(kappa, ratio), kappa)
+        wide = np.where(kappa > 0.0, (self.rho + self._eta) * dt / np.where(kappa > 0, kappa, 1), 0)
+        if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
+            phi = np.maximum(phi, wide)
+        sat = np.clip(s / phi, -1.0, 1.0)
+        v = ddq_des - self._c * err.de - self._k * err.e - (self.rho + self._eta) * sat  # (39)
         a = v - f_hat  # (n,) [rad/s²]
         tau = m_hat @ a  # (23), (n,) [N·m]
         hold = self._hold.copy()  # 0 where the last torque was clipped (D15)

@@ -19,8 +19,10 @@ uncertainty), each default as documented here and in docs/design.md:
   γ_m,ij = 0.05 M_m,ij (D13).
 - **Anti-windup** at the URDF effort limits, and the sampled layer's κ per
   joint without the prior (:func:`sampled_layer`, D15).
-- **Surface and robust term**: c = k = 8 (the error obeys ë + 8ė + 8e = ṡ
-  on the surface: poles at −1.2 and −6.8 rad/s), Φ = 0.05, η = 0.1,
+- **Surface and robust term** (:func:`surface`, D16): c = 2p, k = 2p²
+  (on the surface ë + c ė + k e = ṡ: poles −p(1 ± j)), p = 8 /s with the
+  prior, 4 /s without it (c dt bounds the unmodelled sampled loop,
+  :func:`unmodelled_loop`; 0.2 had c = k = 8), Φ = 0.05, η = 0.1,
   γ_ρ = 20, ρ(0) = 0.2, ρ capped at M_f. ρ grows only while |s| > Φ (a
   dead zone, ``rho_deadzone = Φ``): inside the boundary layer the linear
   robust term does the work, and ρ does not drift up to where the sampled
@@ -37,7 +39,7 @@ uncertainty), each default as documented here and in docs/design.md:
   c = k = 5, γ_ρ = 20 on a UR5; on the Panda without prior, c = k = 5 and 6.5
   left joint 4 at 0.035 / 0.031 rad tail RMS over 20 s, c = k = 8 at 0.007
   (docs/design.md).
-- **A noisy velocity** (:func:`noisy_surface`, docs/deviations.md D16): when
+- **A noisy velocity** (:func:`surface`, docs/deviations.md D16): when
   q̇ is estimated or noisy, the sliding loop is placed instead at poles −p,
   −p(1 ± j) with p = min(8 /s, ω_v / 10): c = 2p, k = 2p², layer gain at
   most p (κ = p dt). Its velocity gain c + p = 3p = 24 /s is that of the
@@ -65,7 +67,9 @@ DQ_FACTOR = 1.5
 DQ_MIN = 0.3
 #: κ of the sampled boundary layer: its gain (ρ + η)/Φ stays at most κ/dt.
 PHI_SAMPLING = 0.4
-#: Without the prior, κ_i also ≤ KAPPA_BOX min M_ii / M_m,ii (:func:`sampled_layer`).
+#: Without the prior, κ_i ≤ KAPPA_LEARNING, and online ≤ KAPPA_BOX min M_ii / m̂_ii
+#: (:func:`sampled_layer`, D15).
+KAPPA_LEARNING = 0.1
 KAPPA_BOX = 0.8
 #: ... and ≤ COUPLING / coupling_i.
 COUPLING = 1.0
@@ -176,6 +180,9 @@ def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
 
 #: Pole p of the sliding loop [1/s] (D16).
 POLE = 8.0
+#: p without the prior and with exact q̇: c = 2p = 8 /s, which the sampled
+#: loop of :func:`unmodelled_loop` bounds, and k = 2p² = 32 /s² (D16).
+UNMODELLED_POLE = 4.0
 #: With an estimated or noisy q̇, p is at most its bandwidth over this.
 NOISY_BANDWIDTH_RATIO = 10.0
 
@@ -200,8 +207,11 @@ def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool
     or noisy (ω_v finite); there p ≤ ω_v / :data:`NOISY_BANDWIDTH_RATIO` and
     K ≤ p, since q̇'s noise reaches τ through M̂ (c + K) = 3p M̂: the
     velocity gain of computed torque (k_v = 20 /s). Without the prior and
-    with exact q̇, c = k = 8: learning M̂ from its floor, a stiffer loop
-    set off a two-sample oscillation on TIAGo's wrists (3 and 6.6 N·m limits).
+    with exact q̇, p = :data:`UNMODELLED_POLE` = 4 /s (c = 8, k = 32: on the
+    surface, poles −4(1 ± j) instead of c = k = 8's −1.2 and −6.8): c dt
+    is what the unmodelled sampled loop allows (:func:`unmodelled_loop`),
+    and k = 2p² halved the worst joint's tail on every catalogue arm
+    (xArm7 0.031 → 0.016 rad) at 1.0–1.4 times the chattering.
 
     Args:
         kappa: κ_i of the layer (:func:`sampled_layer`, or 0.4 with the prior), shape (n,).
@@ -213,9 +223,9 @@ def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool
     """
     kappa = np.asarray(kappa, dtype=float)
     noisy = bool(np.isfinite(velocity_bandwidth))
-    if not (prior or noisy):
-        eight = np.full(kappa.shape, 8.0)
-        return Surface(c=eight, k=eight, kappa=kappa)
+    if not (prior or noisy):  # c dt bounds the unmodelled sampled loop: c = 8 (p = 4)
+        p = np.full(kappa.shape, UNMODELLED_POLE)
+        return Surface(c=2.0 * p, k=2.0 * p * p, kappa=kappa)
     p = np.full(kappa.shape, POLE)
     if noisy:
         p = np.minimum(p, velocity_bandwidth / NOISY_BANDWIDTH_RATIO)
@@ -258,8 +268,9 @@ def gains_for(
     a_bound = np.maximum(2.0 * f_max, F_FLOOR)
     rate_m = rate_m * sampled_rate(rate_m, a_bound, m_inv_max, dt, lag or dt)[:, None]
     kappa = np.full(robot.n, PHI_SAMPLING)
+    layer_inertia = np.zeros(robot.n)
     if not prior:
-        kappa = sampled_layer(m_min, np.diag(bound_m), coupling)
+        kappa, layer_inertia = sampled_layer(m_min, coupling)
     loop = surface(kappa, velocity_bandwidth, dt, prior)
     return AFISMCGains(
         c=loop.c,
@@ -272,6 +283,7 @@ def gains_for(
         rho0=0.2,
         rho_deadzone=phi,
         phi_sampling=loop.kappa,
+        layer_inertia=layer_inertia,
         rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,
@@ -281,17 +293,29 @@ def gains_for(
     )
 
 
-def sampled_layer(m_min: np.ndarray, m_bound: np.ndarray, coupling: np.ndarray) -> np.ndarray:
-    """κ_i of the sampled boundary layer without the prior (docs/deviations.md D15).
+def sampled_layer(m_min: np.ndarray, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """κ_i of the sampled boundary layer without the prior, and its inertia b_i (D15).
 
-    The layer's loop gain is κ (M⁻¹M̂)_ii: M̂'s box lets m̂_ii reach M_m,ii, up
-    to M_m,ii / min M_ii times the inertia, and a coupled joint's inverse
-    inertia exceeds 1/M_ii by up to the coupling factor. κ_i =
-    min(0.4, 0.8 min M_ii / M_m,ii, 1 / coupling_i), shape (n,).
+    The layer's loop gain is κ (M⁻¹M̂)_ii. Online, κ_i ≤ b_i / m̂_ii with
+    b_i = :data:`KAPPA_BOX` min M_ii: what M̂ has learned, not the top of its
+    box, bounds the layer's torque (the box allows m̂_ii 5–270 times min M_ii
+    on the catalogue's shoulders: κ was 0.003–0.015 there, and the pan joints
+    of the SO-ARMs missed 0.03 rad). Statically κ_i ≤ min(:data:`KAPPA_LEARNING`,
+    1 / coupling_i): a coupled joint's inverse inertia exceeds 1/M_ii by up to
+    the coupling factor, and M̂, learned from its floor, is not yet M
+    (measured: 0.2 set off bursts on the TALOS and TIAGo wrists where their
+    rolls line up, 0.1 none over 40 s).
+
+    Args:
+        m_min: Per joint min M_ii of the nominal model [kg·m²], shape (n,).
+        coupling: Per joint max (M⁻¹)_ii M_ii, shape (n,).
+
+    Returns:
+        κ_i, shape (n,), and b_i [kg·m²], shape (n,).
+
     """
-    return np.minimum(
-        PHI_SAMPLING, np.minimum(KAPPA_BOX * m_min / m_bound, COUPLING / np.maximum(coupling, 1.0))
-    )
+    kappa = np.minimum(KAPPA_LEARNING, COUPLING / np.maximum(coupling, 1.0))
+    return kappa, KAPPA_BOX * np.asarray(m_min, dtype=float)
 
 
 #: Largest worst-case gain g of one step of M̂'s law with no lag but the sample's
@@ -353,15 +377,22 @@ LOOP_SAMPLES = 64
 
 
 def unmodelled_loop(robot: Robot, dt: float = 1e-3, c: float = 8.0) -> str | None:
-    """Why ``afismc`` cannot hold this arm in sampled time, or None (D17).
+    r"""Why ``afismc`` cannot hold this arm in sampled time, or None (D17).
 
-    Without a model, M̂ starts diagonal-like at its floor: the c ė term
-    alone feeds back joint i's velocity with a per-step gain of about
-    c dt (M⁻¹)_ii M_ii, and (M⁻¹)_ii M_ii (1: decoupled) grows without bound
-    along a chain. Above 1 the loop diverges whatever M̂ learns; measured:
-    a 20-link planar chain (up to 1.2·10⁴) diverged in 4 ms, the xArm7
-    (0.53) tracks. Configurations: home and :data:`LOOP_SAMPLES` uniform
-    samples of the limits (±π where a joint has none).
+    Without a model, M̂ starts diagonal at its floor and learns M's diagonal
+    first: the c ė term then feeds the joint velocities back with the
+    per-step gain matrix c dt M⁻¹ diag(M). Its largest eigenvalue λ_max
+    (that of the symmetric D^{1/2} M⁻¹ D^{1/2}, D = diag(M); at least
+    every joint's (M⁻¹)_ii M_ii, 1: decoupled) is the gain of the arm's
+    lightest mode: a long chain, or two joints whose axes line up (a wrist
+    roll–pitch–roll at zero pitch). Above 1 the loop overshoots in one step
+    whatever M̂ learns. Measured: a 20-link planar chain (c dt λ up to 10²)
+    diverged in 4 ms; the TIAGo arm (1.3: arm_5 and arm_7 line up at
+    arm_6 = 0) bursts into chatter each time arm_6 crosses zero from 14 s on
+    (40 s: 0.37 rad tail, 4.7·10³ N·m/s); the xArm7 (0.93) and every other
+    catalogue arm (≤ 0.56) track over 40 s. Configurations: home and
+    :data:`LOOP_SAMPLES` uniform samples of the limits (±π where a joint
+    has none).
 
     Args:
         robot: The arm.
@@ -372,20 +403,28 @@ def unmodelled_loop(robot: Robot, dt: float = 1e-3, c: float = 8.0) -> str | Non
     rng = np.random.default_rng(0)
     lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-    worst, joint = 0.0, 0
+    worst, mode = 0.0, np.zeros(robot.n)
     for k in range(LOOP_SAMPLES + 1):
         q = robot.home if k == 0 else rng.uniform(lower, upper)
         m = robot.mass_matrix(q)
-        coupling = _inverse_diagonal(robot, q, m) * np.diag(m)
-        if coupling.max() > worst:
-            worst, joint = float(coupling.max()), int(np.argmax(coupling))
+        d = np.sqrt(np.diag(m))
+        try:
+            inverse = np.linalg.inv(m)
+        except np.linalg.LinAlgError:
+            worst, mode = np.inf, np.ones(robot.n)
+            break
+        values, vectors = np.linalg.eigh(inverse * np.outer(d, d))
+        if values[-1] > worst:
+            worst, mode = float(values[-1]), vectors[:, -1]
     gain = c * dt * worst
     if gain <= 1.0:
         return None
+    order = np.argsort(-np.abs(mode))
+    joints = [robot.joint_names[int(i)] for i in order[: min(2, robot.n)]]
     return (
         f"afismc left out: without a model its sampled loop is unstable on this arm at "
-        f"dt = {dt:g} s ((M⁻¹)_ii M_ii reaches {worst:.2g} on joint "
-        f"{robot.joint_names[joint]!r}: c dt times it is {gain:.3g} > 1); "
+        f"dt = {dt:g} s (the mode of joints {' and '.join(repr(j) for j in joints)} has "
+        f"λ_max(M⁻¹ diag M) = {worst:.3g}: c dt times it is {gain:.3g} > 1); "
         "afismc-prior and ctc use the URDF's model"
     )
 

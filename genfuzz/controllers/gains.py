@@ -38,6 +38,10 @@ class AFISMCGains:
             Φ_i' = max(Φ_i, (ρ_i + η_i) dt / κ), so that the sampled robust
             gain inside it stays at most κ/dt (0: the paper's fixed Φ;
             docs/deviations.md D10).
+        layer_inertia: b_i >= 0 [kg·m²], per joint: where b_i > 0, κ_i is
+            also at most b_i / m̂_ii(q) at each step, so the layer's gain in
+            torque, κ m̂_ii / dt, stays at most b_i / dt however far M̂'s box
+            lets m̂_ii go (0: κ_i alone; docs/deviations.md D15).
         rho_max: Upper bound on ρ_i [rad/s²], per joint (projection; inf for
             the paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f,i > 0 of f̂_i [rad/s²] (46), per joint.
@@ -65,6 +69,7 @@ class AFISMCGains:
     rho_deadzone: float = 0.0
     rho_max: Any = float("inf")
     phi_sampling: Any = 0.0
+    layer_inertia: Any = 0.0
     bound_f: Any = 40.0
     bound_m: Any = 80.0
     m_floor: Any = 0.0
@@ -82,9 +87,8 @@ class AFISMCGains:
         object.__setattr__(
             self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
         )
-        object.__setattr__(
-            self, "phi_sampling", _nonnegative_entries("phi_sampling", self.phi_sampling)
-        )
+        for name in ("phi_sampling", "layer_inertia"):
+            object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
         try:
             rho_max = np.array(self.rho_max, dtype=float)
         except (TypeError, ValueError):
@@ -109,6 +113,7 @@ class AFISMCGains:
                 "bound_f",
                 "m_floor",
                 "phi_sampling",
+                "layer_inertia",
             )
         }
         rho_max = (
