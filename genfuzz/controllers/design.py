@@ -264,6 +264,7 @@ def gains_for(
     if prior:  # the residual covers what the loaded arm differs by (D13)
         bound_f = np.maximum(2.0 * f_res, F_FLOOR)
         bound_m = np.maximum(2.0 * m_res, m_floor)
+        rate_f = F_RATE * bound_f  # per unit of the residual's bound, as without the prior
         rate_m = M_RATE * bound_m  # M̂'s law multiplies a: slow on a long chain
     a_bound = np.maximum(2.0 * f_max, F_FLOOR)
     rate_m = rate_m * sampled_rate(rate_m, a_bound, m_inv_max, dt, lag or dt)[:, None]
