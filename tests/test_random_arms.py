@@ -33,6 +33,6 @@ def test_random_arms_load_and_hold_their_rated_payload(write_urdf) -> None:
         assert robot.n == len(axes)
         loaded = robot.copy()
         loaded.add_point_mass(robot.n - 1, arms.PAYLOAD * robot.total_mass(), robot.tip_point())
-        for q in (robot.home, robot.upper, robot.lower):  # the worst static load is within the limits
+        for q in (robot.home, robot.upper, robot.lower):  # static load within the limits
             z = np.zeros(robot.n)
             assert np.all(np.abs(loaded.inverse_dynamics(q, z, z)) < robot.effort_limit), seed
