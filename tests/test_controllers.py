@@ -215,6 +215,7 @@ class _Nominal:
         (2, {"phi_sampling": 0.4, "gamma_rho": 50.0}, "full", True),
         (2, {"phi_sampling": 0.4, "layer_inertia": 0.3, "gamma_rho": 50.0}, "full", False),
         (3, {"phi_sampling": 0.3, "layer_inertia": [0.1, 2.0, 0.0], "rho0": 4.0}, "local", True),
+        (2, {"phi_sampling": 0.4, "ring_decay": 0.2, "rho0": 3.0}, "full", False),
         (2, {"m_law": "printed"}, "full", False),
         (2, {"m_law": "printed-tau"}, "full", False),
     ],
@@ -305,6 +306,30 @@ def test_layer_inertia_bounds_the_layer_by_what_m_hat_holds(fast: bool) -> None:
         ctrl.step(q, z, z, z, z, dt)
         widened = -0.5 * 0.05 - 5.0 * min(s / (5.0 * dt / kappa), 1.0)
         assert ctrl.last_a[0] == pytest.approx(widened), (floor, b)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_ring_guard_lowers_the_layer_where_s_alternates(fast: bool) -> None:
+    """D18: s alternating sample to sample lowers κ for good; a smooth s leaves it."""
+    gains = paper_controller().gains.replace(
+        rho0=5.0, eta=0.0, gamma_rho=1e-12, phi_sampling=0.4, ring_decay=0.05, projection="rule"
+    )
+    z = np.zeros(2)
+    guarded = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
+    plain = AdaptiveFuzzyISMC(2, gains.replace(ring_decay=0.0), guarded.universes, fast=fast)
+    for k in range(200):  # joint 0's error alternates, joint 1's grows smoothly
+        e = np.array([0.01 * (-1) ** k, 1e-4 * k])
+        guarded.step(e, z, z, z, z, 1e-3)
+        plain.step(e, z, z, z, z, 1e-3)
+    scale = guarded.layer_scale
+    assert scale[0] < 0.05 and scale[1] == 1.0
+    assert np.all(plain.layer_scale == 1.0)
+    # The layer's robust term on joint 0 is what its lowered κ allows: Φ' = (ρ + η) dt / κ.
+    robust = {id(c): c.last_a[0] + 0.5 * 0.01 * (-1) ** 199 for c in (guarded, plain)}
+    assert abs(robust[id(guarded)]) < 0.06 * abs(robust[id(plain)])
+    assert guarded.last_a[1] == pytest.approx(plain.last_a[1])
+    guarded.reset()
+    assert np.all(guarded.layer_scale == 1.0)
 
 
 def test_step_allocations_do_not_grow_with_the_rule_count() -> None:

@@ -28,15 +28,23 @@ GRADIENT, PRINTED, PRINTED_TAU = 0, 1, 2
 #: order of its work array; their shapes are :func:`work_shapes`.
 WORK_FIELDS = (
     "gains", "scalars", "rates", "rates_m", "x", "f0", "m0", "fgain", "mgain", "fy", "my",
-    "hold", "s", "a", "tau", "fnorm", "mnorm",
+    "hold", "ring", "s", "a", "tau", "fnorm", "mnorm",
 )  # fmt: skip
+
+#: Rows of the ``ring`` field: s and Δs of the last step, the average r of
+#: sign(Δs_k) sign(Δs_k−1), the layer's scale, and κ_i this step (:func:`layer_ring`).
+RING_S, RING_DS, RING_R, RING_SCALE, RING_KAPPA = 0, 1, 2, 3, 4
+#: Steps the average r spans (its weight 1/RING_STEPS per step).
+RING_STEPS = 20.0
+#: r below this: s alternates from one sample to the next, the layer rings.
+RING_THRESHOLD = -0.5
 
 
 def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
     """Shape of each of :data:`WORK_FIELDS` for n joints (the layout :func:`afismc_step` reads)."""
     return (
-        (4, n), (2,), (4, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
-        (n,), (n,), (n,), (n,), (n,), (n * n,),
+        (4, n), (3,), (4, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
+        (n,), (5, n), (n,), (n,), (n,), (n,), (n * n,),
     )  # fmt: skip
 
 
@@ -68,8 +76,8 @@ def afismc_step(
     o = 0
     gains = work[o : o + 4 * n].reshape((4, n))
     o += 4 * n
-    scalars = work[o : o + 2]
-    o += 2
+    scalars = work[o : o + 3]
+    o += 3
     rates = work[o : o + 4 * n].reshape((4, n))
     o += 4 * n
     rates_m = work[o : o + nn]
@@ -90,6 +98,8 @@ def afismc_step(
     o += nn
     hold = work[o : o + n]
     o += n
+    ring = work[o : o + 5 * n].reshape((5, n))
+    o += 5 * n
     s = work[o : o + n]
     o += n
     a = work[o : o + n]
@@ -102,7 +112,7 @@ def afismc_step(
     fp, mp = fk.unpack(fc), fk.unpack(mc)
     status = afismc_law(
         q, dq, ddq_des, e, de, ie, gains, rho, scalars, rates, rates_m, m_law, dt, x,
-        fp, mp, prior, f0, m0, fgain, mgain, f_hat, m_hat, limit, hold, s, a, tau,
+        fp, mp, prior, f0, m0, fgain, mgain, f_hat, m_hat, limit, hold, ring, s, a, tau,
     )  # fmt: skip
     if status == OK:  # ‖θ‖ per output for the telemetry, while the packs are at hand
         fk.norms_into(fp, fnorm)
@@ -123,6 +133,33 @@ def layer_kappa(rates: np.ndarray, m_hat: np.ndarray, i: int, n: int) -> float:
     if b > 0.0 and m_ii > 0.0:
         kappa = min(kappa, b / m_ii)
     return kappa
+
+
+@_jit
+def layer_ring(ring: np.ndarray, i: int, si: float, decay: float) -> float:
+    """The scale of joint i's layer this step: lowered while s_i alternates (D18).
+
+    r_i averages sign(Δs_k) sign(Δs_k−1) over :data:`RING_STEPS` steps:
+    about 1 while s moves smoothly, 0 for noise, −1 when s alternates from
+    one sample to the next, the signature of a sampled loop whose gain
+    exceeds 1. While r_i < :data:`RING_THRESHOLD` the scale drops by the
+    factor 1 − ``decay`` per step, and it never rises again (0: off).
+    """
+    if decay <= 0.0:
+        return 1.0
+    ds = si - ring[RING_S, i]
+    last = ring[RING_DS, i]
+    p = 0.0
+    if ds * last > 0.0:
+        p = 1.0
+    elif ds * last < 0.0:
+        p = -1.0
+    ring[RING_R, i] += (p - ring[RING_R, i]) / RING_STEPS
+    if ring[RING_R, i] < RING_THRESHOLD:
+        ring[RING_SCALE, i] *= 1.0 - decay
+    ring[RING_S, i] = si
+    ring[RING_DS, i] = ds
+    return ring[RING_SCALE, i]
 
 
 @_jit
@@ -152,6 +189,7 @@ def afismc_law(
     m_hat: np.ndarray,
     limit: np.ndarray,
     hold: np.ndarray,
+    ring: np.ndarray,
     s: np.ndarray,
     a: np.ndarray,
     tau: np.ndarray,
@@ -167,7 +205,7 @@ def afismc_law(
         ie: ∫e up to this instant [rad·s], shape (n,).
         gains: Rows c, k, Φ, η, shape (4, n).
         rho: ρ, shape (n,), updated in place.
-        scalars: γ_ρ, ρ dead zone.
+        scalars: γ_ρ, ρ dead zone, the layer's ring decay (:func:`layer_ring`).
         rates: Rows γ_f,i, ρ_max,i, κ_i of the sampled layer and its inertia
             b_i [kg·m²] (κ_i ≤ b_i / m̂_ii at each step where b_i > 0), shape (4, n).
         rates_m: γ_m,ij row-major, shape (n·n,).
@@ -186,6 +224,7 @@ def afismc_law(
         limit: Torque limits [N·m], shape (n,) (inf: none).
         hold: In: 1 where joint i adapts this step, 0 where its last torque
             was clipped; out: the same for the next step, shape (n,).
+        ring: The layer's ring guard (:data:`RING_S` …), updated, shape (5, n).
         s: Output: the sliding variable (13), shape (n,).
         a: Output: a = −F̂ + v' [rad/s²], shape (n,).
         tau: Output: τ (23) [N·m], shape (n,).
@@ -201,7 +240,7 @@ def afismc_law(
     # Locate every cell before changing anything.
     if not fk.locate(x, fp) or not fk.locate(q, mp):
         return NONFINITE
-    gamma_rho, rho_deadzone = scalars[0], scalars[1]
+    gamma_rho, rho_deadzone, ring_decay = scalars[0], scalars[1], scalars[2]
     fk.output(mp, m_hat)  # M̂(q) at the current θ_m, (n·n,)
     if prior:  # the fuzzy systems hold the residual over the nominal model (D11)
         for i in range(n):
@@ -211,7 +250,8 @@ def afismc_law(
     for i in range(n):
         c, k, phi, eta = gains[0, i], gains[1, i], gains[2, i], gains[3, i]
         si = c * e[i] + de[i] + k * ie[i]  # (13)
-        kappa = layer_kappa(rates, m_hat, i, n)
+        kappa = layer_kappa(rates, m_hat, i, n) * layer_ring(ring, i, si, ring_decay)
+        ring[RING_KAPPA, i] = kappa
         if kappa > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
             phi = max(phi, (rho[i] + eta) * dt / kappa)
         sat = min(max(si / phi, -1.0), 1.0)
@@ -242,7 +282,7 @@ def afismc_law(
     fk.adapt(mp, mgain, dt, m_hat, False)
     for i in range(n):
         zone = rho_deadzone
-        kappa = layer_kappa(rates, m_hat, i, n)  # m_hat is still M̂ before this step's update
+        kappa = ring[RING_KAPPA, i]  # this step's κ_i
         if zone > 0.0 and kappa > 0.0:  # the dead zone is the layer, however wide (D8)
             zone = max(zone, (rho[i] + gains[3, i]) * dt / kappa)
         growth = max(abs(s[i]) - zone, 0.0)  # (28), with the optional dead zone

@@ -15,6 +15,7 @@ from ..reference import Reference
 from ..robot import Robot
 from ..sensing import Actuation, Sensing
 from . import design
+from . import _kernels
 from ._kernels import WORK_FIELDS, work_shapes
 from .controller import Controller, TrackingError
 from .gains import M_LAWS, AFISMCGains, Universes
@@ -101,6 +102,7 @@ class AdaptiveFuzzyISMC(Controller):
     _fy: np.ndarray
     _my: np.ndarray
     _hold: np.ndarray
+    _ring: np.ndarray
     _s: np.ndarray
     _a: np.ndarray
     _tau: np.ndarray
@@ -169,7 +171,7 @@ class AdaptiveFuzzyISMC(Controller):
         self._work = np.zeros(sum(int(np.prod(sh)) for sh in work_shapes(n)))
         self._bind_work()
         self._gains[...] = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
-        self._scalars[...] = (g.gamma_rho, g.rho_deadzone)
+        self._scalars[...] = (g.gamma_rho, g.rho_deadzone, g.ring_decay)
         self._rates[...] = np.array(
             [g.gamma_f, g.rho_max, g.phi_sampling, g.layer_inertia], dtype=float
         )  # (4, n)
@@ -310,6 +312,9 @@ class AdaptiveFuzzyISMC(Controller):
         self.s = np.zeros(self.n)
         self.last_a = np.zeros(self.n)
         self._hold[:] = 1.0
+        self._ring[...] = 0.0  # s, Δs of the last step; r = 1 (smooth) and the scale 1 (D18)
+        self._ring[_kernels.RING_R] = 1.0
+        self._ring[_kernels.RING_SCALE] = 1.0
         self._norms_current = False
         if self._initial is not None:
             theta_f, theta_m, rho, ie, s = self._initial
@@ -428,6 +433,7 @@ class AdaptiveFuzzyISMC(Controller):
         if np.any(online):  # κ_i ≤ b_i / m̂_ii: the layer's torque gain is bounded (D15)
             ratio = np.asarray(g.layer_inertia) / np.where(online, m_ii, 1.0)
             kappa = np.where(online, np.minimum(kappa, ratio), kappa)
+        kappa = kappa * self._ring_scale(s)  # lowered where the layer rings (D18)
         wide = np.where(kappa > 0.0, (self.rho + self._eta) * dt / np.where(kappa > 0, kappa, 1), 0)
         if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
             phi = np.maximum(phi, wide)
@@ -455,6 +461,28 @@ class AdaptiveFuzzyISMC(Controller):
         self.s = s
         self.last_a = a
         return tau
+
+    def _ring_scale(self, s: np.ndarray) -> np.ndarray:
+        """:func:`_kernels.layer_ring` for every joint, in numpy (the reference path)."""
+        decay = float(self.gains.ring_decay)
+        ring = self._ring
+        if decay <= 0.0:
+            return np.ones(self.n)
+        ds = s - ring[_kernels.RING_S]
+        p = np.sign(ds * ring[_kernels.RING_DS])
+        ring[_kernels.RING_R] += (p - ring[_kernels.RING_R]) / _kernels.RING_STEPS
+        ringing = ring[_kernels.RING_R] < _kernels.RING_THRESHOLD
+        ring[_kernels.RING_SCALE] = np.where(
+            ringing, ring[_kernels.RING_SCALE] * (1.0 - decay), ring[_kernels.RING_SCALE]
+        )
+        ring[_kernels.RING_S] = s
+        ring[_kernels.RING_DS] = ds
+        return ring[_kernels.RING_SCALE].copy()
+
+    @property
+    def layer_scale(self) -> np.ndarray:
+        """Scale of each joint's sampled layer (1, lowered where it rang; D18), shape (n,)."""
+        return self._ring[_kernels.RING_SCALE].copy()
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """S (n,), ρ (n,), ‖θ_f_i‖ (n,), ‖θ_m_ij‖ (n·n,) after the last step."""

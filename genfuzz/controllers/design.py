@@ -73,6 +73,8 @@ KAPPA_LEARNING = 0.1
 KAPPA_BOX = 0.8
 #: ... and ≤ COUPLING / coupling_i.
 COUPLING = 1.0
+#: Per-step decay of a ringing layer's κ without the prior (D18): halved in 70 ms of ringing.
+RING_DECAY = 0.01
 #: Samples of the nominal model used to size the bounds.
 BOUND_SAMPLES = 512
 
@@ -273,6 +275,11 @@ def gains_for(
     if not prior:
         kappa, layer_inertia = sampled_layer(m_min, coupling)
     loop = surface(kappa, velocity_bandwidth, dt, prior)
+    # The ring guard where the layer can reach a sampled gain over 1: learning
+    # M̂ from its floor with exact q̇ (D18); with an estimated q̇, κ ≤ p dt and
+    # s alternates with the estimate's quantisation, not with the layer.
+    exact = not np.isfinite(velocity_bandwidth)
+    ring_decay = RING_DECAY if (exact and not prior) else 0.0
     return AFISMCGains(
         c=loop.c,
         k=loop.k,
@@ -285,6 +292,7 @@ def gains_for(
         rho_deadzone=phi,
         phi_sampling=loop.kappa,
         layer_inertia=layer_inertia,
+        ring_decay=ring_decay,
         rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,

@@ -42,6 +42,9 @@ class AFISMCGains:
             also at most b_i / m̂_ii(q) at each step, so the layer's gain in
             torque, κ m̂_ii / dt, stays at most b_i / dt however far M̂'s box
             lets m̂_ii go (0: κ_i alone; docs/deviations.md D15).
+        ring_decay: δ_r in [0, 1): where s_i alternates from one sample to the
+            next (the sampled layer rings), joint i's κ is multiplied by
+            1 − δ_r each step, for good (0: off; docs/deviations.md D18).
         rho_max: Upper bound on ρ_i [rad/s²], per joint (projection; inf for
             the paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f,i > 0 of f̂_i [rad/s²] (46), per joint.
@@ -70,6 +73,7 @@ class AFISMCGains:
     rho_max: Any = float("inf")
     phi_sampling: Any = 0.0
     layer_inertia: Any = 0.0
+    ring_decay: float = 0.0
     bound_f: Any = 40.0
     bound_m: Any = 80.0
     m_floor: Any = 0.0
@@ -84,6 +88,10 @@ class AFISMCGains:
         for name in ("gamma_f", "gamma_m", "bound_f", "bound_m"):
             object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
         object.__setattr__(self, "gamma_rho", _checks.positive("gamma_rho", self.gamma_rho))
+        decay = _checks.nonnegative("ring_decay", self.ring_decay)
+        if decay >= 1.0:
+            raise ConfigError("ring_decay", self.ring_decay, "must be < 1")
+        object.__setattr__(self, "ring_decay", decay)
         object.__setattr__(
             self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
         )
