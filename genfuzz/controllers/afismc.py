@@ -14,8 +14,7 @@ from ..fuzzy import structure as fuzzy_structure
 from ..reference import Reference
 from ..robot import Robot
 from ..sensing import Actuation, Sensing
-from . import design
-from . import _kernels
+from . import _kernels, design
 from ._kernels import WORK_FIELDS, work_shapes
 from .controller import Controller, TrackingError
 from .gains import M_LAWS, AFISMCGains, Universes
