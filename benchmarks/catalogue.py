@@ -76,18 +76,23 @@ def measure(
 
 
 def main() -> None:
-    """Command line: print the table; exit 1 on a divergence or a missed threshold."""
+    """Command line: :func:`print_table`; exit 1 on a divergence or a missed threshold."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--scenario", default=None, help="a named scenario, e.g. realistic")
     parser.add_argument("--robots", default=",".join(n for n in CATALOGUE if n != "twolink"))
     args = parser.parse_args()
+    sys.exit(0 if print_table(args.robots.split(","), args.duration, args.scenario) else 1)
+
+
+def print_table(names: list[str], duration: float, scenario_name: str | None) -> bool:
+    """Print the table for ``names`` (catalogue names or URDF paths); True if none missed."""
     print("| robot | n | afismc | afismc-prior | ctc | max\\|τ\\|/limit (afismc, prior) |")
     print("|---|---:|---:|---:|---:|---:|")
     ok = True
     left_out = []
-    for name in args.robots.split(","):
-        rows, notes = measure(name, args.duration, args.scenario)
+    for name in names:
+        rows, notes = measure(name, duration, scenario_name)
         left_out += [f"{name}: {note}" for note in notes]
         cells = []
         for controller in CONTROLLER_NAMES:
@@ -109,7 +114,7 @@ def main() -> None:
         print(row, flush=True)
     for note in left_out:
         print(f"\n{note}")
-    sys.exit(0 if ok else 1)
+    return ok
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ links 0.08–0.45 m long with masses of 0.1–6 kg decreasing towards the tip,
 limits of ±1.5–3 rad, and effort limits of 1.5 times a bound on the static
 gravity torque of what each joint carries with a payload of 12 % of the
 arm's mass (an arm rated for the default scenario's payload). The URDFs are written to
-``--out`` and run through :func:`catalogue.measure` (the same table,
+``--out`` and run through :func:`catalogue.print_table` (the same table,
 thresholds and exit status as ``benchmarks/catalogue.py``).
 
     python benchmarks/random_arms.py [--arms 24] [--seed 0] [--duration 20] [--out DIR]
@@ -81,10 +81,7 @@ def main() -> None:
         path = out / f"random{seed}.urdf"
         path.write_text(random_arm(seed))
         paths.append(str(path))
-    sys.argv = [sys.argv[0], "--duration", str(args.duration), "--robots", ",".join(paths)]
-    if args.scenario:
-        sys.argv += ["--scenario", args.scenario]
-    catalogue.main()
+    sys.exit(0 if catalogue.print_table(paths, args.duration, args.scenario) else 1)
 
 
 if __name__ == "__main__":

@@ -216,8 +216,6 @@ class AdaptiveFuzzyISMC(Controller):
 
         A non-finite q makes the kernel return before it changes anything.
         """
-        from . import _kernels
-
         self._kernel = _kernels.afismc_step
         nan = np.full(self.n, np.nan)
         z = np.zeros(self.n)
