@@ -14,6 +14,7 @@ from genfuzz import (
     Universes,
     paper_controller,
 )
+from genfuzz.controllers import _kernels
 
 
 @pytest.mark.parametrize(
@@ -310,23 +311,26 @@ def test_layer_inertia_bounds_the_layer_by_what_m_hat_holds(fast: bool) -> None:
 
 @pytest.mark.parametrize("fast", [True, False])
 def test_ring_guard_lowers_the_layer_where_s_alternates(fast: bool) -> None:
-    """D18: s alternating sample to sample lowers κ for good; a smooth s leaves it."""
+    """D18: s alternating sample to sample beyond Φ lowers κ for good; a smooth s leaves it."""
     gains = paper_controller().gains.replace(
-        rho0=5.0, eta=0.0, gamma_rho=1e-12, phi_sampling=0.4, ring_decay=0.05, projection="rule"
+        rho0=50.0, eta=0.0, gamma_rho=1e-12, phi_sampling=0.4, ring_decay=0.05, projection="rule"
     )
     z = np.zeros(2)
     guarded = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
     plain = AdaptiveFuzzyISMC(2, gains.replace(ring_decay=0.0), guarded.universes, fast=fast)
+    inside = AdaptiveFuzzyISMC(2, gains, guarded.universes, fast=fast)
     for k in range(200):  # joint 0's error alternates, joint 1's grows smoothly
-        e = np.array([0.01 * (-1) ** k, 1e-4 * k])
+        e = np.array([0.2 * (-1) ** k, 1e-4 * k])  # s_0 = c e_0 = ±0.24, beyond Φ = 0.1
         guarded.step(e, z, z, z, z, 1e-3)
         plain.step(e, z, z, z, z, 1e-3)
+        inside.step(0.05 * e, z, z, z, z, 1e-3)  # s_0 = ±0.012: inside the layer
     scale = guarded.layer_scale
-    assert scale[0] < 0.05 and scale[1] == 1.0
+    assert scale[0] == pytest.approx(_kernels.RING_FLOOR) and scale[1] == 1.0  # 0.95^180, floored
     assert np.all(plain.layer_scale == 1.0)
+    assert np.all(inside.layer_scale == 1.0)  # a stable alternation inside Φ is left alone
     # The layer's robust term on joint 0 is what its lowered κ allows: Φ' = (ρ + η) dt / κ.
-    robust = {id(c): c.last_a[0] + 0.5 * 0.01 * (-1) ** 199 for c in (guarded, plain)}
-    assert abs(robust[id(guarded)]) < 0.06 * abs(robust[id(plain)])
+    robust = {id(c): c.last_a[0] + 0.5 * 0.2 * (-1) ** 199 for c in (guarded, plain)}
+    assert abs(robust[id(guarded)]) < 0.25 * abs(robust[id(plain)])  # 0.24 / 1.25 of it
     assert guarded.last_a[1] == pytest.approx(plain.last_a[1])
     guarded.reset()
     assert np.all(guarded.layer_scale == 1.0)

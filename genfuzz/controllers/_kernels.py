@@ -38,6 +38,9 @@ RING_S, RING_DS, RING_R, RING_SCALE, RING_KAPPA = 0, 1, 2, 3, 4
 RING_STEPS = 20.0
 #: r below this: s alternates from one sample to the next, the layer rings.
 RING_THRESHOLD = -0.5
+#: Least scale the guard leaves a layer: a joint that alternates only as a
+#: passenger of a neighbour's ringing keeps a tenth of its layer (D18).
+RING_FLOOR = 0.1
 
 
 def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
@@ -136,14 +139,16 @@ def layer_kappa(rates: np.ndarray, m_hat: np.ndarray, i: int, n: int) -> float:
 
 
 @_jit
-def layer_ring(ring: np.ndarray, i: int, si: float, decay: float) -> float:
+def layer_ring(ring: np.ndarray, i: int, si: float, width: float, decay: float) -> float:
     """The scale of joint i's layer this step: lowered while s_i alternates (D18).
 
     r_i averages sign(Δs_k) sign(Δs_k−1) over :data:`RING_STEPS` steps:
     about 1 while s moves smoothly, 0 for noise, −1 when s alternates from
     one sample to the next, the signature of a sampled loop whose gain
-    exceeds 1. While r_i < :data:`RING_THRESHOLD` the scale drops by the
-    factor 1 − ``decay`` per step, and it never rises again (0: off).
+    exceeds 1. While r_i < :data:`RING_THRESHOLD` and |s_i| > ``width`` (the
+    layer's own Φ_i: inside it a stable loop with a gain between 1 and 2
+    alternates too, and decays) the scale drops by the factor 1 − ``decay``
+    per step, down to :data:`RING_FLOOR`, and it never rises again (0: off).
     """
     if decay <= 0.0:
         return 1.0
@@ -155,8 +160,8 @@ def layer_ring(ring: np.ndarray, i: int, si: float, decay: float) -> float:
     elif ds * last < 0.0:
         p = -1.0
     ring[RING_R, i] += (p - ring[RING_R, i]) / RING_STEPS
-    if ring[RING_R, i] < RING_THRESHOLD:
-        ring[RING_SCALE, i] *= 1.0 - decay
+    if ring[RING_R, i] < RING_THRESHOLD and abs(si) > width:
+        ring[RING_SCALE, i] = max(ring[RING_SCALE, i] * (1.0 - decay), RING_FLOOR)
     ring[RING_S, i] = si
     ring[RING_DS, i] = ds
     return ring[RING_SCALE, i]
@@ -250,7 +255,7 @@ def afismc_law(
     for i in range(n):
         c, k, phi, eta = gains[0, i], gains[1, i], gains[2, i], gains[3, i]
         si = c * e[i] + de[i] + k * ie[i]  # (13)
-        kappa = layer_kappa(rates, m_hat, i, n) * layer_ring(ring, i, si, ring_decay)
+        kappa = layer_kappa(rates, m_hat, i, n) * layer_ring(ring, i, si, phi, ring_decay)
         ring[RING_KAPPA, i] = kappa
         if kappa > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
             phi = max(phi, (rho[i] + eta) * dt / kappa)

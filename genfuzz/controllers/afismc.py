@@ -430,7 +430,7 @@ class AdaptiveFuzzyISMC(Controller):
         if np.any(online):  # κ_i ≤ b_i / m̂_ii: the layer's torque gain is bounded (D15)
             ratio = np.asarray(g.layer_inertia) / np.where(online, m_ii, 1.0)
             kappa = np.where(online, np.minimum(kappa, ratio), kappa)
-        kappa = kappa * self._ring_scale(s)  # lowered where the layer rings (D18)
+        kappa = kappa * self._ring_scale(s, phi)  # lowered where the layer rings (D18)
         wide = np.where(kappa > 0.0, (self.rho + self._eta) * dt / np.where(kappa > 0, kappa, 1), 0)
         if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
             phi = np.maximum(phi, wide)
@@ -459,7 +459,7 @@ class AdaptiveFuzzyISMC(Controller):
         self.last_a = a
         return tau
 
-    def _ring_scale(self, s: np.ndarray) -> np.ndarray:
+    def _ring_scale(self, s: np.ndarray, width: np.ndarray) -> np.ndarray:
         """:func:`_kernels.layer_ring` for every joint, in numpy (the reference path)."""
         decay = float(self.gains.ring_decay)
         ring = self._ring
@@ -468,9 +468,11 @@ class AdaptiveFuzzyISMC(Controller):
         ds = s - ring[_kernels.RING_S]
         p = np.sign(ds * ring[_kernels.RING_DS])
         ring[_kernels.RING_R] += (p - ring[_kernels.RING_R]) / _kernels.RING_STEPS
-        ringing = ring[_kernels.RING_R] < _kernels.RING_THRESHOLD
+        ringing = (ring[_kernels.RING_R] < _kernels.RING_THRESHOLD) & (np.abs(s) > width)
         ring[_kernels.RING_SCALE] = np.where(
-            ringing, ring[_kernels.RING_SCALE] * (1.0 - decay), ring[_kernels.RING_SCALE]
+            ringing,
+            np.maximum(ring[_kernels.RING_SCALE] * (1.0 - decay), _kernels.RING_FLOOR),
+            ring[_kernels.RING_SCALE],
         )
         ring[_kernels.RING_S] = s
         ring[_kernels.RING_DS] = ds

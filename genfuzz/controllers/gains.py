@@ -43,8 +43,9 @@ class AFISMCGains:
             torque, κ m̂_ii / dt, stays at most b_i / dt however far M̂'s box
             lets m̂_ii go (0: κ_i alone; docs/deviations.md D15).
         ring_decay: δ_r in [0, 1): where s_i alternates from one sample to the
-            next (the sampled layer rings), joint i's κ is multiplied by
-            1 − δ_r each step, for good (0: off; docs/deviations.md D18).
+            next beyond Φ_i (the sampled layer rings), joint i's κ is
+            multiplied by 1 − δ_r each step, for good, down to a tenth
+            (0: off; docs/deviations.md D18).
         rho_max: Upper bound on ρ_i [rad/s²], per joint (projection; inf for
             the paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f,i > 0 of f̂_i [rad/s²] (46), per joint.
