@@ -322,6 +322,28 @@ class Robot:
         """Total mass of the moving bodies [kg]."""
         return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))
 
+    def arm_mass(self) -> float:
+        """Mass of the bodies that a revolute or continuous joint turns [kg].
+
+        What a payload rating scales with: the arm, without the carriage of a
+        prismatic lift or of a gantry's axes under it (their mass only
+        slides). Mimic joints count as their leader's kind. An arm with no
+        turning joint (a gantry) gives :meth:`total_mass`.
+        """
+        model = self.model
+        kinds = {j.name: j.kind for j in self.joints}
+        for follower, relation in self.mimic.items():
+            kinds.setdefault(follower, kinds.get(relation.leader, "revolute"))
+        turning = {
+            model.getJointId(name) for name, kind in kinds.items() if kind != "prismatic"
+        } & set(range(1, model.njoints))
+        mass = sum(
+            model.inertias[j].mass
+            for j in range(1, model.njoints)
+            if turning.intersection(model.supports[j])
+        )
+        return float(mass) if mass > 0.0 else self.total_mass()
+
     # --------------------------------------------------------------- dynamics
     def configuration(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration (nq,) of genfuzz coordinates ``q`` (n,)."""

@@ -57,6 +57,30 @@ def paper_arm(q, dq, m1=1.0, m2=1.0, l1=1.0, l2=0.8, g=9.8):
     return m, cdq, grav
 
 
+#: A two-link arm on a vertical prismatic lift whose 8 kg carriage only slides:
+#: in these coordinates the arm's gravity is all in the lift's column of M
+#: (F_i = 0 at rest for the shoulder and the elbow).
+LIFT_URDF = """<?xml version="1.0"?>
+<robot name="lift">
+  <link name="base"/>
+  <joint name="lift" type="prismatic"><parent link="base"/><child link="carriage"/>
+    <axis xyz="0 0 1"/><limit lower="-0.3" upper="0.3" effort="300" velocity="0.5"/></joint>
+  <link name="carriage"><inertial><origin xyz="0 0 0.1"/><mass value="8"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="carriage"/><child link="upper"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="80" velocity="3"/></joint>
+  <link name="upper"><inertial><origin xyz="0.2 0 0"/><mass value="2"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="40" velocity="3"/></joint>
+  <link name="fore"><inertial><origin xyz="0.15 0 0"/><mass value="1"/>
+    <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+</robot>
+"""
+
+
 @pytest.fixture(scope="session")
 def twolink() -> Robot:
     return Robot.from_urdf(TWOLINK, gravity=9.8)

@@ -10,7 +10,7 @@ from genfuzz.controllers import design
 from genfuzz.robots import load_robot
 from genfuzz.robots.planar import planar_urdf
 from genfuzz.scenarios import arm_reference
-from tests.conftest import chain_urdf
+from tests.conftest import LIFT_URDF, chain_urdf
 
 
 def test_universes_cover_the_reference_with_margin() -> None:
@@ -263,3 +263,26 @@ def test_unmodelled_loop_names_the_chain(write_urdf) -> None:
     assert note is not None and "the mode of joints 'arm_5_joint' and 'arm_7_joint'" in note
     assert default_controllers(tiago) == ("afismc-prior", "ctc")
     assert design.unmodelled_loop(load_robot("xarm7")) is None  # 0.93: it tracks
+
+
+def test_bounds_see_the_gravity_a_lift_carries(write_urdf) -> None:
+    """D19: above a vertical lift F_i holds no gravity; the bounds use |h_i| / M_ii too."""
+    robot = Robot.from_urdf(write_urdf(LIFT_URDF, "lift.urdf"))
+    z = np.zeros(robot.n)
+    drift = robot.drift(robot.home, z)
+    assert drift[0] == pytest.approx(-9.81) and np.abs(drift[1:]).max() < 1e-9
+    local = np.abs(robot.gravity(robot.home)) / np.diag(robot.mass_matrix(robot.home))
+    assert local[1:].min() > 20.0  # what the shoulder and elbow carry [rad/s²]
+    ref = arm_reference(robot)
+    for prior in (False, True):
+        g = AdaptiveFuzzyISMC.for_robot(robot, ref, 2 * np.pi, prior=prior).gains
+        assert np.all(g.rho_max[1:] > 1.5 * local[1:])
+        if not prior:
+            assert np.all(g.bound_f[1:] > 1.5 * local[1:])
+            np.testing.assert_allclose(g.gamma_f, design.F_RATE * g.bound_f)
+    # With the prior F̂ holds the payload's residual: its torque over the loaded inertia.
+    nominal, loaded = design.design_models(robot)
+    q = robot.home
+    residual = np.abs(loaded.gravity(q) - nominal.gravity(q)) / np.diag(loaded.mass_matrix(q))
+    g = AdaptiveFuzzyISMC.for_robot(robot, ref, 2 * np.pi, prior=True).gains
+    assert np.all(g.bound_f[1:] > 1.5 * residual[1:])

@@ -5,7 +5,7 @@ import pytest
 
 from genfuzz import Robot, RobotError
 from genfuzz.robot import Mimic
-from tests.conftest import TWOLINK, chain_urdf, paper_arm
+from tests.conftest import LIFT_URDF, TWOLINK, chain_urdf, paper_arm
 
 L1, L2 = 1.0, 0.8
 
@@ -89,6 +89,20 @@ def test_continuous_joint_uses_one_angle(write_urdf) -> None:
 def test_prismatic_joint(write_urdf) -> None:
     robot = Robot.from_urdf(write_urdf(chain_urdf(["prismatic", "revolute"])))
     assert [j.kind for j in robot.joints] == ["prismatic", "revolute"]
+
+
+def test_arm_mass_leaves_out_what_only_slides(write_urdf) -> None:
+    """A lift's carriage is not arm: the payload and the design scale with what turns."""
+    lift = Robot.from_urdf(write_urdf(LIFT_URDF, "lift.urdf"))
+    assert lift.total_mass() == pytest.approx(11.0)
+    assert lift.arm_mass() == pytest.approx(3.0)  # the upper arm and the forearm
+    gantry = Robot.from_urdf(write_urdf(chain_urdf(["prismatic", "prismatic"], [2.0, 1.0])))
+    assert gantry.arm_mass() == pytest.approx(3.0)  # nothing turns: all of it
+    arm = Robot.from_urdf(write_urdf(chain_urdf(["revolute", "prismatic"], [2.0, 1.0])))
+    assert arm.arm_mass() == pytest.approx(3.0)  # the slide rides on a turning joint
+    from genfuzz.scenarios import arm_scenario
+
+    assert arm_scenario(lift, 10.0).uncertainty.payloads[0].masses[-1] == pytest.approx(0.36)
 
 
 def test_lock_joint(write_urdf) -> None:

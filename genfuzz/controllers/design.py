@@ -9,7 +9,8 @@ uncertainty), each default as documented here and in docs/design.md:
   none, and is never given ±2π); velocities the same against the velocity
   limits.
 - **Bounds** per joint and per entry (docs/deviations.md D13): M_f,i twice
-  the largest |F_i| = |M⁻¹(Cq̇ + G)|_i, M_m,ij twice the largest |M_ij|, of
+  the largest of |F_i| = |M⁻¹(Cq̇ + G)|_i and |h_i| / M_ii (h = Cq̇ + G:
+  above a vertical lift F_i holds no gravity, D19), M_m,ij twice the largest |M_ij|, of
   the nominal model and of the same arm with a tip payload
   (:func:`design_models`) over samples of the universes, so the projection
   never cuts a consequent the loaded arm needs; with the prior, twice what
@@ -111,7 +112,8 @@ M_FLOOR = 0.05
 M_FLOOR_DIAG = 0.5
 
 
-#: Payload the bounds must cover: this fraction of the arm's moving mass at the tip.
+#: Payload the bounds must cover: this fraction of the arm's moving mass at the tip
+#: (:meth:`Robot.arm_mass`).
 DESIGN_PAYLOAD = 0.25
 
 
@@ -123,7 +125,7 @@ def design_models(robot: Robot) -> list[Robot]:
     consequents the loaded arm needs (docs/design.md).
     """
     loaded = robot.copy()
-    loaded.add_point_mass(robot.n - 1, DESIGN_PAYLOAD * robot.total_mass(), robot.tip_point())
+    loaded.add_point_mass(robot.n - 1, DESIGN_PAYLOAD * robot.arm_mass(), robot.tip_point())
     return [robot, loaded]
 
 
@@ -131,7 +133,7 @@ class ModelExtremes(NamedTuple):
     """Extremes of the nominal and the loaded model (:func:`design_models`) over samples."""
 
     f_max: np.ndarray
-    """Per joint max |F_i| of either model [rad/s²], shape (n,)."""
+    """Per joint max of |F_i| and |h_i| / M_ii of either model [rad/s²], shape (n,) (D19)."""
     m_max: np.ndarray
     """Per entry max |M_ij| of either model [kg·m²], shape (n, n)."""
     m_min: np.ndarray
@@ -139,7 +141,8 @@ class ModelExtremes(NamedTuple):
     coupling: np.ndarray
     """Per joint max (M⁻¹)_ii M_ii of the nominal model (1: decoupled), shape (n,)."""
     f_res: np.ndarray
-    """Per joint max |F_i − F₀,i|: what the loaded arm differs by, shape (n,)."""
+    """Per joint max of |F_i − F₀,i| and |h_i − h₀,i| / M_ii of the loaded arm: what
+    it differs by, shape (n,) (D19)."""
     m_res: np.ndarray
     """Per entry max |M_ij − M₀,ij|, shape (n, n)."""
     m_inv_max: np.ndarray
@@ -159,13 +162,16 @@ def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtr
         dq = rng.uniform(universes.dq_lower, universes.dq_upper)
         f0, m0 = nominal.drift(q, dq), nominal.mass_matrix(q)
         f1, m1 = loaded.drift(q, dq), loaded.mass_matrix(q)
+        h0, h1 = nominal.bias(q, dq), loaded.bias(q, dq)
+        d0, d1 = np.diag(m0), np.diag(m1)
         f_max = np.maximum(f_max, np.maximum(np.abs(f0), np.abs(f1)))
+        f_max = np.maximum(f_max, np.maximum(np.abs(h0) / d0, np.abs(h1) / d1))  # D19
         m_max = np.maximum(m_max, np.maximum(np.abs(m0), np.abs(m1)))
         m_min = np.minimum(m_min, np.diag(m0))
         inverse = _inverse_diagonal(nominal, q, m0)
         coupling = np.maximum(coupling, inverse * np.diag(m0))
         m_inv_max = np.maximum(m_inv_max, inverse)
-        f_res = np.maximum(f_res, np.abs(f1 - f0))
+        f_res = np.maximum(f_res, np.maximum(np.abs(f1 - f0), np.abs(h1 - h0) / d1))
         m_res = np.maximum(m_res, np.abs(m1 - m0))
     return ModelExtremes(f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max)
 
@@ -275,11 +281,11 @@ def gains_for(
     if not prior:
         kappa, layer_inertia = sampled_layer(m_min, coupling)
     loop = surface(kappa, velocity_bandwidth, dt, prior)
-    # The ring guard where the layer can reach a sampled gain over 1: learning
-    # M̂ from its floor with exact q̇ (D18); with an estimated q̇, κ ≤ p dt and
-    # s alternates with the estimate's quantisation, not with the layer.
+    # The ring guard wherever q̇ is exact (D18; with the prior too since D19):
+    # with an estimated q̇, κ ≤ p dt and s alternates with the estimate's
+    # quantisation, not with the layer.
     exact = not np.isfinite(velocity_bandwidth)
-    ring_decay = RING_DECAY if (exact and not prior) else 0.0
+    ring_decay = RING_DECAY if exact else 0.0
     return AFISMCGains(
         c=loop.c,
         k=loop.k,

@@ -8,7 +8,8 @@ The default for an arbitrary arm (:func:`arm_scenario`):
   A_i = min(0.5 rad, 40 % of the distance from home to the nearer position
   limit, half the velocity limit / ω).
 - **Payload**: a pick and place on the last link, as in the paper: a point
-  mass of 12 % of the arm's moving mass (2.0 kg on a UR5 or a Panda) at the
+  mass of 12 % of the arm's moving mass (2.0 kg on a UR5 or a Panda; a
+  lift's carriage not counted, :meth:`Robot.arm_mass`) at the
   tip frame of the last joint, picked up between 25 % and 25 % + 0.5 s of the
   run and held to the end. No controller is told.
 - **Torque saturation** at the URDF effort limits (joints whose URDF limit is
@@ -96,7 +97,7 @@ def tip_point(robot: Robot) -> np.ndarray:
 
 def pick_and_place_payload(robot: Robot, duration: float) -> Payload:
     """The default payload of :func:`arm_scenario`."""
-    mass = round(PAYLOAD_FRACTION * robot.total_mass(), 2)
+    mass = round(PAYLOAD_FRACTION * robot.arm_mass(), 2)
     t0 = 0.25 * duration
     return Payload(
         robot.n - 1, times=(0.0, t0, t0 + 0.5), masses=(0.0, 0.0, mass), point=tip_point(robot)
