@@ -103,6 +103,12 @@ def test_arm_mass_leaves_out_what_only_slides(write_urdf) -> None:
     from genfuzz.scenarios import arm_scenario
 
     assert arm_scenario(lift, 10.0).uncertainty.payloads[0].masses[-1] == pytest.approx(0.36)
+    from genfuzz.info import describe
+
+    assert describe(lift).splitlines()[0] == (
+        "robot lift: n = 3 joints, moving mass 11.00 kg (3.00 kg turned by its revolute joints)"
+    )
+    assert "turned by" not in describe(arm).splitlines()[0]
 
 
 def test_lock_joint(write_urdf) -> None:
