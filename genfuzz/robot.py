@@ -323,24 +323,28 @@ class Robot:
         return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))
 
     def arm_mass(self) -> float:
-        """Mass of the bodies that a revolute or continuous joint turns [kg].
+        """Mass of the arm that carries the payload [kg]: what its revolute joints turn.
 
-        What a payload rating scales with: the arm, without the carriage of a
-        prismatic lift or of a gantry's axes under it (their mass only
-        slides). Mimic joints count as their leader's kind. An arm with no
-        turning joint (a gantry) gives :meth:`total_mass`.
+        The bodies that a revolute or continuous joint on the chain of
+        :meth:`payload_site` turns: what a payload rating scales with. Not the
+        carriage of a prismatic lift or a gantry's axes under the arm (their
+        mass only slides), nor another limb of a tree (Baxter's other arm).
+        Mimic joints count as their leader's kind. With no turning joint on
+        the chain (a gantry), all the moving mass (:meth:`total_mass`).
         """
         model = self.model
         kinds = {j.name: j.kind for j in self.joints}
         for follower, relation in self.mimic.items():
             kinds.setdefault(follower, kinds.get(relation.leader, "revolute"))
+        site = self.joints[self.payload_site()[0]].index
+        chain = {int(j) for j in model.supports[site]}
         turning = {
-            model.getJointId(name) for name, kind in kinds.items() if kind != "prismatic"
-        } & set(range(1, model.njoints))
+            j for j in chain if j > 0 and kinds.get(model.names[j], "prismatic") != "prismatic"
+        }
         mass = sum(
             model.inertias[j].mass
             for j in range(1, model.njoints)
-            if turning.intersection(model.supports[j])
+            if turning.intersection(int(k) for k in model.supports[j])
         )
         return float(mass) if mass > 0.0 else self.total_mass()
 
@@ -457,14 +461,14 @@ class Robot:
         """A configuration inside the limits: 0 where allowed, else the middle."""
         return neutral_position(self.lower, self.upper)
 
-    def tip_point(self) -> np.ndarray:
-        """The tip of the last joint's body, in that joint's frame [m], shape (3,).
+    def tip_point(self, joint: int | None = None) -> np.ndarray:
+        """The tip of a joint's body, in that joint's frame [m], shape (3,).
 
-        The frame attached to the last joint farthest from it (e.g. a UR's
-        ``tool0``, the Panda's hand TCP when its fingers are locked); the
-        body's centre of mass if no frame is attached.
+        The frame attached to joint ``joint`` (velocity order; the last if
+        None) farthest from it (e.g. a UR's ``tool0``, the Panda's hand TCP);
+        the body's centre of mass if no frame is attached.
         """
-        last = self.joints[-1].index
+        last = self.joints[-1 if joint is None else joint].index
         best = np.zeros(3)
         for frame in self.model.frames:
             if frame.parentJoint == last:
@@ -474,6 +478,30 @@ class Robot:
         if not np.any(best):
             best = np.array(self.model.inertias[last].lever)
         return best
+
+    def payload_site(self) -> tuple[int, np.ndarray]:
+        """Where a payload rides: a joint (velocity order) and a point in its frame [m].
+
+        The tip of the last joint's body (:meth:`tip_point`), except where the
+        last joint is a finger: two or more joints without joints below them
+        (mimic followers included) on one body, a gripper's jaws. A finger's
+        joint does not carry the weight of what the hand holds, and a light
+        finger under a payload slides off whatever the controller does, so
+        the payload rides on the hand: the tip of the joint that moves it
+        (the Panda's hand TCP on panda_joint7 when its fingers are kept).
+        """
+        model = self.model
+        last = self.joints[-1].index
+        hand = int(model.parents[last])
+        parents = [int(model.parents[j]) for j in range(model.njoints)]
+        fingers = [j for j in range(1, model.njoints) if parents[j] == hand]
+        if len(fingers) >= 2 and not any(parents[j] in fingers for j in range(1, model.njoints)):
+            index_of = {j.index: k for k, j in enumerate(self.joints)}
+            while hand > 0 and hand not in index_of:  # a joint genfuzz does not control
+                hand = parents[hand]
+            if hand > 0:
+                return index_of[hand], self.tip_point(index_of[hand])
+        return self.n - 1, self.tip_point()
 
     def add_point_mass(self, joint: int, mass: float, point: np.ndarray) -> None:
         """Add a point mass [kg] at ``point`` [m] (joint frame) to the body of ``joint``.

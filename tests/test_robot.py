@@ -111,6 +111,29 @@ def test_arm_mass_leaves_out_what_only_slides(write_urdf) -> None:
     assert "turned by" not in describe(arm).splitlines()[0]
 
 
+def test_payload_rides_on_the_hand_not_a_finger(write_urdf) -> None:
+    """A gripper's fingers do not carry what the hand holds: the payload site is the hand."""
+    from genfuzz.robots import load_robot
+    from tests.test_cli import TREE_URDF
+
+    named = load_robot("panda")  # fingers locked
+    fingers = load_robot(str(named.urdf))
+    assert fingers.joint_names[-1] == "panda_finger_joint1"
+    assert "panda_finger_joint2" in fingers.mimic
+    joint, point = fingers.payload_site()
+    assert fingers.joint_names[joint] == "panda_joint7"
+    np.testing.assert_allclose(point, named.tip_point())  # the hand TCP, as with locked fingers
+    baxter = load_robot("baxter")  # the last joint is the right gripper's finger
+    assert baxter.joint_names[baxter.payload_site()[0]] == "right_w2"
+    assert baxter.arm_mass() < 0.55 * baxter.total_mass()  # the right arm, not both
+    for robot in (load_robot("so100"), load_robot("ur5")):  # one jaw, no gripper: the last joint
+        joint, point = robot.payload_site()
+        assert joint == robot.n - 1
+        np.testing.assert_allclose(point, robot.tip_point())
+    tree = Robot.from_urdf(write_urdf(TREE_URDF, "tree.urdf"))  # 'side' has a sibling arm
+    assert tree.joint_names[tree.payload_site()[0]] == "side"
+
+
 def test_lock_joint(write_urdf) -> None:
     path = write_urdf(chain_urdf(["revolute", "revolute", "revolute"]))
     robot = Robot.from_urdf(path, lock={"j2": 0.5})

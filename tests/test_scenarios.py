@@ -112,3 +112,20 @@ def test_realistic_scenario(twolink) -> None:
     # 1 kHz: one sample measured late, one sample commanded late, 0.5 ms drive lag.
     assert (REALISTIC_SENSING.delay, REALISTIC_ACTUATION.delay) == (1, 1)
     assert REALISTIC_ACTUATION.time_constant == 0.5e-3
+
+
+def test_a_gripper_s_fingers_do_not_carry_the_default_payload() -> None:
+    """With the Panda's fingers kept, the payload rides on the hand and ctc no longer diverges.
+
+    On panda_finger_joint1 (the last joint) the 2 kg pushed the light finger off
+    by metres and computed torque diverged within 20 s.
+    """
+    from genfuzz import simulate_scenario
+    from genfuzz.controllers.registry import CONTROLLERS
+
+    robot = load_robot(str(load_robot("panda").urdf))
+    scenario = default_scenario(robot, 20.0)
+    assert robot.joint_names[scenario.uncertainty.payloads[0].joint] == "panda_joint7"
+    result = simulate_scenario(robot, CONTROLLERS["ctc"](robot, scenario), scenario)
+    assert not result.diverged
+    assert np.max(np.abs(result.q[:, -1] - result.q_des[:, -1])) < 0.05  # the finger holds [m]

@@ -125,7 +125,8 @@ def design_models(robot: Robot) -> list[Robot]:
     consequents the loaded arm needs (docs/design.md).
     """
     loaded = robot.copy()
-    loaded.add_point_mass(robot.n - 1, DESIGN_PAYLOAD * robot.arm_mass(), robot.tip_point())
+    joint, point = robot.payload_site()
+    loaded.add_point_mass(joint, DESIGN_PAYLOAD * robot.arm_mass(), point)
     return [robot, loaded]
 
 

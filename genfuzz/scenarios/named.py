@@ -10,8 +10,9 @@ The default for an arbitrary arm (:func:`arm_scenario`):
 - **Payload**: a pick and place on the last link, as in the paper: a point
   mass of 12 % of the arm's moving mass (2.0 kg on a UR5 or a Panda; a
   lift's carriage not counted, :meth:`Robot.arm_mass`) at the
-  tip frame of the last joint, picked up between 25 % and 25 % + 0.5 s of the
-  run and held to the end. No controller is told.
+  tip frame of the last joint (of the hand where the last joints are a
+  gripper's fingers, :meth:`Robot.payload_site`), picked up between 25 %
+  and 25 % + 0.5 s of the run and held to the end. No controller is told.
 - **Torque saturation** at the URDF effort limits (joints whose URDF limit is
   0 or missing are unsaturated, see :class:`~genfuzz.robot.JointInfo`).
 
@@ -99,9 +100,8 @@ def pick_and_place_payload(robot: Robot, duration: float) -> Payload:
     """The default payload of :func:`arm_scenario`."""
     mass = round(PAYLOAD_FRACTION * robot.arm_mass(), 2)
     t0 = 0.25 * duration
-    return Payload(
-        robot.n - 1, times=(0.0, t0, t0 + 0.5), masses=(0.0, 0.0, mass), point=tip_point(robot)
-    )
+    joint, point = robot.payload_site()
+    return Payload(joint, times=(0.0, t0, t0 + 0.5), masses=(0.0, 0.0, mass), point=point)
 
 
 def arm_scenario(

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..robot import Robot
-from ..scenarios import Scenario, scenario_variant, tip_point
+from ..scenarios import Scenario, scenario_variant
 from ..uncertainty import Disturbance, Friction, Payload
 from .model_error import perturbed
 from .spec import MonteCarloStudy
@@ -130,7 +130,8 @@ def _payload(robot: Robot, base: Scenario, p: dict[str, Any]) -> Payload:
         mass, joint, point = float(old.masses[-1]), old.joint, old.point
     else:
         t0, ramp = PICK_FRACTION * base.duration, PICK_RAMP
-        mass, joint, point = 0.0, robot.n - 1, tip_point(robot)
+        mass = 0.0
+        joint, point = robot.payload_site()
     t0 = p.get("payload.time", t0)
     ramp = p.get("payload.ramp", ramp)
     mass = p.get("payload.mass", mass)
