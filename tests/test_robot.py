@@ -106,9 +106,10 @@ def test_arm_mass_leaves_out_what_only_slides(write_urdf) -> None:
     from genfuzz.info import describe
 
     assert describe(lift).splitlines()[0] == (
-        "robot lift: n = 3 joints, moving mass 11.00 kg (3.00 kg turned by its revolute joints)"
+        "robot lift: n = 3 joints, moving mass 11.00 kg"
+        " (3.00 kg in the arm that carries the payload)"
     )
-    assert "turned by" not in describe(arm).splitlines()[0]
+    assert "carries the payload" not in describe(arm).splitlines()[0]
 
 
 def test_payload_rides_on_the_hand_not_a_finger(write_urdf) -> None:
