@@ -132,9 +132,10 @@ def suggest_joints(robot: Robot) -> list[tuple[str, int]]:
 
 def describe(robot: Robot) -> str:
     """A text report: joints, fuzzy systems, default scenario and controllers."""
-    lines = [f"robot {robot.name}: n = {robot.n} joints, moving mass {robot.total_mass():.2f} kg"]
-    if robot.arm_mass() < robot.total_mass():  # a lift, another limb: the payload scales with it
-        lines[0] += f" ({robot.arm_mass():.2f} kg in the arm that carries the payload)"
+    total, arm = robot.total_mass(), robot.arm_mass()
+    lines = [f"robot {robot.name}: n = {robot.n} joints, moving mass {total:.2f} kg"]
+    if arm < total:  # a lift's carriage, another limb: the payload scales with the arm
+        lines[0] += f" ({arm:.2f} kg in the arm that carries the payload)"
     if robot.urdf is not None:
         lines.append(f"urdf {robot.urdf}")
     if robot.locked:

@@ -467,7 +467,13 @@ class Robot:
         The frame attached to joint ``joint`` (velocity order; the last if
         None) farthest from it (e.g. a UR's ``tool0``, the Panda's hand TCP);
         the body's centre of mass if no frame is attached.
+
+        Raises:
+            ConfigError: ``joint`` is not in 0 … n − 1.
+
         """
+        if joint is not None and not 0 <= joint < self.n:
+            raise ConfigError("joint", joint, f"must be in 0..{self.n - 1}")
         last = self.joints[-1 if joint is None else joint].index
         best = np.zeros(3)
         for frame in self.model.frames:

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from genfuzz import Robot, RobotError
+from genfuzz import ConfigError, Robot, RobotError
 from genfuzz.robot import Mimic
 from tests.conftest import LIFT_URDF, TWOLINK, chain_urdf, paper_arm
 
@@ -131,6 +131,8 @@ def test_payload_rides_on_the_hand_not_a_finger(write_urdf) -> None:
         joint, point = robot.payload_site()
         assert joint == robot.n - 1
         np.testing.assert_allclose(point, robot.tip_point())
+    with pytest.raises(ConfigError, match=r"^joint must be in 0\.\.5, got 6$"):
+        load_robot("ur5").tip_point(6)
     tree = Robot.from_urdf(write_urdf(TREE_URDF, "tree.urdf"))  # 'side' has a sibling arm
     assert tree.joint_names[tree.payload_site()[0]] == "side"
 

@@ -74,7 +74,7 @@ KAPPA_LEARNING = 0.1
 KAPPA_BOX = 0.8
 #: ... and ≤ COUPLING / coupling_i.
 COUPLING = 1.0
-#: Per-step decay of a ringing layer's κ without the prior (D18): halved in 70 ms of ringing.
+#: Per-step decay of a ringing layer's κ with exact q̇ (D18): halved in 70 ms of ringing.
 RING_DECAY = 0.01
 #: Samples of the nominal model used to size the bounds.
 BOUND_SAMPLES = 512
@@ -168,9 +168,9 @@ def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtr
         f_max = np.maximum(f_max, np.maximum(np.abs(f0), np.abs(f1)))
         f_max = np.maximum(f_max, np.maximum(np.abs(h0) / d0, np.abs(h1) / d1))  # D19
         m_max = np.maximum(m_max, np.maximum(np.abs(m0), np.abs(m1)))
-        m_min = np.minimum(m_min, np.diag(m0))
+        m_min = np.minimum(m_min, d0)
         inverse = _inverse_diagonal(nominal, q, m0)
-        coupling = np.maximum(coupling, inverse * np.diag(m0))
+        coupling = np.maximum(coupling, inverse * d0)
         m_inv_max = np.maximum(m_inv_max, inverse)
         f_res = np.maximum(f_res, np.maximum(np.abs(f1 - f0), np.abs(h1 - h0) / d1))
         m_res = np.maximum(m_res, np.abs(m1 - m0))
