@@ -220,29 +220,14 @@ def load_study(path: str | Path) -> Study:
 
     """
     from . import limits
-    from ._files import read_limited
-
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10: the same parser, as a package
-        import tomli as tomllib  # type: ignore[no-redef]
+    from ._files import read_toml
 
     path = Path(path)
 
     def refuse(where: Any, reason: str) -> ConfigError:
         return ConfigError("--config", str(where), "", message=f"{where}: {reason}")
 
-    data = read_limited(path, limits.STUDY_MB, refuse)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise refuse(path, "not UTF-8 text") from None
-    try:
-        parsed = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise refuse(path, f"invalid TOML: {exc}") from None
-    except RecursionError:
-        raise refuse(path, "invalid TOML: nested too deeply") from None
+    parsed, text = read_toml(path, limits.STUDY_MB, refuse)
     return parse_study(parsed, source=str(path), base_dir=path.parent, text=text)
 
 

@@ -106,6 +106,32 @@ MESH_MB = Limit(
 RUN_FILE_MB = Limit(
     "GENFUZZ_MAX_RUN_FILE_MB", 1024, "MB", "size of a run's summary.json or CSV read by replay"
 )
+#: Gains files (TOML) and other small text files genfuzz reads.
+GAINS_MB = Limit(
+    "GENFUZZ_MAX_GAINS_MB", 4, "MB", "size of a gains file (TOML) and a run's manifest"
+)
+#: A study's rows.jsonl and a tuning's optuna.journal.
+ROWS_MB = Limit(
+    "GENFUZZ_MAX_ROWS_MB",
+    1024,
+    "MB",
+    "size of a study's rows.jsonl or a tuning's optuna.journal read on resuming",
+)
+#: A learned-state file: its size and the declared size of its content.
+STATE_MB = Limit(
+    "GENFUZZ_MAX_STATE_MB",
+    1024,
+    "MB",
+    "size of a controller state file (.npz) and of the content its archive declares, "
+    "checked before anything is decompressed",
+)
+#: Nesting of a TOML or JSON document genfuzz reads.
+DEPTH = Limit(
+    "GENFUZZ_MAX_DEPTH",
+    64,
+    "levels",
+    "nesting of tables, arrays and objects in a TOML or JSON file genfuzz reads",
+)
 
 #: Every guard, in the order of docs/limits.md.
 LIMITS: tuple[Limit, ...] = (
@@ -121,6 +147,10 @@ LIMITS: tuple[Limit, ...] = (
     COMPARE_JOBS,
     MESH_MB,
     RUN_FILE_MB,
+    GAINS_MB,
+    ROWS_MB,
+    STATE_MB,
+    DEPTH,
 )
 
 

@@ -262,9 +262,8 @@ def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
     import csv
 
     from . import limits
-    from ._files import check_input_file
+    from ._files import not_utf8, open_text
 
-    check_input_file(path, limits.CSV_MB, ReferenceFileError)
     max_rows = int(limits.CSV_ROWS.value())
     header: list[str] | None = None
     data = array.array("d")  # row-major values, 8 bytes each
@@ -272,7 +271,7 @@ def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
     lines: list[int] = []
     budget = limits.RUN_MB.value() * 1e6  # [bytes]
     try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
+        with open_text(path, limits.CSV_MB, ReferenceFileError) as fh:
             for line, row in enumerate(csv.reader(fh), start=1):
                 if not row or not any(c.strip() for c in row):
                     continue
@@ -301,7 +300,7 @@ def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
                 rows += 1
                 lines.append(line)
     except UnicodeDecodeError:
-        raise ReferenceFileError(path, "not UTF-8 text") from None
+        raise not_utf8(path, limits.CSV_MB, ReferenceFileError) from None
     except csv.Error as exc:
         raise ReferenceFileError(path, f"not a CSV file ({exc})") from None
     except OSError as exc:

@@ -29,7 +29,7 @@ import numpy as np
 from lxml import etree
 
 from . import limits
-from ._files import read_limited
+from ._files import decode_text, read_limited
 from .exceptions import RobotError
 
 #: A number as urdfdom's ``strToDouble`` reads it: optional leading white
@@ -112,10 +112,7 @@ def read_checked_urdf(path: str | Path) -> tuple[str, etree._Element]:
         raise RobotError(path, "file is empty")
     if b"\x00" in data:
         raise RobotError(path, "binary file, not URDF (XML) text")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise RobotError(path, "not UTF-8 text") from None
+    text = decode_text(data, path, RobotError)
     return text, check_urdf_text(text, path)
 
 

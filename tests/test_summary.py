@@ -62,9 +62,12 @@ def test_a_summary_of_the_wrong_shape_is_one_line(written, tmp_path, change, mes
 @pytest.mark.parametrize(
     "text, message",
     [
-        (b"[", "not a JSON summary (Expecting value)"),
-        (b"\xff", "not a JSON summary (UnicodeDecodeError)"),
-        (b"[" * 100000 + b"]" * 100000, "not a JSON summary (RecursionError)"),
+        (b"[", "invalid JSON: Expecting value at byte 1"),
+        (b"\xff", "not UTF-8 text (byte 0 is 0xff)"),
+        (
+            b"[" * 100000 + b"]" * 100000,
+            "nested deeper than the limit of 64 levels (set GENFUZZ_MAX_DEPTH to raise it)",
+        ),
         (b"7", "summary must be an object, got 7"),
     ],
 )

@@ -4,45 +4,15 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
+from .._files import atomic_open
 from ..result import SimResult
 
-
-@contextmanager
-def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
-    """Open a temporary file beside ``path``; rename it onto ``path`` on success.
-
-    A reader never sees a half-written file, and a failure leaves any
-    previous ``path`` untouched.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        raw: IO[Any] = (
-            os.fdopen(fd, mode)
-            if "b" in mode
-            else os.fdopen(fd, mode, encoding="utf-8", newline="")
-        )
-        with raw as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a run's files are not
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+__all__ = ["atomic_open", "jsonable", "read_result_csv", "write_json", "write_result_csv"]
 
 
 def jsonable(value: Any) -> Any:
@@ -98,7 +68,11 @@ def read_result_csv(path: str | Path) -> dict[str, np.ndarray]:
     """Read a CSV written by :func:`write_result_csv` back into named columns."""
     import csv
 
-    with open(path, encoding="utf-8", newline="") as fh:
+    from .. import limits
+    from .._files import open_text
+    from ..exceptions import RunFolderError
+
+    with open_text(path, limits.RUN_FILE_MB, RunFolderError) as fh:
         header = next(csv.reader([fh.readline()]))
         data = np.loadtxt(fh, delimiter=",", ndmin=2)
     if data.size == 0:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import ctypes
 import errno
-import json
 import os
 import re
 import secrets
@@ -27,6 +26,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .. import limits
+from .._files import atomic_write, read_json, read_limited
 from ..exceptions import OutputError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -56,8 +57,8 @@ def safe_folder_name(name: str, default: str = "robot") -> str:
 def read_manifest(folder: Path) -> set[str] | None:
     """Names genfuzz wrote into ``folder``; None when it has no (readable) manifest."""
     try:
-        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = read_json(folder / MANIFEST, limits.GAINS_MB, OutputError)
+    except OutputError:
         return None
     names = data.get("genfuzz_files") if isinstance(data, dict) else None
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
@@ -81,9 +82,9 @@ def genfuzz_files(folder: Path) -> set[str]:
         return set()
     controllers: set[str] = set()
     try:
-        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        summary = read_json(folder / "summary.json", limits.RUN_FILE_MB, OutputError)
         controllers = set(summary.get("controllers", {}))
-    except (OSError, ValueError, AttributeError, TypeError):
+    except (OutputError, AttributeError, TypeError):
         pass
     out = set()
     for entry in folder.iterdir():
@@ -395,8 +396,6 @@ def copy_into(src: Path, folder: Path) -> Path | None:
         file of that name that genfuzz did not write (it is left alone).
 
     """
-    from .files import atomic_open
-
     dst = folder / src.name
     folder.mkdir(parents=True, exist_ok=True)
     if dst.exists():
@@ -407,9 +406,7 @@ def copy_into(src: Path, folder: Path) -> Path | None:
             return None
         if dst.name not in (read_manifest(folder) or set()):
             return None
-    data = src.read_bytes()
-    with atomic_open(dst, "wb") as fh:
-        fh.write(data)
+    atomic_write(dst, read_limited(src, limits.STUDY_MB, OutputError))
     record_written(folder, [dst.name])
     return dst
 

@@ -8,7 +8,6 @@ or foreign file is one line of error naming the field, never a traceback.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -199,15 +198,10 @@ class Summary:
 
         """
         from .. import limits
-        from .._files import read_limited
+        from .._files import read_json
 
         path = Path(path)
-        data = read_limited(path, limits.RUN_FILE_MB, RunFolderError)
-        try:
-            parsed = json.loads(data.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-            reason = getattr(exc, "msg", None) or type(exc).__name__
-            raise RunFolderError(path, f"not a JSON summary ({reason})") from None
+        parsed = read_json(path, limits.RUN_FILE_MB, RunFolderError)
         return cls.from_json(parsed, path)
 
 

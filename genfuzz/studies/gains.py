@@ -38,17 +38,15 @@ def load_gains(path: str | Path) -> Gains:
             ``controllers``, or an unknown controller.
 
     """
-    import tomllib
+    from .. import limits
+    from .._files import read_toml
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError("--gains", str(path), "", message=f"{path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(
-            "--gains", str(path), "", message=f"{path}: invalid TOML: {exc}"
-        ) from None
+
+    def refuse(where: Any, reason: str) -> ConfigError:
+        return ConfigError("--gains", str(where), "", message=f"{where}: {reason}")
+
+    data, _ = read_toml(path, limits.GAINS_MB, refuse)
     other = [k for k in data if k != "controllers"]
     if other:
         raise ConfigError(

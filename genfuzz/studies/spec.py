@@ -159,17 +159,15 @@ def load_montecarlo(path: str | Path) -> MonteCarloStudy:
         ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
 
     """
-    import tomllib
+    from .. import limits
+    from .._files import read_toml
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError("FILE", str(path), "", message=f"{path}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("FILE", str(path), "", message=f"{path}: invalid TOML: {exc}") from None
+
+    def refuse(where: Any, reason: str) -> ConfigError:
+        return ConfigError("FILE", str(where), "", message=f"{where}: {reason}")
+
+    data, _ = read_toml(path, limits.STUDY_MB, refuse)
     return parse_montecarlo(data, source=str(path), base_dir=path.parent)
 
 

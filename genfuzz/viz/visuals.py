@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import VizWarning
-from ..limits import MESH_MB, file_size_limit
+from .._files import check_input_file, read_text
+from ..exceptions import FileProblem, RobotError, VizWarning
+from ..limits import MESH_MB, URDF_MB
 from ..robot import Robot
 from ..urdf import check_urdf_text
 
@@ -72,7 +73,7 @@ def robot_shapes(robot: Robot) -> list[Shape]:
     if text is None:
         if robot.urdf is None:
             return _sticks_for_model(robot)
-        text = Path(robot.urdf).read_text(encoding="utf-8")
+        text = read_text(robot.urdf, URDF_MB, RobotError)
     root = check_urdf_text(text, source)
     materials = _materials(root)
     children = _child_offsets(root)
@@ -105,8 +106,11 @@ def robot_shapes(robot: Robot) -> list[Shape]:
                 uri = element.get("filename", "")
                 mesh_scale = tuple(_floats(element.get("scale"), 3, 1.0))
                 path, why = _resolve(uri, base_dir, robot.package_dirs)
-                if path is not None and path.stat().st_size > file_size_limit(MESH_MB):
-                    path, why = None, f"is larger than the {MESH_MB.hint()}"
+                if path is not None:
+                    try:  # the gate's kind and size (a FIFO would block the loader)
+                        check_input_file(path, MESH_MB, FileProblem)
+                    except FileProblem as exc:
+                        path, why = None, exc.reason.replace("file is larger", "is larger")
                 parts = _load_mesh(str(path), mesh_scale) if path is not None else None
                 if not parts:
                     why = why or "cannot be read"
