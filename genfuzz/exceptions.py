@@ -190,6 +190,31 @@ class MuJoCoNotFound(PlantError):
         super().__init__("mujoco", "not found, try: pip install 'genfuzz[mujoco]'")
 
 
+class PlantStop(PlantError):
+    """A plant stopped the run: a guard tripped, the link was lost, the robot is in error.
+
+    Raised by a plant's ``advance``; the loop keeps every sample before it, as
+    for a divergence, and the run exits with code 1.
+
+    Attributes:
+        name: The plant or joint concerned.
+        reason: Why it stopped.
+        result: The samples before the stop (set by the loop; None before).
+
+    """
+
+    def __init__(self, name: str, reason: str, result: SimResult | None = None) -> None:
+        self.result = result
+        super().__init__(name, reason)
+
+
+class FrankaNotFound(PlantError):
+    """pylibfranka, the optional Franka interface, is not installed."""
+
+    def __init__(self) -> None:
+        super().__init__("pylibfranka", "not found, try: pip install 'genfuzz[franka]'")
+
+
 class ClusterError(GenfuzzError):
     """The cluster that runs a study cannot be reached, or was lost during it."""
 
