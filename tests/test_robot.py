@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -19,6 +21,21 @@ def test_twolink_matches_closed_form(twolink: Robot) -> None:
         np.testing.assert_allclose(twolink.mass_matrix(q), m, atol=1e-9, rtol=0)
         np.testing.assert_allclose(twolink.bias(q, dq), cdq + g, atol=1e-9, rtol=0)
         np.testing.assert_allclose(twolink.gravity(q), g, atol=1e-9, rtol=0)
+
+
+def test_the_package_exports_each_public_name_once() -> None:
+    import genfuzz.robot as package
+
+    assert package.__all__ == sorted(package.__all__)
+    for name in package.__all__:
+        assert name.isupper() or getattr(package, name).__module__.startswith("genfuzz.robot.")
+
+
+def test_a_robot_pickles(twolink: Robot) -> None:
+    other = pickle.loads(pickle.dumps(twolink))
+    q = np.array([0.3, -0.2])
+    np.testing.assert_array_equal(other.mass_matrix(q), twolink.mass_matrix(q))
+    assert other.joints == twolink.joints and other.home.tolist() == twolink.home.tolist()
 
 
 def test_twolink_metadata(twolink: Robot) -> None:
@@ -383,7 +400,7 @@ def test_mimic_joint_follows_its_leader(write_urdf) -> None:
         np.testing.assert_allclose(solve(robot.model, robot.data, config, dq, tau), ddq)
         np.testing.assert_allclose(robot.inverse_dynamics(q, dq, ddq), tau, atol=1e-10)
     pi = robot.dynamic_parameters()
-    for other in (robot, robot.copy()):
+    for other in (robot, robot.copy(), pickle.loads(pickle.dumps(robot))):  # Dask workers
         y = other.torque_regressor(q, dq, ddq)
         np.testing.assert_allclose(y @ pi, robot.inverse_dynamics(q, dq, ddq), atol=1e-10)
     bare = Robot(robot.model)
