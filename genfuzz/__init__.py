@@ -23,6 +23,7 @@ from .controllers import (  # noqa: E402
     TrackingError,
     Universes,
 )
+from .drive import Drive  # noqa: E402
 from .exceptions import (  # noqa: E402
     ClusterError,
     ConfigError,
@@ -46,6 +47,7 @@ from .exceptions import (  # noqa: E402
     VizError,
     VizWarning,
 )
+from .loop import LoopModel  # noqa: E402
 from .metrics import Metrics, compute_metrics  # noqa: E402
 from .paper import (  # noqa: E402
     PAPER_GAINS,
@@ -59,7 +61,7 @@ from .result import SimResult  # noqa: E402
 from .robot import JointInfo, Robot  # noqa: E402
 from .robots import available_robots, load_robot  # noqa: E402
 from .scenarios import Scenario, paper_reference, paper_scenario  # noqa: E402
-from .sensing import Actuation, Sensing  # noqa: E402
+from .sensing import Actuation, Sensing, loop_model  # noqa: E402
 from .sim import simulate, simulate_scenario  # noqa: E402
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402
 
@@ -76,11 +78,13 @@ __all__ = [
     "DimensionError",
     "Disturbance",
     "DivergenceError",
+    "Drive",
     "FileProblem",
     "Friction",
     "GenfuzzError",
     "InterruptedRun",
     "JointInfo",
+    "LoopModel",
     "MemoryBudgetError",
     "MeshcatNotFound",
     "Metrics",
@@ -119,6 +123,7 @@ __all__ = [
     "available_robots",
     "compute_metrics",
     "load_robot",
+    "loop_model",
     "paper_computed_torque",
     "paper_controller",
     "paper_reference",

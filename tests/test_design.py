@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from genfuzz import AdaptiveFuzzyISMC, Robot, Sinusoid
+from genfuzz import AdaptiveFuzzyISMC, ConfigError, LoopModel, Robot, Sinusoid
 from genfuzz.controllers import design
 from genfuzz.robots import load_robot
 from genfuzz.robots.planar import planar_urdf
@@ -192,15 +192,17 @@ def test_surface_places_the_sliding_loop() -> None:
 
 def test_for_robot_takes_the_loop_it_will_see() -> None:
     from genfuzz.scenarios import REALISTIC_SENSING
+    from genfuzz.sensing import loop_model
 
     robot = load_robot("ur5")
     ref = arm_reference(robot)
+    realistic = loop_model(REALISTIC_SENSING)
     exact = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True)
-    noisy = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True, sensing=REALISTIC_SENSING)
+    noisy = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True, loop=realistic)
     assert np.all(exact.gains.c == 16.0) and np.all(exact.gains.phi_sampling == 0.4)
     assert np.all(noisy.gains.c == 16.0) and np.all(noisy.gains.k == 128.0)
     assert np.all(noisy.gains.phi_sampling == pytest.approx(0.008))
-    bare = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, sensing=REALISTIC_SENSING)
+    bare = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, loop=realistic)
     assert np.all(bare.gains.phi_sampling <= 0.008 + 1e-15)  # the lower of D15 and D16
 
 
@@ -224,7 +226,7 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
         ref = arm_reference(robot)
         u = design.universes_for(robot, ref, 10.0)
         b = design.model_bounds(robot, u)
-        g = design.gains_for(robot, u, prior=True, dt=dt, lag=dt)
+        g = design.gains_for(robot, u, prior=True, loop=LoopModel(dt=dt, lag=dt))
         rate_m = np.asarray(g.gamma_m)
         a = np.maximum(2.0 * b.f_max, design.F_FLOOR)
         steps = dt * dt * b.m_inv_max * (rate_m * a[None, :] ** 2).sum(axis=1)
@@ -235,14 +237,21 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
         assert np.allclose(rate_m, unscaled) != changed
 
 
-def test_loop_lag_adds_what_the_loop_delays() -> None:
+def test_loop_model_adds_what_the_loop_delays() -> None:
     from genfuzz.scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING
+    from genfuzz.sensing import loop_model
 
     dt = 1e-3
-    assert design.loop_lag(None, None, dt) == dt
-    lag = design.loop_lag(REALISTIC_SENSING, REALISTIC_ACTUATION, dt)
+    assert loop_model(None, None, dt) == LoopModel.ideal(dt)
+    assert LoopModel.ideal(dt).lag == dt and LoopModel.ideal(dt).exact
+    loop = loop_model(REALISTIC_SENSING, REALISTIC_ACTUATION, dt)
     # the sample, one measurement and one command delay, the 0.5 ms drive, 1/(2π 50 Hz)
-    assert lag == pytest.approx(3 * dt + 0.5e-3 + 1.0 / (2 * np.pi * 50.0))
+    assert loop.lag == pytest.approx(3 * dt + 0.5e-3 + 1.0 / (2 * np.pi * 50.0))
+    assert loop.velocity_bandwidth == pytest.approx(2 * np.pi * 50.0) and not loop.exact
+    with pytest.raises(ConfigError, match=r"^lag must be at least the period dt = 0.001 s, got"):
+        LoopModel(dt=dt, lag=0.5 * dt)
+    with pytest.raises(ConfigError, match=r"^velocity_bandwidth must be > 0 \(inf: exact\)"):
+        LoopModel(velocity_bandwidth=0.0)
 
 
 def test_unmodelled_loop_names_the_chain(write_urdf) -> None:

@@ -11,9 +11,9 @@ import numpy as np
 from ..exceptions import ConfigError
 from ..fuzzy import FuzzyApproximator, Structure
 from ..fuzzy import structure as fuzzy_structure
+from ..loop import LoopModel
 from ..reference import Reference
 from ..robot import Robot
-from ..sensing import Actuation, Sensing
 from . import _kernels, design
 from ._kernels import WORK_FIELDS, work_shapes
 from .controller import Controller, TrackingError
@@ -237,9 +237,7 @@ class AdaptiveFuzzyISMC(Controller):
         structure: str = "auto",
         memory_budget: int | None = None,
         name: str | None = None,
-        sensing: Sensing | None = None,
-        actuation: Actuation | None = None,
-        dt: float = 1e-3,
+        loop: LoopModel | None = None,
         **gain_overrides: Any,
     ) -> AdaptiveFuzzyISMC:
         """The controller sized for ``robot`` tracking ``reference``.
@@ -262,13 +260,13 @@ class AdaptiveFuzzyISMC(Controller):
             structure: ``"auto"``, ``"full"`` or ``"local"``.
             memory_budget: Largest consequent memory [bytes]; 1 GiB if None.
             name: Name in tables; ``"afismc-prior"`` / ``"afismc"``.
-            sensing: What the controller will see; an estimated or noisy q̇
-                sets the sliding loop by its bandwidth
-                (:func:`~genfuzz.controllers.design.surface`). Exact if None.
-            actuation: What the drives will do with the torque (delay, lag);
-                with the sensing's delays it slows M̂'s law
-                (:func:`~genfuzz.controllers.design.sampled_rate`). Ideal if None.
-            dt: Controller period [s].
+            loop: The loop the controller will run in (its period, lag and
+                q̇ bandwidth; :func:`genfuzz.sensing.loop_model` makes one from
+                a sensing and an actuation): an estimated or noisy q̇ sets the
+                sliding loop by its bandwidth
+                (:func:`~genfuzz.controllers.design.surface`), the lag slows
+                M̂'s law (:func:`~genfuzz.controllers.design.sampled_rate`).
+                The exact loop at 1 kHz if None.
             **gain_overrides: Changes to the derived :class:`AFISMCGains`.
 
         """
@@ -282,9 +280,7 @@ class AdaptiveFuzzyISMC(Controller):
             source=f"{robot.name}: {label}",
         )
         universes = universes or design.universes_for(robot, reference, duration, sets)
-        bandwidth = float("inf") if sensing is None else sensing.velocity_bandwidth(dt)
-        lag = design.loop_lag(sensing, actuation, dt)
-        gains = design.gains_for(robot, universes, prior, bandwidth, dt, lag)
+        gains = design.gains_for(robot, universes, prior, loop)
         if gain_overrides:
             gains = gains.replace(**gain_overrides)
         ctrl = cls(

@@ -53,9 +53,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..loop import LoopModel
 from ..reference import Reference
 from ..robot import Robot
-from ..sensing import Actuation, Sensing
 from .gains import AFISMCGains, Universes
 
 #: Relative margin added to each side of the reference's range.
@@ -225,7 +225,7 @@ def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool
     Args:
         kappa: κ_i of the layer (:func:`sampled_layer`, or 0.4 with the prior), shape (n,).
         velocity_bandwidth: ω_v [rad/s] of the q̇ the controller sees
-            (:meth:`genfuzz.sensing.Sensing.velocity_bandwidth`; inf: exact).
+            (:attr:`genfuzz.loop.LoopModel.velocity_bandwidth`; inf: exact).
         dt: Controller period [s].
         prior: Whether M̂ starts at the nominal model (afismc-prior).
 
@@ -246,9 +246,7 @@ def gains_for(
     robot: Robot,
     universes: Universes,
     prior: bool = False,
-    velocity_bandwidth: float = float("inf"),
-    dt: float = 1e-3,
-    lag: float | None = None,
+    loop: LoopModel | None = None,
 ) -> AFISMCGains:
     """Default gains for ``robot`` (see the module docstring).
 
@@ -256,12 +254,13 @@ def gains_for(
         robot: The nominal model.
         universes: The fuzzy systems' universes.
         prior: Gains of afismc-prior.
-        velocity_bandwidth: ω_v of the q̇ the controller sees [rad/s]
-            (inf: exact; :func:`surface`).
-        dt: Controller period [s].
-        lag: The loop's lag T [s] (:func:`loop_lag`); dt if None.
+        loop: The loop the controller will see: its period, its lag T
+            (:func:`sampled_rate`) and the bandwidth ω_v of its q̇
+            (:func:`surface`); the exact loop at 1 kHz if None.
 
     """
+    loop = loop or LoopModel()
+    dt, lag, velocity_bandwidth = loop.dt, float(loop.lag or loop.dt), loop.velocity_bandwidth
     f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max = model_bounds(robot, universes)
     phi = 0.05
     diag = np.diag(m_max)
@@ -281,15 +280,15 @@ def gains_for(
     layer_inertia = np.zeros(robot.n)
     if not prior:
         kappa, layer_inertia = sampled_layer(m_min, coupling)
-    loop = surface(kappa, velocity_bandwidth, dt, prior)
+    sliding = surface(kappa, velocity_bandwidth, dt, prior)
     # The ring guard wherever q̇ is exact (D18; with the prior too since D19):
     # with an estimated q̇, κ ≤ p dt and s alternates with the estimate's
     # quantisation, not with the layer.
     exact = not np.isfinite(velocity_bandwidth)
     ring_decay = RING_DECAY if exact else 0.0
     return AFISMCGains(
-        c=loop.c,
-        k=loop.k,
+        c=sliding.c,
+        k=sliding.k,
         phi=phi,
         eta=0.1,
         gamma_f=rate_f,
@@ -297,7 +296,7 @@ def gains_for(
         gamma_rho=20.0,
         rho0=0.2,
         rho_deadzone=phi,
-        phi_sampling=loop.kappa,
+        phi_sampling=sliding.kappa,
         layer_inertia=layer_inertia,
         ring_decay=ring_decay,
         rho_max=np.maximum(2.0 * f_max, F_FLOOR),
@@ -339,23 +338,6 @@ def sampled_layer(m_min: np.ndarray, coupling: np.ndarray) -> tuple[np.ndarray, 
 SAMPLED_RATE_GAIN = 3.0
 
 
-def loop_lag(sensing: Sensing | None, actuation: Actuation | None, dt: float) -> float:
-    """T [s]: how late the torque answers the arm's state in the loop the controller will see.
-
-    The sample itself (dt), the measurement and command delays, the drive's
-    time constant, and 1/ω_v of an estimated or noisy q̇.
-    """
-    lag = dt
-    if sensing is not None:
-        lag += sensing.delay * dt
-        bandwidth = sensing.velocity_bandwidth(dt)
-        if np.isfinite(bandwidth):
-            lag += 1.0 / bandwidth
-    if actuation is not None:
-        lag += actuation.delay * dt + actuation.time_constant
-    return lag
-
-
 def sampled_rate(
     rate_m: np.ndarray, a_bound: np.ndarray, m_inv_max: np.ndarray, dt: float, lag: float
 ) -> np.ndarray:
@@ -368,7 +350,7 @@ def sampled_rate(
     case. M̂'s law and the arm then ring at about √g_i / dt, which a loop
     lagging T holds while √g_i T / dt stays small: rows with
     g_i > :data:`SAMPLED_RATE_GAIN` (dt / T)² are scaled to it
-    (:func:`loop_lag`). Measured, exact loop: the catalogue's arms have
+    (:attr:`genfuzz.loop.LoopModel.lag`). Measured, exact loop: the catalogue's arms have
     g ≤ 7.5 (TIAGo's arm) and learn well; ``make-arm 20`` diverged in 0.05 s
     at g = 1 020 and held the arm at 306 and below. Realistic loop
     (T = 6.7 dt): afismc-prior diverged on SO-ARM100's gripper (g = 2.5),
@@ -380,7 +362,7 @@ def sampled_rate(
         a_bound: Bound of |a_j| [rad/s²], shape (n,).
         m_inv_max: max (M⁻¹)_ii [1/(kg·m²)], shape (n,).
         dt: Controller period [s].
-        lag: T [s], :func:`loop_lag` (dt: no lag but the sample's).
+        lag: T [s], :attr:`genfuzz.loop.LoopModel.lag` (dt: no lag but the sample's).
 
     """
     gain = dt * dt * m_inv_max * (rate_m * a_bound[None, :] ** 2).sum(axis=1)

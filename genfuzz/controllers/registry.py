@@ -37,9 +37,7 @@ def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
         robot,
         scenario.reference,
         scenario.duration,
-        sensing=scenario.sensing,
-        actuation=scenario.actuation,
-        dt=scenario.dt,
+        loop=scenario.loop_model(),
         **gains,
     )
 
@@ -50,9 +48,7 @@ def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
         scenario.reference,
         scenario.duration,
         prior=True,
-        sensing=scenario.sensing,
-        actuation=scenario.actuation,
-        dt=scenario.dt,
+        loop=scenario.loop_model(),
         **gains,
     )
 

@@ -8,8 +8,9 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
+from ..loop import LoopModel
 from ..reference import Reference
-from ..sensing import Actuation, Sensing
+from ..sensing import Actuation, Sensing, loop_model
 from ..uncertainty import Uncertainty
 
 
@@ -33,6 +34,9 @@ class Scenario:
         actuation: What the drives do with the commands (ideal by default).
         notes: What was adapted to the arm, one line each (``genfuzz run``
             prints them before the run).
+        loop: The loop the controllers are designed for when a plant brings
+            its own (a real robot's link and q̇); None: the one ``sensing``
+            and ``actuation`` make (:meth:`loop_model`).
 
     """
 
@@ -49,6 +53,7 @@ class Scenario:
     sensing: Sensing = field(default_factory=Sensing)
     actuation: Actuation = field(default_factory=Actuation)
     notes: tuple[str, ...] = ()
+    loop: LoopModel | None = None
 
     def __post_init__(self) -> None:
         n = self.reference.n
@@ -63,8 +68,16 @@ class Scenario:
             raise _checks.ConfigError("sensing", self.sensing, "must be a genfuzz.Sensing")
         if not isinstance(self.actuation, Actuation):
             raise _checks.ConfigError("actuation", self.actuation, "must be a genfuzz.Actuation")
+        if self.loop is not None and not isinstance(self.loop, LoopModel):
+            raise _checks.ConfigError("loop", self.loop, "must be a genfuzz.LoopModel")
         if self.gravity is not None:
             object.__setattr__(self, "gravity", _checks.nonnegative("gravity", self.gravity))
+
+    def loop_model(self) -> LoopModel:
+        """The loop the controllers see: :attr:`loop`, or that of the sensing and actuation."""
+        if self.loop is not None:
+            return self.loop
+        return loop_model(self.sensing, self.actuation, self.dt)
 
     @property
     def tail_s(self) -> float:

@@ -5,9 +5,12 @@
 stateful :class:`Sensor` / :class:`Actuator` of one run. The loop applies
 them the same way to every controller: y = sensor.measure(q, q̇) →
 u = controller.step(y, …) → τ = actuator.apply(sat(u)) → plant.
+:func:`loop_model` describes the loop they make for a controller's design
+(:class:`genfuzz.loop.LoopModel`: its lag and q̇ bandwidth).
 """
 
 from .actuation import Actuation, Actuator
+from .loop import loop_model
 from .sensing import VELOCITY, Sensing, Sensor
 
-__all__ = ["VELOCITY", "Actuation", "Actuator", "Sensing", "Sensor"]
+__all__ = ["VELOCITY", "Actuation", "Actuator", "Sensing", "Sensor", "loop_model"]
