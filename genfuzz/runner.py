@@ -126,12 +126,21 @@ def run(
     check_output_folder(out, names=run_file_names(list(factories), figures, adaptive))
     states = None
     if warm_start is not None:
+        if not adaptive:
+            raise ConfigError(
+                "--warm-start",
+                str(warm_start),
+                "",
+                message=f"--warm-start {warm_start}: no controller of this run learns "
+                f"(only {', '.join(ADAPTIVE)} start from a learned state)",
+            )
         states = {name: state_file(warm_start, name) for name in adaptive}
         for name, path in states.items():  # every file checked before any run
             if not path.is_file():
                 raise StateFileError(
                     f"{path}: no learned state of {name!r} in {warm_start} (run it there first)"
                 )
+            factories[name]().load(path)  # type: ignore[attr-defined]  # identity, before any run
     # The figure workers start now and import matplotlib while the arm simulates; each
     # run's files are written by them while the next controller runs.
     jobs = 2 * len(factories) + 1 if figures else 0

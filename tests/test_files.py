@@ -133,6 +133,18 @@ def test_the_writer_refuses_a_fifo_and_a_link(tmp_path) -> None:
 
 
 def test_a_failed_write_is_an_output_error_and_leaves_nothing(tmp_path) -> None:
+    blocker = tmp_path / "plain"
+    blocker.write_text("")
+    with pytest.raises(OutputError) as info:
+        atomic_write(blocker / "file.txt", "x")
+    assert str(info.value) == f"{blocker / 'file.txt'}: cannot be written: Not a directory"
+    with pytest.raises(ValueError), atomic_open(tmp_path / "b.txt") as fh:
+        fh.write("half")
+        raise ValueError
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain"]
+
+
+def test_an_unwritable_folder_is_an_output_error(tmp_path) -> None:
     target = tmp_path / "ro" / "file.txt"
     target.parent.mkdir()
     target.parent.chmod(0o500)
@@ -144,16 +156,6 @@ def test_a_failed_write_is_an_output_error_and_leaves_nothing(tmp_path) -> None:
         assert str(info.value) == f"{target}: cannot be written: Permission denied"
     finally:
         target.parent.chmod(0o700)
-    blocker = tmp_path / "plain"
-    blocker.write_text("")
-    with pytest.raises(OutputError) as info:
-        atomic_write(blocker / "file.txt", "x")
-    assert str(info.value) == f"{blocker / 'file.txt'}: cannot be written: File exists"
-    blocker.unlink()
-    with pytest.raises(ValueError), atomic_open(tmp_path / "b.txt") as fh:
-        fh.write("half")
-        raise ValueError
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ro"]
 
 
 @pytest.mark.parametrize("name", ["", ".", "..", "../x", "a/b", "a\\b", "a\x00"])

@@ -120,7 +120,7 @@ def test_corrupt_files_are_refused(ur5, tmp_path) -> None:
         np.savez(fh, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **data)
     with pytest.raises(StateFileError) as info:
         ctrl.load(newer)
-    assert str(info.value) == f"{newer}: state format version 99, this genfuzz reads 1"
+    assert str(info.value) == f"{newer}: state format version 99, this genfuzz reads 2"
     with pytest.raises(StateFileError) as info:
         ctrl.load(tmp_path / "missing.npz")
     assert str(info.value) == f"{tmp_path / 'missing.npz'}: no controller state file there"

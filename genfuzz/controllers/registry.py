@@ -32,7 +32,9 @@ ControllerFactory = Callable[..., Controller]
 def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
     # The paper's gains are for its loop: exact q and q̇ (an estimated q̇: D16).
     if is_paper_scenario(robot, scenario) and scenario.sensing.ideal:
-        return paper_controller(**gains)
+        ctrl = paper_controller(**gains)
+        ctrl.joint_names, ctrl.robot_name = list(robot.joint_names), robot.name  # its identity
+        return ctrl
     return AdaptiveFuzzyISMC.for_robot(
         robot,
         scenario.reference,
