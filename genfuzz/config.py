@@ -63,6 +63,7 @@ import numpy as np
 
 from . import _checks
 from .controllers import Controller
+from .drive import DRIVE_FIELDS, Drive, parse_drive
 from .exceptions import ConfigError, DimensionError
 from .reference import Sinusoid
 from .robot import Robot
@@ -92,7 +93,7 @@ _UNCERTAINTY = ("payload", "friction", "disturbance")
 _PAYLOAD = ("joint", "times", "masses", "point")
 _FRICTION = ("viscous", "coulomb")
 _DISTURBANCE = ("amplitude", "omega", "phase")
-_ROBOT = ("source", "lock", "joints")
+_ROBOT = ("source", "lock", "joints", "drive")
 _SENSING = tuple(f.name for f in fields(Sensing))
 _ACTUATION = tuple(f.name for f in fields(Actuation))
 
@@ -106,12 +107,15 @@ class ConfigRobot:
         lock: Joints to hold, (name, position [rad or m]) pairs, each joint once.
         joints: Shell-style patterns of the joints to keep (the others are
             locked at home); all joints if empty.
+        drive: The drive of each kept joint the user states (``[robot.drive]``:
+            armature, damping, coulomb; :class:`genfuzz.drive.Drive`), or None.
 
     """
 
     source: str
     lock: tuple[tuple[str, float], ...] = ()
     joints: tuple[str, ...] = ()
+    drive: Drive | None = None
 
     def __post_init__(self) -> None:
         names = [name for name, _ in self.lock]
@@ -123,9 +127,23 @@ class ConfigRobot:
         """The robot (:func:`genfuzz.robots.load_robot`)."""
         from .robots import load_robot
 
-        return load_robot(
+        robot = load_robot(
             self.source, lock=dict(self.lock) or None, joints=list(self.joints) or None
         )
+        if self.drive is None:
+            return robot
+        try:
+            return robot.with_drive(self.drive)
+        except DimensionError as exc:
+            size = exc.actual[0] if exc.actual else 0
+            raise ConfigError(
+                exc.name,
+                size,
+                "",
+                message=f"robot.{exc.name.replace(' ', '.')} gives {size} values for the "
+                f"{robot.n} joints of {robot.name} ({', '.join(robot.joint_names)}): "
+                "give one value, or one per joint",
+            ) from None
 
 
 @dataclass(frozen=True)
@@ -368,6 +386,7 @@ def _robots(value: Any, base_dir: Path) -> tuple[ConfigRobot, ...]:
         key = "robot" if not isinstance(value, list) else f"robot[{i}]"
         lock: dict[str, Any] = {}
         joints: tuple[str, ...] = ()
+        drive: Drive | None = None
         if isinstance(item, Mapping):
             _keys(f"{key}.", item, _ROBOT)
             if "source" not in item:
@@ -375,6 +394,8 @@ def _robots(value: Any, base_dir: Path) -> tuple[ConfigRobot, ...]:
             lock = dict(_table(f"{key}.lock", item.get("lock", {})))
             if "joints" in item:
                 joints = _patterns(f"{key}.joints", item["joints"])
+            if "drive" in item:
+                drive = _drive(f"{key}.drive", item["drive"])
             item = item["source"]
         if not isinstance(item, str) or not item:
             raise ConfigError(key, item, "must be a URDF path or a robot name")
@@ -388,9 +409,25 @@ def _robots(value: Any, base_dir: Path) -> tuple[ConfigRobot, ...]:
                     for j, v in lock.items()
                 ),
                 joints,
+                drive,
             )
         )
     return tuple(specs)
+
+
+def _drive(key: str, value: Any) -> Drive:
+    """``[robot.drive]``: armature, damping, coulomb, each a number or a list (>= 0)."""
+    table = dict(_table(key, value))
+    _keys(f"{key}.", table, DRIVE_FIELDS)
+    for k, v in table.items():
+        _number(f"{key}.{k}", v)
+    try:
+        return parse_drive(table, key)
+    except (ConfigError, DimensionError) as exc:
+        name = getattr(exc, "name", key).removeprefix("drive ")
+        raise ConfigError(
+            f"{key}.{name}", table, "", message=f"{key}.{name}: {exc}".replace(f"drive {name} ", "")
+        ) from None
 
 
 def _patterns(key: str, value: Any) -> tuple[str, ...]:

@@ -64,7 +64,9 @@ class Drive:
             value = getattr(self, f)
             if isinstance(value, bool):
                 raise ConfigError(f"drive {f}", value, "must be a number >= 0 or a list of them")
-            arr = _checks.nonnegative_vector(f"drive {f}", np.atleast_1d(value))
+            arr = _checks.vector(f"drive {f}", np.atleast_1d(value))
+            if not np.all(arr >= 0.0):
+                raise ConfigError(f"drive {f}", value, "must be >= 0")
             object.__setattr__(self, f, float(arr[0]) if np.ndim(value) == 0 else arr)
 
     @property

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks
+from .drive import Drive
 from .exceptions import ConfigError
 
 
@@ -118,15 +119,20 @@ class Uncertainty:
         payloads: Time-varying point masses.
         friction: Joint friction, or None.
         disturbance: Disturbance torque, or None.
+        drive: Rotor inertia and gearbox friction the plant's drives have
+            beyond any the robot states (:mod:`genfuzz.drive`), or None.
 
     """
 
     payloads: tuple[Payload, ...] = field(default_factory=tuple)
     friction: Friction | None = None
     disturbance: Disturbance | None = None
+    drive: Drive | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "payloads", tuple(self.payloads))
+        if self.drive is not None and not isinstance(self.drive, Drive):
+            raise ConfigError("uncertainty drive", self.drive, "must be a genfuzz.Drive")
 
     def joint_torque(self, t: float, dq: np.ndarray) -> np.ndarray | None:
         """D(t, q̇) = friction + disturbance [N·m], shape (n,), or None if zero."""

@@ -15,7 +15,7 @@ from ..exceptions import ConfigError, MuJoCoNotFound, PlantError
 from ..robot import Robot
 from ..uncertainty import Payload, Uncertainty
 from . import _kernels
-from .pinocchio_plant import joint_index, work_array
+from .pinocchio_plant import joint_index, plant_drive, work_array
 from .plant import Plant
 
 #: Integrators of :class:`MuJoCoPlant` (MuJoCo's ``mjINT_*``).
@@ -55,14 +55,19 @@ class MuJoCoPlant(Plant):
     payload masses (time-varying) are added to the body inertia in the
     compiled model; viscous friction F_v q̇ is MuJoCo's joint damping (in
     every stage); F_c sgn(q̇) (at the step's start) and τ_d (at its middle)
-    are held over each MuJoCo step.
+    are held over each MuJoCo step. The drive (:mod:`genfuzz.drive`: the
+    robot's stated one plus the uncertainty's) is MuJoCo's: its armature
+    ``dof_armature``, its viscous friction ``dof_damping`` and its Coulomb
+    friction ``dof_frictionloss`` (MuJoCo's stick and slip, where Pinocchio's
+    plant has F_c sgn(q̇)).
 
     Args:
         robot: Nominal model, with its URDF text.
         uncertainty: Payload, friction and disturbance.
         integrator: ``"rk4"`` (default), ``"euler"`` or ``"implicitfast"``.
         substeps: MuJoCo steps per :meth:`advance`, >= 1.
-        armature: Rotor inertia added on each joint [kg·m²], scalar or (n,).
+        armature: Rotor inertia added on each joint [kg·m²], scalar or (n,),
+            on top of the drive's.
         damping: Viscous joint damping [N·m·s/rad], scalar or (n,), integrated
             implicitly by MuJoCo.
         frictionloss: Dry friction [N·m], scalar or (n,) (MuJoCo's
@@ -147,9 +152,15 @@ class MuJoCoPlant(Plant):
             "euler": mujoco.mjtIntegrator.mjINT_EULER,
             "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
         }[integrator]
-        model.dof_armature[self._vadr] = _checks.nonnegative_vector("armature", armature, n)
-        model.dof_damping[self._vadr] = _checks.nonnegative_vector("damping", damping, n)
-        model.dof_frictionloss[self._vadr] = _checks.nonnegative_vector(
+        # The drive (the robot's stated one plus the uncertainty's) and the extras on top.
+        self.drive = plant_drive(robot, self.uncertainty)
+        model.dof_armature[self._vadr] = self.drive.armature + _checks.nonnegative_vector(
+            "armature", armature, n
+        )
+        model.dof_damping[self._vadr] = self.drive.damping + _checks.nonnegative_vector(
+            "damping", damping, n
+        )
+        model.dof_frictionloss[self._vadr] = self.drive.coulomb + _checks.nonnegative_vector(
             "frictionloss", frictionloss, n
         )
         if not limits:

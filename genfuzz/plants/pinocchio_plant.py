@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
+from ..drive import Drive
 from ..exceptions import ConfigError
 from ..robot import Robot
 from ..uncertainty import Payload, Uncertainty
@@ -27,14 +28,18 @@ class PinocchioPlant(Plant):
         \ddot q = \mathrm{ABA}(q, \dot q, \tau - D(t, \dot q)), \qquad
         D = F_v \dot q + F_c \operatorname{sgn}(\dot q) + \tau_d(t) \qquad (8)–(9)
 
-    with the payload masses of time t added to the bodies. Each
+    with the payload masses of time t added to the bodies, and the drive
+    (:mod:`genfuzz.drive`: the robot's stated one plus the uncertainty's):
+    its armature in the model's inertia (``model.armature``, in every ABA),
+    its viscous and Coulomb friction in D. Each
     :meth:`advance` takes ``substeps`` fixed steps of RK4 (or semi-implicit
     Euler) on ``pin.aba``, the torque held; the payload is set at the start
     of each substep, D is evaluated at every stage.
 
     Args:
         robot: Nominal model (not modified: the plant copies it).
-        uncertainty: Payload, friction and disturbance (none by default).
+        uncertainty: Payload, friction, disturbance and an unstated drive
+            (none by default).
         integrator: ``"rk4"`` or ``"euler"`` (semi-implicit).
         substeps: Integration steps per :meth:`advance`, >= 1.
 
@@ -58,8 +63,10 @@ class PinocchioPlant(Plant):
             or substeps < 1
         ):
             raise ConfigError("substeps", substeps, "must be an integer >= 1")
-        self.robot = robot.copy()
         self.uncertainty = uncertainty or Uncertainty()
+        #: The drive the plant's joints have: the robot's stated one plus the unstated one.
+        self.drive = plant_drive(robot, self.uncertainty)
+        self.robot = robot.with_drive(self.drive)  # its model.armature: in every ABA
         self.integrator = integrator
         self.substeps = int(substeps)
         self.n = robot.n
@@ -81,7 +88,7 @@ class PinocchioPlant(Plant):
         }
         self._applied: tuple[float, ...] | None = None
         self._steady = (np.inf, -np.inf)  # [lo, hi): masses constant there (nothing yet)
-        self._mode, self._W = work_array(self.n, self.uncertainty)
+        self._mode, self._W = work_array(self.n, self.uncertainty, self.drive)
         self._cfg = robot.configuration if robot._continuous else None
         W = self._W
         rows = tuple(W[_kernels.STAGE + 2 : _kernels.STAGE + 12])  # u1 .. u4: views, made once
@@ -209,18 +216,36 @@ class PinocchioPlant(Plant):
         return np.array([p.mass(t) for _, _, p in self._payloads])
 
 
-def work_array(n: int, uncertainty: Uncertainty) -> tuple[int, np.ndarray]:
-    """The kernels' mode (friction 1, disturbance 2) and work array, shape (ROWS, n)."""
+def plant_drive(robot: Robot, uncertainty: Uncertainty | None) -> Drive:
+    """The drive of the plant's joints: the robot's (stated) plus the uncertainty's, (n,) each."""
+    drive = robot.drive.per_joint(robot.n)
+    if uncertainty is not None and uncertainty.drive is not None:
+        drive = drive + uncertainty.drive.per_joint(robot.n)
+    return drive
+
+
+def work_array(
+    n: int, uncertainty: Uncertainty, drive: Drive | None = None
+) -> tuple[int, np.ndarray]:
+    """The kernels' mode (friction 1, disturbance 2) and work array, shape (ROWS, n).
+
+    The friction rows hold the uncertainty's F_v, F_c plus the drive's B, F_c.
+    """
     W = np.zeros((_kernels.ROWS, n))
     fr, dist = uncertainty.friction, uncertainty.disturbance
     if fr is not None:
         W[_kernels.VISCOUS] = np.broadcast_to(fr.viscous, (n,))
         W[_kernels.COULOMB] = np.broadcast_to(fr.coulomb, (n,))
+    friction = fr is not None
+    if drive is not None and (np.any(drive.damping) or np.any(drive.coulomb)):
+        W[_kernels.VISCOUS] += np.broadcast_to(drive.damping, (n,))
+        W[_kernels.COULOMB] += np.broadcast_to(drive.coulomb, (n,))
+        friction = True
     if dist is not None:
         W[_kernels.AMPLITUDE] = np.broadcast_to(dist.amplitude, (n,))
         W[_kernels.OMEGA] = np.broadcast_to(dist.omega, (n,))
         W[_kernels.PHASE] = np.broadcast_to(dist.phase, (n,))
-    return (1 if fr is not None else 0) | (2 if dist is not None else 0), W
+    return (1 if friction else 0) | (2 if dist is not None else 0), W
 
 
 def _steady_window(t: float, payloads: list[Payload]) -> tuple[float, float]:

@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..drive import Drive
 from ..exceptions import RobotError, UnknownRobotError
 from ..robot import Robot
 
@@ -262,6 +263,7 @@ def load_robot(
     lock: Mapping[str, float] | None = None,
     joints: Sequence[str] | None = None,
     gravity: float | None = None,
+    drive: Drive | None = None,
 ) -> Robot:
     """Load a robot by name (``"ur5"``, ``"panda"``, …) or from a URDF path.
 
@@ -280,6 +282,9 @@ def load_robot(
             With a selection, a named robot's default locks apply only to the
             joints it leaves out.
         gravity: |g| [m/s²] along −z; Pinocchio's 9.81 if None.
+        drive: The drive of each kept joint (rotor inertia, friction) that
+            the user knows (:meth:`Robot.with_drive`): the plant and the
+            controllers' nominal model have it. None: none stated.
 
     Returns:
         The robot; ``robot.home`` holds its named home configuration (the
@@ -291,6 +296,16 @@ def load_robot(
             invalid.
 
     """
+    robot = _load(name_or_path, lock, joints, gravity)
+    return robot if drive is None else robot.with_drive(drive)
+
+
+def _load(
+    name_or_path: str | Path,
+    lock: Mapping[str, float] | None,
+    joints: Sequence[str] | None,
+    gravity: float | None,
+) -> Robot:
     text = str(name_or_path)
     path = Path(text)
     if isinstance(name_or_path, Path) or path.suffix.lower() == ".urdf" or path.is_file():
