@@ -110,7 +110,10 @@ def test_relative_urdf_paths_resolve_against_the_file(tmp_path) -> None:
             "[[uncertainty.payload]]\njoint = 0\ntimes = [0, 1]",
             "uncertainty.payload[0].masses is missing",
         ),
-        ('robot = {path = "x.urdf"}', "unknown key 'robot.path'; keys: source, lock, joints"),
+        (
+            'robot = {path = "x.urdf"}',
+            "unknown key 'robot.path'; keys: source, lock, joints, drive",
+        ),
         ('robot = {source = "ur5", lock = {a = "x"}}', "robot.lock.a must be a number, got 'x'"),
         (
             'robot = {source = "ur5", joints = "wrist_*"}',

@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import _checks
+from ..drive import Drive
 from ..exceptions import ConfigError, RobotError
 from ..urdf import read_checked_urdf
 from .joints import _joint_infos, neutral_position
@@ -73,6 +74,7 @@ class Robot:
         self._unmimicked: _Unmimicked | None = None
         _check_masses(self, source)
         self.home = self.neutral()
+        self.drive = Drive().per_joint(self.n)
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -147,6 +149,33 @@ class Robot:
         other.locked = dict(self.locked)
         if self._unmimicked is not None:
             other._unmimicked = _Unmimicked(self._unmimicked.model, other)
+        return other
+
+    def with_drive(self, drive: Drive | None) -> Robot:
+        """A copy whose joints carry ``drive``: rotor inertia and friction the URDF does not state.
+
+        The armature I_a enters the copy's Pinocchio model (``model.armature``),
+        so its CRBA, RNEA and ABA give M(q) + diag(I_a): a plant built on the
+        copy and every controller that uses it as its nominal model have it.
+        The friction is kept in :attr:`drive` for the plants (and a model-based
+        controller) to apply; :meth:`forward_dynamics` does not include it.
+
+        Args:
+            drive: The drive, a scalar or one value per joint in each field
+                (:class:`genfuzz.drive.Drive`); None or zero: none.
+
+        Raises:
+            DimensionError: A field gives a number of values other than 1 or n.
+            ConfigError: A negative or non-finite value.
+
+        """
+        other = self.copy()
+        other.drive = (drive or Drive()).per_joint(self.n)
+        armature = other.model.armature.copy()
+        for joint, value in zip(self.joints, other.drive.armature):
+            armature[self.model.joints[joint.index].idx_v] = value
+        other.model.armature = armature
+        other.data = other.model.createData()
         return other
 
     # ------------------------------------------------------------ properties
