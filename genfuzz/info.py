@@ -143,6 +143,8 @@ def describe(robot: Robot) -> str:
             f"locked ({len(robot.locked)}) "
             + ", ".join(f"{k} = {v:g}" for k, v in robot.locked.items())
         )
+    if not robot.drive.zero:
+        lines.append(f"drive (stated): {robot.drive.describe()}")
     for m in robot.mimic.values():
         offset = f" {'+' if m.offset >= 0 else '-'} {abs(m.offset):g}" if m.offset else ""
         lines.append(f"mimic {m.joint} = {m.multiplier:g}·{m.leader}{offset} (not controlled)")

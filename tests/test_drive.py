@@ -108,3 +108,13 @@ coulomb = 1.5
         parse_study(tomllib.loads(text.replace("[0.4, 0.4, 0.3, 0.1, 0.1, 0.1]", "-1")))
     with pytest.raises(ConfigError, match=r"robot\.drive\.damping must be a number, got 'x'$"):
         parse_study(tomllib.loads(text.replace("damping = 0.2", 'damping = "x"')))
+
+
+def test_info_names_a_stated_drive() -> None:
+    from genfuzz.info import describe
+
+    robot = load_robot("ur5", drive=Drive(armature=ARMATURE, damping=0.2))
+    assert "drive (stated): armature [0.4, 0.4, 0.3, 0.1, 0.1, 0.1], damping 0.2, coulomb 0\n" in (
+        describe(robot)
+    )
+    assert "drive (stated)" not in describe(load_robot("ur5"))
