@@ -5,9 +5,8 @@ robotic manipulators", for an arm of any joint count described by a URDF,
 with Pinocchio's rigid-body dynamics as the plant.
 """
 
-__version__ = "0.1.0"  # the one place the version is written (pyproject reads it)
-
-from ._process import numba_cache_dir as _numba_cache_dir  # noqa: E402
+from ._process import numba_cache_dir as _numba_cache_dir
+from ._version import __version__
 
 _numba_cache_dir()  # before anything imports numba
 

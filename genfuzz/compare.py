@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from . import __version__
+from ._version import __version__
 from .config import ConfigRobot, Study
 from .metrics import DEFAULT_TOLERANCE, compute_metrics
 from .report import atomic_open, write_json

@@ -72,3 +72,30 @@ def _imported(path: Path) -> set[str]:
 def test_controllers_import_nothing_above_them(path: Path) -> None:
     upward = {m for m in _imported(path) if m.split(".")[1] in UPWARD}
     assert not upward, f"{path.name} imports {sorted(upward)}"
+
+
+#: What the report layer must not know: the loop and everything that runs it.
+ABOVE_REPORT = ("sim", "runner", "compare", "cli", "studies", "viz", "plants", "controllers")
+
+_ROOT = Path(genfuzz.__file__).parent
+
+
+def _is_module(name: str) -> bool:
+    """Whether ``genfuzz.<name>`` is a module or package (not a name of the package root)."""
+    return (_ROOT / f"{name}.py").is_file() or (_ROOT / name / "__init__.py").is_file()
+
+
+@pytest.mark.parametrize("path", sorted((_ROOT / "report").glob("*.py")), ids=lambda p: p.name)
+def test_report_reaches_no_loop_nor_the_package_root(path: Path) -> None:
+    imported = _imported(path)
+    upward = {m for m in imported if m.split(".")[1] in ABOVE_REPORT}
+    assert not upward, f"{path.name} imports {sorted(upward)}"
+    from_root = {m for m in imported if m.count(".") == 1 and not _is_module(m.split(".")[1])}
+    assert not from_root, f"{path.name} imports {sorted(from_root)} from the package root"
+
+
+def test_the_version_has_a_module_of_its_own() -> None:
+    from genfuzz import _version
+
+    assert genfuzz.__version__ == _version.__version__
+    assert _imported(Path(_version.__file__)) == set()

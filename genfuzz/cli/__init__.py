@@ -15,7 +15,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import NoReturn
 
-from .. import __version__
+from .._version import __version__
 from ..exceptions import ConfigError, DimensionError, GenfuzzError
 from . import bench, compare, info, replay, run, study
 from ._args import EXIT_FAILURE, EXIT_USAGE
