@@ -45,8 +45,20 @@ def test_parse_errors(spec, message) -> None:
     assert str(info.value) == message
 
 
-#: What a controller must not know: the loop, its engines and everything above it.
-UPWARD = ("sim", "viz", "report", "runner", "plants", "cli", "compare", "config", "studies")
+#: What a controller must not know: the loop, its engines, its sensors and everything above
+#: it (the design reads a LoopModel, genfuzz/loop.py, that genfuzz.sensing makes).
+UPWARD = (
+    "sim",
+    "viz",
+    "report",
+    "runner",
+    "plants",
+    "sensing",
+    "cli",
+    "compare",
+    "config",
+    "studies",
+)
 
 
 def _imported(path: Path) -> set[str]:
