@@ -36,6 +36,7 @@ import os
 import struct
 import zipfile
 import zlib
+from collections.abc import Callable
 from dataclasses import fields
 from pathlib import Path
 from typing import Any, Protocol
@@ -83,18 +84,13 @@ class Learner(Protocol):
     s: np.ndarray
     _ie: np.ndarray
 
-    def set_universes(self, universes: Universes) -> None:
-        """Rebuild F̂ and M̂ over ``universes`` (zero)."""
+    @property
+    def set_universes(self) -> Callable[[Universes], None]:
+        """Rebuilds F̂ and M̂ over other universes (zero)."""
 
-    def set_initial_state(
-        self,
-        theta_f: np.ndarray,
-        theta_m: np.ndarray,
-        rho: np.ndarray,
-        ie: np.ndarray,
-        s: np.ndarray,
-    ) -> None:
-        """Start (and reset to) this learned state."""
+    @property
+    def set_initial_state(self) -> Callable[..., None]:
+        """Starts (and resets to) a learned state: θ_f, θ_m (flat), ρ, ∫e, s."""
 
 
 def describe(ctrl: Learner) -> dict[str, Any]:
