@@ -20,18 +20,22 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import limits
 from ._process import die_with_parent
 from .controllers import Controller
 from .controllers.registry import ADAPTIVE, CONTROLLERS, parse_controllers
 from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
 from .metrics import step_latency
+from .plants import FrankaPlant, Plant, franka_options, make_plant
 from .report import (
     adaptation_figure,
     error_comparison_figure,
     tracking_figure,
     write_result_csv,
 )
+from .report.cycles import cycles_figure, write_cycles_csv
 from .report.figures import preload as preload_figures
 from .report.folder import (
     check_output_folder,
@@ -84,6 +88,7 @@ def run(
     observer: Callable[[str], Observer | None] | None = None,
     plant: str = "pinocchio",
     warm_start: str | Path | None = None,
+    plant_options: Mapping[str, Any] | None = None,
 ) -> RunReport:
     """Run ``scenario`` on ``robot`` with each controller and write the files.
 
@@ -98,7 +103,10 @@ def run(
         observer: Given a controller name, returns an observer of its samples
             (``simulate``'s ``observer``), e.g. a live viewer's.
         plant: The engine, one of :data:`genfuzz.plants.PLANTS` (a fresh
-            plant per controller).
+            plant per controller), or ``franka:HOST`` (a robot: each
+            controller's kernels are warmed before it connects, and its cycle
+            figures are written as ``cycles_<name>.csv`` and ``.png``).
+        plant_options: Keyword arguments of the plant (:func:`make_plant`).
         warm_start: An earlier run folder: every adaptive controller starts
             from the learned state it saved there (``<name>.state.npz``).
 
@@ -123,7 +131,9 @@ def run(
         factories = {name: partial(CONTROLLERS[name], robot, scenario) for name in names}
         adaptive = [name for name in names if name in ADAPTIVE]
     out = Path(out)
-    check_output_folder(out, names=run_file_names(list(factories), figures, adaptive))
+    robot_plant = franka_options(plant) is not None
+    names_ = run_file_names(list(factories), figures, adaptive, cycles=robot_plant)
+    check_output_folder(out, names=names_)
     states = None
     if warm_start is not None:
         states = {name: state_file(warm_start, name) for name in adaptive}
@@ -139,7 +149,7 @@ def run(
         with staged_folder(out) as staging:
             return _run_locked(
                 robot, scenario, factories, out, figures, progress, observer, plant, states,
-                pool, staging,
+                pool, staging, plant_options,
             )  # fmt: skip
 
 
@@ -168,6 +178,7 @@ def _run_locked(
     states: dict[str, Path] | None = None,
     workers: ProcessPoolExecutor | None = None,
     staging: Path | None = None,
+    plant_options: Mapping[str, Any] | None = None,
 ) -> RunReport:
     """The runs and their files; ``staging``, when given, is the (entered) staged folder.
 
@@ -182,10 +193,14 @@ def _run_locked(
     learned: dict[str, bytes] = {}
     interrupted = False
     early: list[Future[Any]] = []  # files of finished runs, being written by the workers
+    cycles: list[tuple[str, dict[str, Any]]] = []  # a robot's cycle figures per run
     for name, factory in factories.items():
         controller = factory()  # built just before its run: one learned state at a time
         if states is not None and name in states:
             controller.load(states[name])  # type: ignore[attr-defined]
+        engine: str | Plant = plant
+        if franka_options(plant) is not None:  # a robot: one connection per run
+            engine = make_plant(plant, robot, None, **(plant_options or {}))
         try:
             result = run_one(
                 robot,
@@ -194,12 +209,17 @@ def _run_locked(
                 name,
                 progress=progress(name) if progress else None,
                 observer=observer(name) if observer else None,
-                plant=plant,
+                plant=engine,
             )
         except InterruptedRun as exc:  # Ctrl-C or SIGTERM: keep what was simulated, run no more
             assert exc.result is not None
             result = exc.result
             interrupted = True
+        if isinstance(engine, FrankaPlant):
+            figures_ = {**engine.cycles(), "report": engine.report()}
+            sent = figures_["tau_sent"][: result.tau.shape[0]]
+            result.tau[: sent.shape[0]] = sent  # τ is what the robot got (effort and rate limits)
+            cycles.append((name, figures_))
         if result.diverged:
             errors.append(f"{name}: {result.message}")
         lat = step_latency(result, scenario.dt)
@@ -245,6 +265,9 @@ def _run_locked(
                     )
                 )
             jobs.append((error_comparison_figure, (results, staging / "errors.png", units)))
+        if figures:
+            for name, figures_ in cycles:
+                jobs.append((cycles_figure, (name, figures_, staging / f"cycles_{name}.png")))
         # Figures draw in forked workers while this process writes the data files (or
         # the workers wrote each run's already); not beside a live viewer (its threads),
         # nor on one core.
@@ -257,6 +280,8 @@ def _run_locked(
                 write_result_csv(staging / f"{result.controller}.csv", result)
             for name, blob in learned.items():
                 state_file(staging, name).write_bytes(blob)
+            for name, figures_ in cycles:
+                write_cycles_csv(staging / f"cycles_{name}.csv", figures_)
             summary.write(staging / "summary.json")
             for future in pending:
                 future.result()
@@ -391,9 +416,12 @@ def run_one(
     *,
     progress: Progress | None = None,
     observer: Observer | None = None,
-    plant: str = "pinocchio",
+    plant: str | Plant = "pinocchio",
 ) -> SimResult:
     """One closed-loop run of ``scenario`` on ``plant``; a divergence is kept in the result.
+
+    A ready ``plant`` is closed at the end (a robot's motion ends, however the
+    run does); a clocked one (a robot) runs after :func:`warm_up`.
 
     ``robot`` should carry the scenario's gravity (:meth:`Robot.with_gravity`) when
     ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
@@ -404,6 +432,8 @@ def run_one(
 
     """
     start = time.perf_counter()
+    if isinstance(plant, Plant) and getattr(plant, "clocked", False):
+        warm_up(robot, controller, scenario)  # compiled and warmed before the robot connects
     try:
         result = simulate_scenario(
             robot,
@@ -417,5 +447,34 @@ def run_one(
     except DivergenceError as exc:
         assert exc.result is not None
         result = exc.result
+    finally:
+        close = getattr(plant, "close", None)
+        if close is not None:
+            close()  # a robot's motion ends however the run does
     result.wall_s = time.perf_counter() - start
     return result
+
+
+def warm_up(robot: Robot, controller: Controller, scenario: Scenario, steps: int = 20) -> None:
+    """Run ``controller`` (and the loop's kernels) a few steps on a simulated plant.
+
+    Before a robot connects: what compiles or loads at a first call does so
+    here, not in the robot's first cycles. The controller is reset by the run
+    that follows (a loaded state comes back with it).
+    """
+    from .plants import PinocchioPlant
+    from .sim import simulate
+
+    class Plain(PinocchioPlant):  # the loop's path for any plant, not its Pinocchio shortcut
+        def advance(self, tau: np.ndarray, dt: float) -> None:
+            super().advance(tau, dt)
+
+    simulate(
+        robot,
+        controller,
+        scenario.reference,
+        steps * scenario.dt,
+        dt=scenario.dt,
+        plant=Plain(robot),
+        torque_limit=scenario.torque_limit,
+    )

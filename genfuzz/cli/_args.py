@@ -125,14 +125,37 @@ def add_lock(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_plant(parser: argparse.ArgumentParser) -> None:
-    from ..plants import PLANTS
+def plant_name(text: str) -> str:
+    """``--plant``'s value: an engine of :data:`genfuzz.plants.PLANTS` or ``franka:HOST[,…]``."""
+    from ..plants import PLANTS, franka_options
 
+    if text in PLANTS:
+        return text
+    try:
+        if franka_options(text) is not None:
+            return text
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    raise argparse.ArgumentTypeError(
+        f"invalid choice: {text!r} (choose from {', '.join(map(repr, PLANTS))}, 'franka:HOST')"
+    )
+
+
+def add_plant(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--plant",
-        choices=PLANTS,
+        type=plant_name,
         default="pinocchio",
-        help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco])",
+        metavar="{pinocchio,mujoco,franka:HOST}",
+        help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco]), or "
+        "a Franka at HOST through libfranka (genfuzz[franka]; options after commas: "
+        "rate_limit=N·m/s, max_missed=TICKS, budget=S, position_margin=RAD, "
+        "velocity_fraction=F, realtime=1; docs/robots.md)",
+    )
+    parser.add_argument(
+        "--yes",
+        action="store_true",
+        help="--plant franka: move the robot to the reference's start without asking",
     )
 
 

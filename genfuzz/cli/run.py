@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -97,6 +97,7 @@ class RunRequest:
         base: The scenario of ``--reference``, or None.
         out: The output folder (one subfolder per scenario when several).
         notes: What the defaults left out and why, one line each.
+        plant_options: Options of the plant (a robot's: ``move``, asked for).
 
     """
 
@@ -107,6 +108,7 @@ class RunRequest:
     base: Scenario | None
     out: Path
     notes: tuple[str, ...] = ()
+    plant_options: dict[str, Any] = field(default_factory=dict)
 
     def scenario(self, name: str | None) -> Scenario:
         """The scenario ``name`` for this robot."""
@@ -142,6 +144,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 observer=viewer.observer if viewer else None,
                 plant=args.plant,
                 warm_start=args.warm_start,
+                plant_options=request.plant_options,
             )
             _print_report(args, request, scenario, report)
             failed = failed or bool(report.errors)
@@ -182,7 +185,11 @@ def run_request(args: argparse.Namespace) -> RunRequest:
     if args.reference is not None:
         base = _reference_scenario(args.reference, robot, args.duration)
     scenarios = scenario_names(args, study)
-    if args.plant != "pinocchio":
+    plant_options: dict[str, Any] = {}
+    if args.plant.startswith("franka:"):
+        robot, plant_options = _franka(args, study, robot, base, len(names))
+        notes += ("the nominal model has no gravity: the Franka compensates it itself",)
+    elif args.plant != "pinocchio":
         from ..plants import make_plant
 
         make_plant(args.plant, robot)  # mujoco installed, the URDF compiles: before any run
@@ -193,7 +200,78 @@ def run_request(args: argparse.Namespace) -> RunRequest:
         from ..viz import require_meshcat
 
         require_meshcat()  # before the simulation, not after it
-    return RunRequest(robot, study, names, scenarios, base, out, notes)
+    return RunRequest(robot, study, names, scenarios, base, out, notes, plant_options)
+
+
+def _franka(
+    args: argparse.Namespace, study: Study, robot: Robot, base: Scenario | None, runs: int
+) -> tuple[Robot, dict[str, Any]]:
+    """The gravity-free model and the plant's options of ``--plant franka:HOST``.
+
+    Refuses what does not apply to a robot (``--scenario``, the simulated
+    uncertainty, sensing and actuation tables, gravity in the model, the live
+    viewer), connects once (no robot at HOST, a robot in error: one line) and,
+    where the robot is away from the reference's start or several
+    controllers run, asks before moving it (``--yes``: without asking).
+    """
+    import numpy as np
+
+    from ..plants import FrankaPlant, make_plant
+    from ..plants.franka_plant import START_TOLERANCE, check_nominal
+
+    given = [f"[{key}]" for key in ("uncertainty", "sensing", "actuation") if key in study.settings]
+    if args.scenario or study.scenarios or given:
+        what = "--scenario" if args.scenario or study.scenarios else " and ".join(given)
+        raise ConfigError(
+            "--plant",
+            args.plant,
+            "",
+            message=f"--plant franka: {what} does not apply to a robot (it brings its own "
+            "uncertainty, sensing and actuation)",
+        )
+    if args.viz:
+        raise ConfigError(
+            "--viz",
+            True,
+            "",
+            message="--viz with --plant franka: the live viewer would compete with the robot's "
+            "1 kHz loop; write a replay with --html instead",
+        )
+    if study.settings.get("gravity"):
+        check_nominal(robot.with_gravity(float(study.settings["gravity"])))
+    robot = robot.with_gravity(0.0)
+    scenario = study.scenario(robot, None, base)
+    q0 = scenario.reference(0.0).q
+    plant = make_plant(args.plant, robot)
+    assert isinstance(plant, FrankaPlant)
+    try:
+        q = plant.read()
+    finally:
+        plant.close()
+    j = int(np.argmax(np.abs(q - q0)))
+    away = abs(q[j] - q0[j]) > START_TOLERANCE
+    if not away and runs == 1:
+        return robot, {"move": False}
+    where = (
+        f"the robot is {abs(q[j] - q0[j]):.3f} rad from the reference's start on joint "
+        f"{robot.joint_names[j]!r}"
+        if away
+        else f"{runs} controllers run, each from the reference's start"
+    )
+    question = f"{where}: move it there with a joint-position motion before each run?"
+    if not args.yes:
+        if not sys.stdin.isatty():
+            raise ConfigError(
+                "--yes",
+                False,
+                "",
+                message=f"--plant franka: {where}; no terminal to ask whether to move it "
+                "there: give --yes",
+            )
+        answer = input(f"genfuzz: {question} [y/N] ").strip().lower()
+        if answer not in ("y", "yes"):
+            raise ConfigError("--yes", False, "", message="--plant franka: not moved, nothing run")
+    return robot, {"move": True}
 
 
 def _robot(args: argparse.Namespace, study: Study) -> Robot:

@@ -420,13 +420,23 @@ def state_file(folder: str | Path, name: str) -> Path:
 
 
 def run_file_names(
-    controllers: Sequence[str], figures: bool = True, adaptive: Sequence[str] = ()
+    controllers: Sequence[str],
+    figures: bool = True,
+    adaptive: Sequence[str] = (),
+    cycles: bool = False,
 ) -> list[str]:
-    """The files a run of ``controllers`` writes into its folder (``adaptive``: their state)."""
+    """The files a run of ``controllers`` writes into its folder.
+
+    ``adaptive``: the controllers whose learned state is written; ``cycles``:
+    a robot's cycle figures too (``cycles_<name>.csv`` and ``.png``).
+    """
     names = ["summary.json", *(f"{c}.csv" for c in controllers)]
     names += [state_file("", c).name for c in adaptive]
+    if cycles:
+        names += [f"cycles_{c}.csv" for c in controllers]
     if figures:
         names += [f"{kind}_{c}.png" for c in controllers for kind in ("tracking", "adaptation")]
+        names += [f"cycles_{c}.png" for c in controllers] if cycles else []
         names.append("errors.png")
     return names
 
