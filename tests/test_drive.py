@@ -118,3 +118,36 @@ def test_info_names_a_stated_drive() -> None:
         describe(robot)
     )
     assert "drive (stated)" not in describe(load_robot("ur5"))
+
+
+def test_a_study_samples_the_plant_s_unstated_drive() -> None:
+    from genfuzz.studies.sample import make_sample
+    from genfuzz.studies.spec import parse_montecarlo
+
+    text = """
+robot = "twodof"
+duration = 2.0
+[study]
+samples = 4
+[study.drive]
+armature = { uniform = [0.0, 0.05] }
+coulomb = 0.2
+"""
+    study = parse_montecarlo(tomllib.loads(text))
+    robot = load_robot("twodof")
+    base = study.config.scenario(robot, None)
+    drawn = [make_sample(study, robot, base, i) for i in range(4)]
+    for s in drawn:
+        d = s.scenario.uncertainty.drive
+        assert d is not None and np.all(d.armature == s.params["drive.armature"])
+        assert 0.0 <= s.params["drive.armature"] <= 0.05 and np.all(d.coulomb == 0.2)
+        assert s.nominal.drive.zero  # no controller is told
+        assert s.scenario.uncertainty.payloads == base.uncertainty.payloads
+    assert len({s.params["drive.armature"] for s in drawn}) == 4
+    # drive.scale multiplies the base scenario's own unstated drive.
+    own = base.with_(uncertainty=Uncertainty(drive=Drive(armature=0.1, damping=0.3)))
+    scaled = parse_montecarlo(tomllib.loads(text.replace("coulomb = 0.2", "scale = 2.0")))
+    d = make_sample(scaled, robot, own, 0).scenario.uncertainty.drive
+    assert d is not None and np.allclose(d.damping, 0.6)
+    with pytest.raises(ConfigError, match=r"study\.drive\.damping: must be >= 0, can be -1$"):
+        parse_montecarlo(tomllib.loads(text.replace("coulomb = 0.2", "damping = -1.0")))

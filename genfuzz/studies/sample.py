@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..drive import Drive
 from ..robot import Robot
 from ..scenarios import Scenario, scenario_variant
 from ..uncertainty import Disturbance, Friction, Payload
@@ -65,6 +66,8 @@ def make_sample(study: MonteCarloStudy, robot: Robot, base: Scenario, index: int
         changes["friction"] = _friction(robot, base, p)
     if any(k.startswith("disturbance.") for k in p):
         changes["disturbance"] = _disturbance(robot, base, p)
+    if any(k.startswith("drive.") for k in p):
+        changes["drive"] = _drive(robot, base, p)
     scenario = base.with_(uncertainty=replace(u, **changes))
     if "initial.offset" in p:
         scenario = scenario.with_(q0=_clip(robot, base.q0 + np.asarray(p["initial.offset"])))
@@ -159,6 +162,24 @@ def _disturbance(robot: Robot, base: Scenario, p: dict[str, Any]) -> Disturbance
     amplitude = p.get("disturbance.scale", 1.0) * ref.amplitude
     omega = np.full(robot.n, p["disturbance.omega"]) if "disturbance.omega" in p else ref.omega
     return Disturbance(amplitude=amplitude, omega=omega, phase=ref.phase)
+
+
+def _drive(robot: Robot, base: Scenario, p: dict[str, Any]) -> Drive:
+    """The plant's unstated drive: ``drive.scale`` × the base's, plus the drawn values.
+
+    The base's is the scenario's own unstated drive (``realistic``'s), none
+    by default; ``drive.armature``, ``drive.damping`` and ``drive.coulomb``
+    add the same value on every joint. The robot's stated drive stays: the
+    controllers know it.
+    """
+    own = base.uncertainty.drive or Drive()
+    ref = own.per_joint(robot.n)
+    scale = p.get("drive.scale", 1.0)
+    return Drive(
+        armature=scale * ref.armature + p.get("drive.armature", 0.0),
+        damping=scale * ref.damping + p.get("drive.damping", 0.0),
+        coulomb=scale * ref.coulomb + p.get("drive.coulomb", 0.0),
+    )
 
 
 def _clip(robot: Robot, q: np.ndarray) -> np.ndarray:

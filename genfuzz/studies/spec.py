@@ -67,6 +67,7 @@ PARAMETERS: dict[str, tuple[str, ...]] = {
     "payload": ("mass", "time", "ramp"),
     "friction": ("scale", "viscous", "coulomb"),
     "disturbance": ("scale", "omega"),
+    "drive": ("scale", "armature", "damping", "coulomb"),
     "initial": ("offset",),
     "model_error": ("mass", "inertia"),
     "sensing": (),
@@ -83,6 +84,10 @@ UNITS = {
     "friction.coulomb": "N·m",
     "disturbance.scale": "×",
     "disturbance.omega": "rad/s",
+    "drive.scale": "×",
+    "drive.armature": "kg·m²",
+    "drive.damping": "N·m·s/rad",
+    "drive.coulomb": "N·m",
     "initial.offset": "rad",
     "model_error.mass": "",
     "model_error.inertia": "",
@@ -284,7 +289,8 @@ def _parse_table(table: Any) -> tuple[int, int, tuple[tuple[str, Distribution], 
 def _check_range(where: str, name: str, dist: Distribution) -> None:
     low, high = dist.bounds
     nonnegative = ("payload.time", "payload.ramp", "friction.scale", "friction.viscous",
-                   "friction.coulomb", "disturbance.scale")  # fmt: skip
+                   "friction.coulomb", "disturbance.scale", "drive.scale", "drive.armature",
+                   "drive.damping", "drive.coulomb")  # fmt: skip
     if name in nonnegative and low < 0:
         raise ConfigError(where, None, "", message=f"{where}: must be >= 0, can be {low:g}")
     if name == "payload.ramp" and low <= 0:
