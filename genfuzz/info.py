@@ -18,7 +18,9 @@ from .controllers.registry import default_controllers
 from .fuzzy import DEFAULT_MEMORY_BUDGET
 from .fuzzy import structure as fuzzy_structure
 from .robot import Robot
+from .exceptions import RobotError
 from .scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING, default_scenario
+from .scenarios.named import ARM_DURATION
 
 #: Sets per input of the default fuzzy systems (NEGATIVE, ZERO, POSITIVE).
 SETS = 3
@@ -156,13 +158,21 @@ def describe(robot: Robot) -> str:
             f"{j.name:<22}{j.kind:<12}{j.lower:>10.3g}{j.upper:>10.3g}{j.unit:>5}"
             f"{_limit(j.velocity, j.velocity_unit):>16}{_limit(j.effort, j.effort_unit):>16}"
         )
-    scenario = default_scenario(robot)
+    try:
+        scenario = default_scenario(robot)
+    except RobotError as exc:  # no home holds the arm (genfuzz.scenarios.home)
+        lines.append("")
+        lines += _fuzzy_lines(robot, None, ARM_DURATION)
+        lines.append("")
+        lines.append(f"no default scenario (genfuzz run refuses): {exc.reason}")
+        return "\n".join(lines)
     lines.append("")
     lines += _fuzzy_lines(robot, scenario.reference, scenario.duration)
     lines.append("")
     lines.append(
         f"default scenario {scenario.name!r}: {scenario.duration:g} s at dt = {scenario.dt:g} s"
     )
+    lines.extend(f"  {note}" for note in scenario.notes)  # the first names the home
     ref0 = scenario.reference
     amp = getattr(ref0, "amplitude", None)
     if amp is not None:

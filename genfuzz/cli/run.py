@@ -123,15 +123,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ..runner import run
 
     request = run_request(args)
-    for line in request.notes:
-        print(f"note: {request.robot.name}: {line}", file=sys.stderr)
     progress = None if args.quiet else ProgressBar(sys.stderr)
     viewer = _viewer(args, request.robot)
     failed = False
     try:
         for k, name in enumerate(request.scenarios):
             scenario = request.scenario(name)
-            _announce(request.robot, scenario, first=k == 0)
+            _announce(request.robot, scenario, first=k == 0, notes=request.notes)
             report = run(
                 request.robot,
                 scenario,
@@ -238,13 +236,17 @@ def _viewer(args: argparse.Namespace, robot: Robot) -> LiveViewer | None:
     return viewer
 
 
-def _announce(robot: Robot, scenario: Scenario, first: bool) -> None:
-    """Refuse a run too long; print what was adapted to the arm and what it cannot do."""
+def _announce(robot: Robot, scenario: Scenario, first: bool, notes: tuple[str, ...]) -> None:
+    """Refuse a run too long; print what was adapted to the arm and what it cannot do.
+
+    The scenario's notes come first (the default scenario's first names the
+    home), then, before the first scenario, ``notes`` (the controllers').
+    """
     from ..runner import check_run_size
     from ..scenarios import effort_shortfall
 
     check_run_size(robot.n, scenario)
-    for line in scenario.notes:
+    for line in scenario.notes + (notes if first else ()):
         print(f"note: {robot.name}: {line}", file=sys.stderr)
     shortfall = effort_shortfall(robot, scenario)
     if shortfall is not None:

@@ -2,11 +2,16 @@
 
 The default for an arbitrary arm (:func:`arm_scenario`):
 
-- **Reference**: per-joint sinusoids around the robot's home configuration,
-  ω = 1 rad/s, phases 2πi/n (distinct, so the joints do not move in
-  lockstep), starting at rest through a 2 s smooth ramp. Amplitude
-  A_i = min(0.5 rad, 40 % of the distance from home to the nearer position
-  limit, half the velocity limit / ω).
+- **Home**: the robot's named home (the catalogue's), else one it can hold
+  (:func:`~genfuzz.scenarios.home.choose_home`: gravity and the payload
+  within :data:`~genfuzz.scenarios.home.SAFE_SHARE` of every effort limit
+  along the reference; the payload shrinks, or the scenario refuses, where
+  no home holds it).
+- **Reference**: per-joint sinusoids around the home, ω = 1 rad/s, phases
+  2πi/n (distinct, so the joints do not move in lockstep), starting at
+  rest through a 2 s smooth ramp. Amplitude A_i = min(0.5 rad, 40 % of the
+  distance from home to the nearer position limit, half the velocity
+  limit / ω).
 - **Payload**: a pick and place on the last link, as in the paper: a point
   mass of 12 % of the arm's moving mass (2.0 kg on a UR5 or a Panda; a
   lift's carriage not counted, :meth:`Robot.arm_mass`) at the
@@ -58,6 +63,7 @@ from ..reference import Reference, Sinusoid
 from ..robot import Robot
 from ..sensing import Actuation, Sensing
 from ..uncertainty import Disturbance, Friction, Payload, Uncertainty
+from .home import choose_home, payload_mass, refusal
 from .paper import paper_scenario
 from .scenario import Scenario
 
@@ -73,20 +79,30 @@ OMEGA = 1.0
 RAMP = 2.0
 
 
+def arm_amplitude(robot: Robot, home: np.ndarray, omega: float = OMEGA) -> np.ndarray:
+    """The default sinusoids' amplitudes around ``home`` [rad or m], shape (n,)."""
+    room = np.minimum(home - robot.lower, robot.upper - home)  # inf for continuous
+    amplitude = np.minimum(MAX_AMPLITUDE, 0.4 * room)
+    amplitude = np.minimum(amplitude, 0.5 * robot.velocity_limit / omega)
+    return np.maximum(amplitude, 0.0)
+
+
 def arm_reference(
-    robot: Robot, omega: float = OMEGA, ramp: float = RAMP, scale: float = 1.0
+    robot: Robot,
+    omega: float = OMEGA,
+    ramp: float = RAMP,
+    scale: float = 1.0,
+    *,
+    home: np.ndarray | None = None,
 ) -> Sinusoid:
-    """Sinusoids around ``robot.home`` inside the position and velocity limits.
+    """Sinusoids around ``home`` (``robot.home`` if None) inside the position and velocity limits.
 
     ``scale`` multiplies the amplitudes (:func:`arm_scenario` lowers it for an
     arm whose effort limits cannot follow the full ones).
     """
     n = robot.n
-    home = robot.home
-    room = np.minimum(home - robot.lower, robot.upper - home)  # inf for continuous
-    amplitude = np.minimum(MAX_AMPLITUDE, 0.4 * room)
-    amplitude = np.minimum(amplitude, 0.5 * robot.velocity_limit / omega)
-    amplitude = np.maximum(amplitude, 0.0)
+    home = robot.home if home is None else home
+    amplitude = arm_amplitude(robot, home, omega)
     phase = 2.0 * np.pi * np.arange(n) / n
     return Sinusoid(amplitude=scale * amplitude, omega=omega, phase=phase, offset=home, ramp=ramp)
 
@@ -96,9 +112,10 @@ def tip_point(robot: Robot) -> np.ndarray:
     return robot.tip_point()
 
 
-def pick_and_place_payload(robot: Robot, duration: float) -> Payload:
-    """The default payload of :func:`arm_scenario`."""
-    mass = round(PAYLOAD_FRACTION * robot.arm_mass(), 2)
+def pick_and_place_payload(robot: Robot, duration: float, mass: float | None = None) -> Payload:
+    """The default payload of :func:`arm_scenario`: ``mass`` [kg], the payload rule's if None."""
+    if mass is None:
+        mass = payload_mass(robot)
     t0 = 0.25 * duration
     joint, point = robot.payload_site()
     return Payload(joint, times=(0.0, t0, t0 + 0.5), masses=(0.0, 0.0, mass), point=point)
@@ -113,14 +130,29 @@ def arm_scenario(
 ) -> Scenario:
     """The default scenario for any arm (see the module docstring).
 
-    The default sinusoids are scaled down, and the scenario's ``notes`` say
-    so, where the arm's effort limits cannot follow them with the payload
+    The default sinusoids sit at the home :func:`~genfuzz.scenarios.home.choose_home`
+    chooses (the first of the ``notes`` names it), with the payload it may
+    have shrunk. They are scaled down, and the ``notes`` say so, where the
+    arm's effort limits cannot follow them with the payload
     (:data:`EFFORT_USE` of the limit at most); where even holding home
     exceeds the limits, :func:`effort_shortfall` names the joint.
+
+    Raises:
+        RobotError: With the default reference, no home holds the arm
+            without payload (:func:`~genfuzz.scenarios.home.refusal`).
+
     """
+    home = None
+    mass = None
+    if reference is None:
+        home = choose_home(robot)
+        if not home.holds:
+            raise refusal(robot, home)
+        mass = home.payload_mass
     uncertainty = Uncertainty(
-        payloads=(pick_and_place_payload(robot, duration),) if payload else ()
+        payloads=(pick_and_place_payload(robot, duration, mass),) if payload else ()
     )
+    first = (home.describe(robot),) if home is not None else ()
 
     def make(ref: Reference, notes: tuple[str, ...] = ()) -> Scenario:
         ref0 = ref(0.0)
@@ -135,19 +167,21 @@ def arm_scenario(
             tail_fraction=1.0 / 3.0,
             gravity=None,
             torque_limit="urdf",
-            notes=notes,
+            notes=first + notes,
         )
 
     if reference is not None:
         return make(reference)
-    scenario = make(arm_reference(robot))
+    assert home is not None
+    scenario = make(arm_reference(robot, home=home.q))
     limit = robot.effort_limit
     if not np.any(np.isfinite(limit)):
         return scenario
     period = min(duration, 2.0 * np.pi / OMEGA + RAMP)  # the sinusoids repeat after it
+    q = home.q
 
     def fits(scale: float) -> bool:
-        trial = make(arm_reference(robot, scale=scale)).with_(duration=period)
+        trial = make(arm_reference(robot, scale=scale, home=q)).with_(duration=period)
         return bool(np.all(peak_torque(robot, trial, 200) <= EFFORT_USE * limit))
 
     if fits(1.0) or not fits(0.0):
@@ -157,7 +191,7 @@ def arm_scenario(
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
     return make(
-        arm_reference(robot, scale=lo),
+        arm_reference(robot, scale=lo, home=q),
         (
             f"reference amplitudes scaled to {100 * lo:.0f} % so that the arm's effort limits "
             f"can follow them with the payload ({100 * EFFORT_USE:.0f} % of the limits at most)",

@@ -1,0 +1,271 @@
+"""A home the arm can hold: where the default scenario's sinusoids sit on any URDF.
+
+A named home (the catalogue's, or ``Robot.from_urdf(home=...)``) is kept as
+given. Otherwise (a URDF given by path, a ``Robot`` built without one) the
+home is chosen by the rule of docs/design.md ("A home the arm can hold"):
+
+- the **load** of a home is the worst joint's share of its effort limit that
+  gravity and the default payload (its mass at its site, picked up and held)
+  need along the default reference around that home (sinusoids of the
+  amplitudes :func:`~genfuzz.scenarios.named.arm_amplitude` gives there, the
+  ramp included);
+- the neutral configuration is the home if its load is at most
+  :data:`SAFE_SHARE`;
+- else the home is the configuration of least load that a deterministic
+  search finds (Powell's method from the neutral pose and :data:`SEEDS` − 1
+  seeded starts, within the joint limits less a margin for the reference's
+  amplitude, on a smooth p-mean of the shares);
+- where that load is above :data:`SAFE_SHARE`, the payload shrinks to the
+  largest mass (by 0.01 kg) whose best home holds; where the arm cannot hold
+  even itself, :func:`choose_home` says so and the default scenario refuses
+  (:class:`~genfuzz.exceptions.RobotError`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import RobotError
+from ..robot import Robot
+
+#: Largest share of any effort limit that gravity and the payload may need
+#: along the default reference (docs/design.md, "A home the arm can hold").
+SAFE_SHARE = 0.7
+#: Values per joint and level of the search, and its levels.
+GRID, LEVELS = 9, 5
+#: Spread of the objective below which a joint's first sweep drops it from the search.
+SCREEN = 1e-3
+#: Samples of one period of the reference in the search's objective.
+SEARCH_SAMPLES = 16
+#: Samples of the ramp and one period in the load that decides (:func:`load`).
+CHECK_SAMPLES = 256
+#: Exponent of the p-mean the search minimises (a smooth worst share).
+P_MEAN = 8.0
+#: Weight of the pull towards the neutral pose (leaves joints that carry no
+#: load where they were) per rad² of distance over π².
+PULL = 1e-3
+#: Largest margin kept from each limit [rad or m], and its share of the range.
+MARGIN, MARGIN_SHARE = 1.25, 0.25
+
+
+@dataclass(frozen=True)
+class Home:
+    """The home of the default scenario and what holding it costs.
+
+    Attributes:
+        q: Home configuration [rad or m], shape (n,).
+        source: ``"named"`` (kept as given), ``"neutral"`` or ``"searched"``.
+        load: Worst joint's share of its effort limit that gravity and the
+            payload need along the reference (:func:`load`), ≥ 0.
+        joint: Index of that joint.
+        payload_mass: Mass of the payload the load includes [kg].
+        full_mass: The payload rule's mass [kg] (larger where it shrank).
+        neutral_load: The neutral configuration's load (searched homes), else nan.
+
+    """
+
+    q: np.ndarray
+    source: str
+    load: float
+    joint: int
+    payload_mass: float
+    full_mass: float
+    neutral_load: float = float("nan")
+
+    @property
+    def holds(self) -> bool:
+        """Whether the load is within :data:`SAFE_SHARE`."""
+        return self.load <= SAFE_SHARE
+
+    def describe(self, robot: Robot) -> str:
+        """One line: which home, and the share of the limits it needs."""
+        if self.source == "searched":
+            values = ", ".join(f"{v:.2f}" for v in self.q)
+            what = (
+                f"searched (the neutral one needs {100 * self.neutral_load:.0f} %): [{values}]"
+            )
+        else:
+            what = {"named": "named", "neutral": "neutral (0, or mid-range)"}[self.source]
+        payload = f"the {self.payload_mass:.2f} kg payload"
+        if self.payload_mass < self.full_mass:
+            payload = (
+                f"a {self.payload_mass:.2f} kg payload (shrunk from {self.full_mass:.2f} kg: "
+                f"no home holds it within {100 * SAFE_SHARE:.0f} % of the effort limits)"
+            )
+        return (
+            f"home {what}: gravity and {payload} need up to {100 * self.load:.0f} % of the "
+            f"effort limit of joint {robot.joint_names[self.joint]!r} along the reference"
+        )
+
+
+def payload_mass(robot: Robot) -> float:
+    """The default payload's mass [kg]: the payload rule's share of the arm's mass."""
+    from .named import PAYLOAD_FRACTION
+
+    return round(PAYLOAD_FRACTION * robot.arm_mass(), 2)
+
+
+def loaded(robot: Robot, mass: float) -> Robot:
+    """A copy of ``robot`` carrying ``mass`` [kg] at its payload site."""
+    out = robot.copy()
+    if mass > 0.0:
+        joint, point = robot.payload_site()
+        out.add_point_mass(joint, mass, point)
+    return out
+
+
+def load(robot: Robot, home: np.ndarray, mass: float) -> np.ndarray:
+    """Share of each effort limit that gravity and ``mass`` need along the reference.
+
+    The default reference around ``home`` (:func:`~genfuzz.scenarios.named.arm_reference`)
+    over its ramp and one period, :data:`CHECK_SAMPLES` samples, the payload
+    of ``mass`` [kg] at :meth:`Robot.payload_site` throughout.
+
+    Returns:
+        max_t |G(q_d(t))|_i / τ_max,i per joint, shape (n,); 0 where a joint
+        has no effort limit.
+
+    """
+    from .named import OMEGA, RAMP, arm_reference
+
+    reference = arm_reference(robot, home=home)
+    model = loaded(robot, mass)
+    limit = robot.effort_limit
+    peak = np.zeros(robot.n)
+    for t in np.linspace(0.0, RAMP + 2.0 * np.pi / OMEGA, CHECK_SAMPLES):
+        peak = np.maximum(peak, np.abs(model.gravity(reference(float(t)).q)))
+    return peak / limit
+
+
+def choose_home(robot: Robot) -> Home:
+    """The home of ``robot``'s default scenario (the module docstring's rule).
+
+    Deterministic; under a second on a 7-joint arm.
+    """
+    full = payload_mass(robot)
+    if getattr(robot, "home_named", False):
+        return _home(robot, robot.home, "named", full, full)
+    neutral = robot.neutral()
+    if not np.any(np.isfinite(robot.effort_limit)):
+        return _home(robot, neutral, "neutral", full, full)
+    first = _home(robot, neutral, "neutral", full, full)
+    if first.holds:
+        return first
+    best = _searched(robot, full, full, first.load)
+    if best.holds or full <= 0.0:
+        return best
+    bare = _searched(robot, 0.0, full, first.load)
+    if not bare.holds:
+        return bare
+    lo, hi = 0, int(round(100 * full))  # [0.01 kg]: lo holds, hi does not
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        trial = _searched(robot, mid / 100.0, full, first.load)
+        if trial.holds:
+            lo, bare = mid, trial
+        else:
+            hi = mid
+    return bare
+
+
+def refusal(robot: Robot, home: Home) -> RobotError:
+    """The one-line refusal of an arm that cannot hold itself at any home."""
+    joint = robot.joint_names[home.joint]
+    return RobotError(
+        robot.urdf if robot.urdf is not None else robot.name,
+        f"no home within the joint limits holds the arm within {100 * SAFE_SHARE:.0f} % of its "
+        f"effort limits: without payload its gravity needs {100 * home.load:.0f} % of the limit "
+        f"of joint {joint!r} at best; give a home or a reference (--reference)",
+    )
+
+
+def _home(
+    robot: Robot, q: np.ndarray, source: str, mass: float, full: float, neutral: float = np.nan
+) -> Home:
+    share = load(robot, q, mass)
+    worst = int(np.argmax(share))
+    return Home(
+        np.array(q, dtype=float), source, float(share[worst]), worst, mass, full, neutral
+    )
+
+
+def _searched(robot: Robot, mass: float, full: float, neutral_load: float) -> Home:
+    """The least-load home a coarse-to-fine coordinate search finds within the box.
+
+    The box is the joint limits less :data:`MARGIN` (at most
+    :data:`MARGIN_SHARE` of the range) on each side, ±π around neutral where
+    a joint has none. From the neutral pose (clipped into the box), then from
+    the box's centre: each joint in turn takes the best of :data:`GRID`
+    values across its window, two sweeps a level; the window halves at each
+    of :data:`LEVELS` levels (level 0 spans the box). Numpy only: no BLAS
+    thread pool to wait for on a loaded machine.
+    """
+    neutral = robot.neutral()
+    lower = np.where(np.isfinite(robot.lower), robot.lower, neutral - np.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, neutral + np.pi)
+    margin = np.minimum(MARGIN, MARGIN_SHARE * (upper - lower))
+    lo, hi = lower + margin, upper - margin
+    objective = _Objective(robot, loaded(robot, mass), neutral)
+    best: Home | None = None
+    for start in (np.clip(neutral, lo, hi), 0.5 * (lo + hi)):
+        home = _home(robot, _descend(objective, start, lo, hi), "searched", mass, full, neutral_load)
+        if best is None or home.load < best.load:
+            best = home
+        if best.holds:
+            break
+    assert best is not None
+    return best
+
+
+def _descend(
+    objective: _Objective, start: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """Coordinate search from ``start`` in the box [lo, hi]; joints that move no load drop out."""
+    x = start.copy()
+    value = objective(x)
+    active = [int(i) for i in np.flatnonzero(hi > lo)]
+    for level in range(LEVELS):
+        half = 0.5 * (hi - lo) / 2.0**level
+        for sweep in range(1 if level == 0 else 2):
+            for i in list(active):
+                centre = 0.5 * (lo[i] + hi[i]) if level == 0 else x[i]
+                values = np.clip(np.linspace(centre - half[i], centre + half[i], GRID), lo[i], hi[i])
+                trials = [np.concatenate((x[:i], [v], x[i + 1 :])) for v in values]
+                scores = [objective(t) for t in trials]
+                k = int(np.argmin(scores))
+                if scores[k] < value:
+                    x, value = trials[k], scores[k]
+                if level == 0 and max(scores) - min(scores) < SCREEN:
+                    active.remove(i)  # moves no load (a wheel, a light finger)
+    return x
+
+
+class _Objective:
+    """The search's objective: a p-mean of the shares along one period, and a pull.
+
+    f(h) = (mean_k,i |G_i(q_k)/τ_max,i|^p)^(1/p) + PULL |h − q_neutral|²/π², with
+    q_k = h + A(h) sin(θ_k + φ) the default reference at :data:`SEARCH_SAMPLES`
+    phases θ_k, G the gravity of the arm with the payload.
+    """
+
+    def __init__(self, robot: Robot, model: Robot, neutral: np.ndarray) -> None:
+        n = robot.n
+        self.robot, self.model, self.neutral = robot, model, neutral
+        self.scale = 1.0 / robot.effort_limit  # 0 where a joint has no limit
+        phase = 2.0 * np.pi * np.arange(n) / n
+        theta = 2.0 * np.pi * np.arange(SEARCH_SAMPLES) / SEARCH_SAMPLES
+        self.sines = np.sin(theta[:, None] + phase[None, :])  # (K, n)
+
+    def __call__(self, h: np.ndarray) -> float:
+        from .named import OMEGA, arm_amplitude
+
+        sweep = h + arm_amplitude(self.robot, h, OMEGA) * self.sines
+        g = np.abs(np.array([self.model.gravity(q) for q in sweep]) * self.scale)
+        offset = h - self.neutral
+        pull = PULL * float(np.sum(offset * offset)) / np.pi**2
+        top = float(np.max(g))
+        if top == 0.0:
+            return pull
+        return top * float(np.mean((g / top) ** P_MEAN)) ** (1.0 / P_MEAN) + pull
