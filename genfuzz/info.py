@@ -15,10 +15,10 @@ import numpy as np
 
 from .controllers import design
 from .controllers.registry import default_controllers
+from .exceptions import RobotError
 from .fuzzy import DEFAULT_MEMORY_BUDGET
 from .fuzzy import structure as fuzzy_structure
 from .robot import Robot
-from .exceptions import RobotError
 from .scenarios import REALISTIC_ACTUATION, REALISTIC_SENSING, default_scenario
 from .scenarios.named import ARM_DURATION
 

@@ -483,7 +483,10 @@ def test_tree_with_prismatic_and_mimic_joints_runs_end_to_end(tmp_path) -> None:
     (tmp_path / "tree.urdf").write_text(TREE_URDF)
     proc = _genfuzz("run", "tree.urdf", "--duration", "2", "--quiet", "--out", "o", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr == ""
+    assert proc.stderr == (  # the home (tests/test_home.py), and nothing else
+        "note: tree: home neutral (0, or mid-range): gravity and the 0.10 kg payload need up to "
+        "23 % of the effort limit of joint 'slide' along the reference\n"
+    )
     lines = proc.stdout.splitlines()
     assert lines[1].split()[-1] == "unit"  # mixed joints: a unit per row
     assert lines[2].split() == ["[m|rad]"] * 3 + ["[N|N·m]", "[N/s|N·m/s]", "[N/s|N·m/s]", "[s]"]

@@ -35,6 +35,9 @@ class Robot:
         package_dirs: Folders where ``package://`` mesh URIs resolve.
         home: Home configuration [rad or m], shape (n,): the catalogue's
             named one, else :meth:`neutral`.
+        home_named: Whether ``home`` was named (:meth:`from_urdf`'s ``home``,
+            as the catalogue gives it): the default scenario keeps a named
+            home and chooses one for any other (:mod:`genfuzz.scenarios.home`).
 
     """
 
@@ -67,12 +70,21 @@ class Robot:
             for j in self.joints
             if j.kind == "continuous"
         ]
+        plain = [
+            (model.joints[j.index].idx_q, model.joints[j.index].idx_v)
+            for j in self.joints
+            if j.kind != "continuous"
+        ]
+        # configuration()'s index arrays: q_pin[plain_q] = q[plain_v], cos/sin at cos_q.
+        self._plain_q, self._plain_v = np.array(plain, dtype=int).reshape(-1, 2).T
+        self._cos_q, self._cos_v = np.array(self._continuous, dtype=int).reshape(-1, 2).T
         self._mimic_model = any(
             model.joints[i].shortname() == "JointModelMimic" for i in range(1, model.njoints)
         )
         self._unmimicked: _Unmimicked | None = None
         _check_masses(self, source)
         self.home = self.neutral()
+        self.home_named = False
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -134,6 +146,7 @@ class Robot:
             if joint in robot.joint_names:
                 robot.home[robot.joint_names.index(joint)] = value
         robot.home = np.clip(robot.home, robot.lower, robot.upper)
+        robot.home_named = home is not None
         if gravity is not None:
             robot.set_gravity(gravity)
         return robot
@@ -238,13 +251,9 @@ class Robot:
         if not self._continuous:
             return q
         out = np.empty(self.model.nq)
-        for j in self.joints:
-            joint = self.model.joints[j.index]
-            if j.kind == "continuous":
-                out[joint.idx_q] = np.cos(q[joint.idx_v])
-                out[joint.idx_q + 1] = np.sin(q[joint.idx_v])
-            else:
-                out[joint.idx_q] = q[joint.idx_v]
+        out[self._plain_q] = q[self._plain_v]
+        out[self._cos_q] = np.cos(q[self._cos_v])
+        out[self._cos_q + 1] = np.sin(q[self._cos_v])
         return out
 
     def coordinates(self, q_pin: np.ndarray) -> np.ndarray:

@@ -12,9 +12,9 @@ home is chosen by the rule of docs/design.md ("A home the arm can hold"):
 - the neutral configuration is the home if its load is at most
   :data:`SAFE_SHARE`;
 - else the home is the configuration of least load that a deterministic
-  search finds (Powell's method from the neutral pose and :data:`SEEDS` − 1
-  seeded starts, within the joint limits less a margin for the reference's
-  amplitude, on a smooth p-mean of the shares);
+  coarse-to-fine coordinate search finds (from the neutral pose, then from
+  the middle of the limits; within the joint limits less a margin for the
+  reference's amplitude; on a smooth p-mean of the shares);
 - where that load is above :data:`SAFE_SHARE`, the payload shrinks to the
   largest mass (by 0.01 kg) whose best home holds; where the arm cannot hold
   even itself, :func:`choose_home` says so and the default scenario refuses
@@ -83,9 +83,7 @@ class Home:
         """One line: which home, and the share of the limits it needs."""
         if self.source == "searched":
             values = ", ".join(f"{v:.2f}" for v in self.q)
-            what = (
-                f"searched (the neutral one needs {100 * self.neutral_load:.0f} %): [{values}]"
-            )
+            what = f"searched (the neutral one needs {100 * self.neutral_load:.0f} %): [{values}]"
         else:
             what = {"named": "named", "neutral": "neutral (0, or mid-range)"}[self.source]
         payload = f"the {self.payload_mass:.2f} kg payload"
@@ -145,7 +143,7 @@ def choose_home(robot: Robot) -> Home:
     Deterministic; under a second on a 7-joint arm.
     """
     full = payload_mass(robot)
-    if getattr(robot, "home_named", False):
+    if robot.home_named:
         return _home(robot, robot.home, "named", full, full)
     neutral = robot.neutral()
     if not np.any(np.isfinite(robot.effort_limit)):
@@ -186,9 +184,7 @@ def _home(
 ) -> Home:
     share = load(robot, q, mass)
     worst = int(np.argmax(share))
-    return Home(
-        np.array(q, dtype=float), source, float(share[worst]), worst, mass, full, neutral
-    )
+    return Home(np.array(q, dtype=float), source, float(share[worst]), worst, mass, full, neutral)
 
 
 def _searched(robot: Robot, mass: float, full: float, neutral_load: float) -> Home:
@@ -210,7 +206,8 @@ def _searched(robot: Robot, mass: float, full: float, neutral_load: float) -> Ho
     objective = _Objective(robot, loaded(robot, mass), neutral)
     best: Home | None = None
     for start in (np.clip(neutral, lo, hi), 0.5 * (lo + hi)):
-        home = _home(robot, _descend(objective, start, lo, hi), "searched", mass, full, neutral_load)
+        x = _descend(objective, start, lo, hi)
+        home = _home(robot, x, "searched", mass, full, neutral_load)
         if best is None or home.load < best.load:
             best = home
         if best.holds:
@@ -231,7 +228,8 @@ def _descend(
         for sweep in range(1 if level == 0 else 2):
             for i in list(active):
                 centre = 0.5 * (lo[i] + hi[i]) if level == 0 else x[i]
-                values = np.clip(np.linspace(centre - half[i], centre + half[i], GRID), lo[i], hi[i])
+                values = np.linspace(centre - half[i], centre + half[i], GRID)
+                values = np.clip(values, lo[i], hi[i])
                 trials = [np.concatenate((x[:i], [v], x[i + 1 :])) for v in values]
                 scores = [objective(t) for t in trials]
                 k = int(np.argmin(scores))
