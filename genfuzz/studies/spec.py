@@ -67,6 +67,7 @@ PARAMETERS: dict[str, tuple[str, ...]] = {
     "payload": ("mass", "time", "ramp"),
     "friction": ("scale", "viscous", "coulomb"),
     "disturbance": ("scale", "omega"),
+    "drive": ("scale", "armature", "damping", "coulomb"),
     "initial": ("offset",),
     "model_error": ("mass", "inertia"),
     "sensing": (),
@@ -83,6 +84,10 @@ UNITS = {
     "friction.coulomb": "N·m",
     "disturbance.scale": "×",
     "disturbance.omega": "rad/s",
+    "drive.scale": "×",
+    "drive.armature": "kg·m²",
+    "drive.damping": "N·m·s/rad",
+    "drive.coulomb": "N·m",
     "initial.offset": "rad",
     "model_error.mass": "",
     "model_error.inertia": "",
@@ -159,17 +164,15 @@ def load_montecarlo(path: str | Path) -> MonteCarloStudy:
         ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
 
     """
-    import tomllib
+    from .. import limits
+    from .._files import read_toml
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError("FILE", str(path), "", message=f"{path}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("FILE", str(path), "", message=f"{path}: invalid TOML: {exc}") from None
+
+    def refuse(where: Any, reason: str) -> ConfigError:
+        return ConfigError("FILE", str(where), "", message=f"{where}: {reason}")
+
+    data, _ = read_toml(path, limits.STUDY_MB, refuse)
     return parse_montecarlo(data, source=str(path), base_dir=path.parent)
 
 
@@ -286,7 +289,8 @@ def _parse_table(table: Any) -> tuple[int, int, tuple[tuple[str, Distribution], 
 def _check_range(where: str, name: str, dist: Distribution) -> None:
     low, high = dist.bounds
     nonnegative = ("payload.time", "payload.ramp", "friction.scale", "friction.viscous",
-                   "friction.coulomb", "disturbance.scale")  # fmt: skip
+                   "friction.coulomb", "disturbance.scale", "drive.scale", "drive.armature",
+                   "drive.damping", "drive.coulomb")  # fmt: skip
     if name in nonnegative and low < 0:
         raise ConfigError(where, None, "", message=f"{where}: must be >= 0, can be {low:g}")
     if name == "payload.ramp" and low <= 0:
