@@ -377,7 +377,7 @@ def test_unknown_plant_is_a_usage_error(capsys) -> None:
     assert run_cli(["run", str(TWOLINK), "--plant", "bullet"]) == 2
     assert capsys.readouterr().err == (
         "genfuzz: error: argument --plant: invalid choice: 'bullet' "
-        "(choose from 'pinocchio', 'mujoco')\n"
+        "(choose from 'pinocchio', 'mujoco', 'franka:HOST')\n"
     )
 
 
