@@ -11,6 +11,50 @@ from .exceptions import ConfigError as ConfigError
 from .exceptions import DimensionError
 
 
+def real_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array, refusing what float() would only cast.
+
+    Booleans (``True`` is not 1 s) and complex numbers (their imaginary part
+    would be dropped) are not numbers here, nor is anything else that is
+    not a real number.
+
+    Raises:
+        ConfigError: ``NAME must be numeric``, ``… must be real, not complex``
+            or ``… must be a number`` (a bool).
+
+    """
+    if isinstance(value, (bool, np.bool_)) or _holds_bool(value):
+        raise ConfigError(name, value, "must be a number")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ConfigError(name, value, "must be numeric") from None
+    if raw.dtype.kind == "b":
+        raise ConfigError(name, value, "must be a number")
+    if raw.dtype.kind == "c":
+        raise ConfigError(name, value, "must be real, not complex")
+    if raw.dtype.kind in "USV":  # text is not a number, even "1"
+        raise ConfigError(name, value, "must be numeric")
+    try:
+        return np.array(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(name, value, "must be numeric") from None
+
+
+def _holds_bool(value: Any) -> bool:
+    """Whether a (nested) list or tuple holds a bool, which numpy would turn into 0 or 1."""
+    if not isinstance(value, (list, tuple)):
+        return False
+    stack = [value]
+    while stack:
+        for item in stack.pop():
+            if isinstance(item, (bool, np.bool_)):
+                return True
+            if isinstance(item, (list, tuple)):
+                stack.append(item)
+    return False
+
+
 def vector(name: str, value: Any, n: int | None = None) -> np.ndarray:
     """Return ``value`` as a finite float vector of length ``n``.
 
@@ -18,13 +62,11 @@ def vector(name: str, value: Any, n: int | None = None) -> np.ndarray:
 
     Raises:
         DimensionError: Wrong length or not one-dimensional.
-        ConfigError: Non-numeric or non-finite entries.
+        ConfigError: Non-numeric (a bool, a complex number included) or
+            non-finite entries.
 
     """
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(name, value, "must be numeric") from None
+    arr = real_array(name, value)
     if arr.ndim == 0 and n is not None:
         arr = np.full(n, float(arr))
     if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
@@ -68,9 +110,11 @@ def nonnegative(name: str, value: Any) -> float:
 
 
 def finite(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float."""
-    if isinstance(value, bool):
+    """Return ``value`` as a finite float (a bool or a complex number is refused)."""
+    if isinstance(value, (bool, np.bool_)):
         raise ConfigError(name, value, "must be a number")
+    if isinstance(value, (complex, np.complexfloating)):
+        raise ConfigError(name, value, "must be real, not complex")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -87,9 +131,25 @@ def choice(name: str, value: Any, options: Sequence[str]) -> str:
     return str(value)
 
 
+def flag(name: str, value: Any) -> bool:
+    """``value`` if it is ``True`` or ``False`` (``"yes"``, 1 and None are refused)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(name, value, "must be True or False")
+    return bool(value)
+
+
 def state(name: str, value: Any, n: int) -> np.ndarray:
-    """Fast shape check of a per-step input vector (no copy when already fine)."""
-    arr = np.asarray(value, dtype=float)
+    """Shape check of a per-step input vector (no copy when already a float vector).
+
+    Raises:
+        ConfigError: A bool or complex entry (:func:`real_array`), or not numeric.
+        DimensionError: Not of shape (n,).
+
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+        arr = np.asarray(value, dtype=float)
+    else:
+        arr = real_array(name, value)
     if arr.shape != (n,):
         raise DimensionError(name, (n,), arr.shape)
     return arr

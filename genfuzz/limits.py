@@ -154,6 +154,55 @@ LIMITS: tuple[Limit, ...] = (
 )
 
 
+#: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
+#: telemetry), times two for the CSV's stacked copy.
+RUN_FLOATS_PER_JOINT = 2 * 12
+
+
+def check_run(steps: float, n: int, what: str) -> None:
+    """Refuse, before anything is allocated, a run of ``steps`` samples of ``n`` joints.
+
+    Args:
+        steps: Samples the run records (``duration / dt``).
+        n: Joints.
+        what: How the count came about, for the message (``duration 5 s / dt 0.001 s``).
+
+    Raises:
+        ConfigError: Over :data:`STEPS`, or the samples would take more than
+            :data:`RUN_MB`; one line with the size, the limit and its variable.
+
+    """
+    if steps > STEPS.value():
+        raise ConfigError(
+            "duration",
+            what,
+            "",
+            message=f"a run of {steps:.3g} steps ({what}) exceeds the {STEPS.hint()}",
+        )
+    check_memory(
+        f"a run of {steps:.3g} steps × {n} joints ({what})",
+        steps * (1 + n * RUN_FLOATS_PER_JOINT) * 8,
+        "duration",
+    )
+
+
+def check_memory(what: str, nbytes: float, name: str = "size", verb: str = "record") -> None:
+    """Refuse, before allocating, ``what`` if its ``nbytes`` exceed :data:`RUN_MB`.
+
+    Raises:
+        ConfigError: ``WHAT would VERB N MB, over the limit of … (set … to raise it)``.
+
+    """
+    megabytes = nbytes / 1e6
+    if not megabytes <= RUN_MB.value():
+        raise ConfigError(
+            name,
+            what,
+            "",
+            message=f"{what} would {verb} {megabytes:.4g} MB, over the {RUN_MB.hint()}",
+        )
+
+
 def file_size_limit(limit: Limit) -> int:
     """A ``…_MB`` limit in bytes."""
     return int(limit.value() * 1e6)

@@ -302,39 +302,19 @@ def _run_locked(
     return report
 
 
-#: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
-#: telemetry), times two for the CSV's stacked copy.
-_FLOATS_PER_SAMPLE_AND_JOINT = 2 * 12
-
-
 def check_run_size(n: int, scenario: Scenario) -> None:
     """Refuse, before anything is allocated, a run too long for the guards.
 
     Checks the step count ``duration / dt`` against :data:`genfuzz.limits.STEPS`
-    and the memory of the recorded samples against :data:`genfuzz.limits.RUN_MB`.
+    and the memory of the recorded samples against :data:`genfuzz.limits.RUN_MB`
+    (:func:`genfuzz.limits.check_run`).
 
     Raises:
         ConfigError: One line with the size, the limit and its variable.
 
     """
     steps = math.ceil(scenario.duration / scenario.dt - 1e-9)
-    what = f"duration {scenario.duration:g} s / dt {scenario.dt:g} s"
-    if steps > limits.STEPS.value():
-        raise ConfigError(
-            "duration",
-            scenario.duration,
-            "",
-            message=f"a run of {steps:.3g} steps ({what}) exceeds the {limits.STEPS.hint()}",
-        )
-    megabytes = steps * (1 + n * _FLOATS_PER_SAMPLE_AND_JOINT) * 8 / 1e6
-    if megabytes > limits.RUN_MB.value():
-        raise ConfigError(
-            "duration",
-            scenario.duration,
-            "",
-            message=f"a run of {steps:.3g} steps × {n} joints ({what}) would record "
-            f"{megabytes:.4g} MB, over the {limits.RUN_MB.hint()}",
-        )
+    limits.check_run(steps, n, f"duration {scenario.duration:g} s / dt {scenario.dt:g} s")
 
 
 @contextmanager

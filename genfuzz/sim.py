@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from . import _checks
+from . import _checks, limits
 from .controllers.controller import Controller, StepController, flatten_telemetry
 from .exceptions import (
     ConfigError,
@@ -152,6 +152,9 @@ def simulate(
             )
         if plant.n != n:
             raise ConfigError("plant", plant.n, f"must have {n} joints like the robot")
+    limits.check_run(
+        duration / dt, n, f"duration {duration:g} s / dt {dt:g} s"
+    )  # before allocating
     steps = int(round(duration / dt))
     if steps < 1:
         raise ConfigError("duration", duration, f"must be at least one step of dt = {dt}")

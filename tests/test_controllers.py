@@ -57,7 +57,7 @@ def test_per_joint_gains_must_match_n() -> None:
 def test_dt_is_validated_each_step(dt) -> None:
     ctrl = paper_controller()
     z = np.zeros(2)
-    with pytest.raises(ConfigError, match="dt must be a finite number > 0"):
+    with pytest.raises(ConfigError, match="dt must be a finite number > 0 and <= 1 s"):
         ctrl.step(z, z, z, z, z, dt)
 
 

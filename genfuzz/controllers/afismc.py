@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _checks
 from ..exceptions import ConfigError
 from ..fuzzy import FuzzyApproximator, Structure
 from ..fuzzy import structure as fuzzy_structure
@@ -270,6 +271,7 @@ class AdaptiveFuzzyISMC(Controller):
             **gain_overrides: Changes to the derived :class:`AFISMCGains`.
 
         """
+        prior = _checks.flag("prior", prior)
         label = name or ("afismc-prior" if prior else "afismc")
         # The structure first: a robot too large for it is refused before any sampling.
         chosen = fuzzy_structure.build(

@@ -50,7 +50,10 @@ class TrackingError(NamedTuple):
 
 
 _F64 = np.dtype(np.float64)
-_INF = float("inf")
+
+#: Longest step [s] a controller takes: a control period, not a leap (at 1e308 s
+#: the integrators ∫e and θ overflow to NaN and stay there).
+MAX_DT = 1.0
 
 
 @nb.njit(cache=True, nogil=True)
@@ -161,13 +164,16 @@ class Controller(abc.ABC):
             dt: Time until the next step [s], > 0.
 
         Raises:
-            ConfigError: dt is not a finite number > 0, or an input is not finite.
+            ConfigError: dt is not a number in (0, :data:`MAX_DT`] (a bool is not),
+                or an input is not finite, real and numeric.
             DimensionError: An array does not have shape (n,).
 
         """
-        if type(dt) is not float or not 0.0 < dt < _INF:
-            if not (isinstance(dt, (float, int)) and 0.0 < dt < _INF):
-                raise ConfigError("dt", dt, "must be a finite number > 0")
+        if type(dt) is not float or not 0.0 < dt <= MAX_DT:
+            if isinstance(dt, (bool, np.bool_)) or not (
+                isinstance(dt, (float, int, np.floating, np.integer)) and 0.0 < dt <= MAX_DT
+            ):
+                raise ConfigError("dt", dt, f"must be a finite number > 0 and <= {MAX_DT:g} s")
         shape = self._shape
         arr, f64 = np.ndarray, _F64
         if not (  # already float vectors of shape (n,): nothing to convert

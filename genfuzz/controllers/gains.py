@@ -88,7 +88,8 @@ class AFISMCGains:
             object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
         for name in ("gamma_f", "gamma_m", "bound_f", "bound_m"):
             object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
-        object.__setattr__(self, "gamma_rho", _checks.positive("gamma_rho", self.gamma_rho))
+        gamma_rho = _checks.positive("gamma_rho", self.gamma_rho)
+        object.__setattr__(self, "gamma_rho", _at_most("gamma_rho", self.gamma_rho, gamma_rho))
         decay = _checks.nonnegative("ring_decay", self.ring_decay)
         if decay >= 1.0:
             raise ConfigError("ring_decay", self.ring_decay, "must be < 1")
@@ -224,15 +225,31 @@ class Universes:
         )
 
 
+#: Largest value of any gain: the laws multiply up to four gains and states
+#: (γ_m s ξ dt, κ m̂ / dt, …), and at 1e154 such products overflow float64 to
+#: inf and NaN, which the projections turn into zero torque for a whole run.
+#: 1e12 leaves over 200 decades for the states; no tuning comes near it.
+MAX_GAIN = 1e12
+
+
 def _positive_entries(name: str, value: Any) -> Any:
     if np.ndim(value) == 0:
-        return _checks.positive(name, value)
+        return _at_most(name, value, _checks.positive(name, value))
     if np.ndim(value) == 2:  # an (n, n) array of M̂'s entries
-        rows = [_checks.positive_vector(name, row) for row in np.asarray(value)]
-        return np.array(rows)
-    return _checks.positive_vector(name, value)
+        rows = [_checks.positive_vector(name, row) for row in _checks.real_array(name, value)]
+        return _at_most(name, value, np.array(rows))
+    return _at_most(name, value, _checks.positive_vector(name, value))
 
 
 def _nonnegative_entries(name: str, value: Any) -> Any:
-    arr = _checks.nonnegative_vector(name, np.atleast_1d(value))
+    arr = _at_most(name, value, _checks.nonnegative_vector(name, np.atleast_1d(value)))
     return float(arr[0]) if np.ndim(value) == 0 else arr
+
+
+def _at_most(name: str, given: Any, value: Any) -> Any:
+    """``value`` if no entry exceeds :data:`MAX_GAIN`."""
+    if np.any(np.asarray(value) > MAX_GAIN):
+        raise ConfigError(
+            name, given, f"must be <= {MAX_GAIN:g} (larger gains overflow the adaptive laws)"
+        )
+    return value

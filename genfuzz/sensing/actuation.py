@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _checks
+from .. import _checks, limits
 from . import _kernels
 from .sensing import _fmt, _integer, _samples, per_joint_value
 
@@ -84,6 +84,12 @@ class Actuator:
         tc = actuation.time_constant
         self._beta = 1.0 if tc == 0.0 else 1.0 - float(np.exp(-dt / tc))
         self._limited = actuation.rate_limit is not None
+        limits.check_memory(
+            f"a delay line of {actuation.delay + 1} samples × {n} joints",
+            8.0 * (actuation.delay + 1) * n,
+            "actuation.delay",
+            "take",
+        )
         self._A = np.zeros((_kernels.A_RING + actuation.delay + 1, n))
         if self._limited:
             self._A[_kernels.MAX_CHANGE] = np.broadcast_to(actuation.rate_limit, (n,)) * dt

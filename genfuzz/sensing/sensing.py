@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _checks
+from .. import _checks, limits
 from ..exceptions import ConfigError, DimensionError
 from ..robot import Robot
 from . import _kernels
@@ -168,6 +168,12 @@ class Sensor:
         self.n = n
         self.dt = _checks.positive("dt", dt)
         depth = sensing.delay + 1
+        limits.check_memory(
+            f"a delay line of {depth} samples × {n} joints",
+            8.0 * 2 * depth * n,
+            "sensing.delay",
+            "take",
+        )
         P = np.zeros((_kernels.RING + 2 * depth, n))
         P[_kernels.BIAS] = _per_joint("q_bias", sensing.q_bias, n)
         P[_kernels.Q_STD] = _per_joint("q_noise_std", sensing.q_noise_std, n)
