@@ -124,6 +124,7 @@ class FrankaPlant(Plant):
     _clipped: int
     _stopped: str | None
     _t_read: float
+    _dead: bool
 
     def __init__(
         self,
@@ -307,6 +308,8 @@ class FrankaPlant(Plant):
         self._control = None
         if control is not None:
             try:
+                if self._dead:  # nothing would receive the last commands: cancel
+                    raise ConnectionError(self._stopped)
                 self._finish(control)
             except BaseException:  # a second Ctrl-C, a dead link: cancel instead
                 try:
@@ -423,13 +426,13 @@ class FrankaPlant(Plant):
                 t += period.to_sec()
             del control
             state = self._read_idle()
-        except PlantError:
-            raise
-        except Exception as exc:  # noqa: BLE001
+        except BaseException as exc:  # Ctrl-C, SIGTERM, a lost link: the motion is cancelled
             try:
                 self._robot.stop()
             except Exception:  # noqa: BLE001
                 pass
+            if isinstance(exc, (PlantError, KeyboardInterrupt)) or not isinstance(exc, Exception):
+                raise
             raise PlantError(self.name, f"the move to the start failed: {_reason(exc)}") from None
         return state
 
@@ -442,7 +445,7 @@ class FrankaPlant(Plant):
         try:
             self._robot = franka.Robot(self.host, config)
         except Exception as exc:  # noqa: BLE001
-            raise PlantError(self.name, f"no robot at {self.host} ({_reason(exc)})") from None
+            raise PlantError(self.name, f"no robot answers ({_reason(exc)})") from None
 
     def _read_idle(self) -> Any:
         """The robot's state outside a motion; refuses a robot in an error state."""
@@ -497,6 +500,7 @@ class FrankaPlant(Plant):
         raise PlantStop(self.name, why)
 
     def _lost(self, exc: BaseException) -> NoReturn:
+        self._dead = True
         text = _reason(exc)
         if "timeout" in text.lower() or type(exc).__name__ == "NetworkException":
             self._stop(f"the link was lost mid-run ({text})")
@@ -532,6 +536,7 @@ class FrankaPlant(Plant):
         self._clipped = 0
         self._stopped = None
         self._t_read = 0.0
+        self._dead = False
 
 
 def _reason(exc: BaseException) -> str:
@@ -545,5 +550,5 @@ def _errors(state: Any) -> str:
     errors = getattr(state, "current_errors", None)
     if errors is None or not bool(errors):
         return ""
-    text = str(errors).strip()
-    return text.strip("[]") or "unknown error"
+    text = str(errors).strip().strip("[]").replace('"', "").strip()  # ["a", "b"] → a, b
+    return text or "unknown error"
