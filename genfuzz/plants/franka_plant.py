@@ -20,6 +20,7 @@ import time as _time
 from typing import Any, NoReturn
 
 import numpy as np
+from numba import njit
 
 from .. import _checks
 from ..exceptions import ConfigError, FrankaNotFound, PlantError, PlantStop
@@ -180,6 +181,9 @@ class FrankaPlant(Plant):
         self._t = 0.0
         self._last = np.zeros(7)  # the last command sent [N·m]
         self._clear_figures()
+        zeros = np.zeros(7)  # the cycle's kernels compiled (or loaded) before connecting
+        _limit(zeros, self._effort, zeros, 1.0, np.zeros(7), np.empty(7))
+        _outside(zeros, zeros, self._lower, self._upper, self._vmax)
 
     # ------------------------------------------------------------- protocol
     @property
@@ -257,13 +261,10 @@ class FrankaPlant(Plant):
         franka = self._franka
         if self._robot is None:
             raise PlantError(self.name, "not connected: reset() first")
-        cmd = np.clip(tau, -self._effort, self._effort)
-        if np.any(cmd != tau):
-            self._clipped += 1
-        low, high = self._last - self._step, self._last + self._step
-        limited = np.clip(cmd, low, high)
-        if np.any(limited != cmd):
-            self._rate_limited += 1
+        limited = np.empty(7)
+        flags = _limit(tau, self._effort, self._last, self._step, self._max_rate, limited)
+        self._clipped += flags & 1
+        self._rate_limited += flags >> 1
         control = self._control
         if control is None:  # the motion starts with the first command
             try:
@@ -272,8 +273,6 @@ class FrankaPlant(Plant):
             except Exception as exc:  # noqa: BLE001 - pylibfranka's families, one line
                 self._lost(exc)
             self._t_read = _time.perf_counter()
-        rate = np.abs(limited - self._last) / TICK
-        np.maximum(self._max_rate, rate, out=self._max_rate)
         self._last = limited
         self._sent.append(limited)
         command = franka.Torques(limited.tolist())
@@ -295,7 +294,8 @@ class FrankaPlant(Plant):
         self._set_state(state)
         if self._run >= self.max_missed:
             self._stop(f"{self._run} consecutive ticks missed (max_missed = {self.max_missed})")
-        self._guard(state)
+        if _outside(self._q, self._dq, self._lower, self._upper, self._vmax):
+            self._guard()
 
     def close(self) -> None:
         """End the motion and disconnect; safe to call again, and after any failure.
@@ -468,7 +468,8 @@ class FrankaPlant(Plant):
         self._q = np.array(state.q, dtype=float)
         self._dq = np.array(state.dq, dtype=float)
 
-    def _guard(self, state: Any) -> None:
+    def _guard(self) -> None:
+        """Stop, saying which joint is outside the guards and why."""
         q, dq = self._q, self._dq
         low = np.flatnonzero(q < self._lower)
         high = np.flatnonzero(q > self._upper)
@@ -491,9 +492,6 @@ class FrankaPlant(Plant):
                 f"{self.velocity_fraction:.0%} of its {self._vmax[j] / self.velocity_fraction:g}"
                 " rad/s limit"
             )
-        errors = _errors(state)
-        if errors:
-            self._stop(f"the robot is in an error state ({errors})")
 
     def _stop(self, why: str) -> NoReturn:
         self._stopped = why
@@ -537,6 +535,52 @@ class FrankaPlant(Plant):
         self._stopped = None
         self._t_read = 0.0
         self._dead = False
+
+
+@njit(cache=True)
+def _limit(
+    tau: np.ndarray,
+    effort: np.ndarray,
+    last: np.ndarray,
+    step: float,
+    max_rate: np.ndarray,
+    out: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    """τ clipped to ±effort, then to last ± step, into ``out``; the rates into ``max_rate``.
+
+    Returns 1 if the effort limit acted, + 2 if the rate limit did.
+    """
+    flags = 0
+    for i in range(tau.shape[0]):
+        u = tau[i]
+        if u > effort[i]:
+            u = effort[i]
+            flags |= 1
+        elif u < -effort[i]:
+            u = -effort[i]
+            flags |= 1
+        if u > last[i] + step:
+            u = last[i] + step
+            flags |= 2
+        elif u < last[i] - step:
+            u = last[i] - step
+            flags |= 2
+        out[i] = u
+        rate = abs(u - last[i]) / TICK
+        if rate > max_rate[i]:
+            max_rate[i] = rate
+    return flags
+
+
+@njit(cache=True)
+def _outside(
+    q: np.ndarray, dq: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray
+) -> bool:  # pragma: no cover - compiled
+    """Whether a joint is outside [lower, upper] or faster than vmax."""
+    for i in range(q.shape[0]):
+        if q[i] < lower[i] or q[i] > upper[i] or abs(dq[i]) > vmax[i]:
+            return True
+    return False
 
 
 def _reason(exc: BaseException) -> str:
