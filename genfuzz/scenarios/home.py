@@ -35,10 +35,12 @@ from ..robot import Robot
 SAFE_SHARE = 0.7
 #: Values per joint and level of the search, and its levels.
 GRID, LEVELS = 9, 5
-#: Spread of the objective below which a joint's first sweep drops it from the search.
+#: Change of any share below which a joint moves no load and leaves the search.
 SCREEN = 1e-3
+#: Most evaluations of the objective a start of the search may take.
+BUDGET = 1500
 #: Samples of one period of the reference in the search's objective.
-SEARCH_SAMPLES = 16
+SEARCH_SAMPLES = 8
 #: Samples of the ramp and one period in the load that decides (:func:`load`).
 CHECK_SAMPLES = 256
 #: Exponent of the p-mean the search minimises (a smooth worst share).
@@ -126,41 +128,32 @@ def load(robot: Robot, home: np.ndarray, mass: float) -> np.ndarray:
         has no effort limit.
 
     """
-    from .named import OMEGA, RAMP, arm_reference
-
-    reference = arm_reference(robot, home=home)
-    model = loaded(robot, mass)
-    limit = robot.effort_limit
-    peak = np.zeros(robot.n)
-    for t in np.linspace(0.0, RAMP + 2.0 * np.pi / OMEGA, CHECK_SAMPLES):
-        peak = np.maximum(peak, np.abs(model.gravity(reference(float(t)).q)))
-    return peak / limit
+    return _load(robot, home, loaded(robot, mass))
 
 
 def choose_home(robot: Robot) -> Home:
     """The home of ``robot``'s default scenario (the module docstring's rule).
 
-    Deterministic; under a second on a 7-joint arm.
+    Deterministic; 0.3 s on a 7-joint arm (TIAGo's, which needs the search).
     """
     full = payload_mass(robot)
+    carrying = loaded(robot, full)
     if robot.home_named:
-        return _home(robot, robot.home, "named", full, full)
+        return _home(robot, robot.home, "named", carrying, full, full)
     neutral = robot.neutral()
-    if not np.any(np.isfinite(robot.effort_limit)):
-        return _home(robot, neutral, "neutral", full, full)
-    first = _home(robot, neutral, "neutral", full, full)
+    first = _home(robot, neutral, "neutral", carrying, full, full)
     if first.holds:
         return first
-    best = _searched(robot, full, full, first.load)
+    best = _searched(robot, carrying, full, full, first.load)
     if best.holds or full <= 0.0:
         return best
-    bare = _searched(robot, 0.0, full, first.load)
+    bare = _searched(robot, robot, 0.0, full, first.load)
     if not bare.holds:
         return bare
     lo, hi = 0, int(round(100 * full))  # [0.01 kg]: lo holds, hi does not
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        trial = _searched(robot, mid / 100.0, full, first.load)
+        trial = _searched(robot, loaded(robot, mid / 100.0), mid / 100.0, full, first.load)
         if trial.holds:
             lo, bare = mid, trial
         else:
@@ -179,35 +172,55 @@ def refusal(robot: Robot, home: Home) -> RobotError:
     )
 
 
+def _load(robot: Robot, home: np.ndarray, model: Robot) -> np.ndarray:
+    """:func:`load` with ``model``, the robot already carrying the payload."""
+    from .named import OMEGA, RAMP, arm_reference
+
+    reference = arm_reference(robot, home=home)
+    peak = np.zeros(robot.n)
+    for t in np.linspace(0.0, RAMP + 2.0 * np.pi / OMEGA, CHECK_SAMPLES):
+        peak = np.maximum(peak, np.abs(model.gravity(reference(float(t)).q)))
+    return peak / robot.effort_limit
+
+
 def _home(
-    robot: Robot, q: np.ndarray, source: str, mass: float, full: float, neutral: float = np.nan
+    robot: Robot,
+    q: np.ndarray,
+    source: str,
+    model: Robot,
+    mass: float,
+    full: float,
+    neutral: float = np.nan,
 ) -> Home:
-    share = load(robot, q, mass)
+    share = _load(robot, q, model)
     worst = int(np.argmax(share))
     return Home(np.array(q, dtype=float), source, float(share[worst]), worst, mass, full, neutral)
 
 
-def _searched(robot: Robot, mass: float, full: float, neutral_load: float) -> Home:
+def _searched(robot: Robot, model: Robot, mass: float, full: float, neutral_load: float) -> Home:
     """The least-load home a coarse-to-fine coordinate search finds within the box.
 
-    The box is the joint limits less :data:`MARGIN` (at most
-    :data:`MARGIN_SHARE` of the range) on each side, ±π around neutral where
-    a joint has none. From the neutral pose (clipped into the box), then from
-    the box's centre: each joint in turn takes the best of :data:`GRID`
-    values across its window, two sweeps a level; the window halves at each
-    of :data:`LEVELS` levels (level 0 spans the box). Numpy only: no BLAS
-    thread pool to wait for on a loaded machine.
+    ``model`` is the robot carrying ``mass`` [kg]. The box is the joint
+    limits less :data:`MARGIN` (at most :data:`MARGIN_SHARE` of the range)
+    on each side, ±π around neutral where a joint has none. From the neutral
+    pose (clipped into the box), then from the box's centre if the first
+    does not hold: each joint in turn takes the best of :data:`GRID` values
+    across its window, two sweeps a level; the window halves at each of
+    :data:`LEVELS` levels (level 0 spans the box, one sweep). A joint that
+    moves no load (:data:`SCREEN`) leaves the search; at most
+    :data:`BUDGET` evaluations a start. Numpy only: no BLAS thread pool to
+    wait for on a loaded machine.
     """
     neutral = robot.neutral()
     lower = np.where(np.isfinite(robot.lower), robot.lower, neutral - np.pi)
     upper = np.where(np.isfinite(robot.upper), robot.upper, neutral + np.pi)
     margin = np.minimum(MARGIN, MARGIN_SHARE * (upper - lower))
     lo, hi = lower + margin, upper - margin
-    objective = _Objective(robot, loaded(robot, mass), neutral)
+    objective = _Objective(robot, model, neutral)
     best: Home | None = None
     for start in (np.clip(neutral, lo, hi), 0.5 * (lo + hi)):
         x = _descend(objective, start, lo, hi)
-        home = _home(robot, x, "searched", mass, full, neutral_load)
+        home = _home(robot, x, "searched", model, mass, full, neutral_load)
         if best is None or home.load < best.load:
             best = home
         if best.holds:
@@ -219,24 +232,29 @@ def _searched(robot: Robot, mass: float, full: float, neutral_load: float) -> Ho
 def _descend(
     objective: _Objective, start: np.ndarray, lo: np.ndarray, hi: np.ndarray
 ) -> np.ndarray:
-    """Coordinate search from ``start`` in the box [lo, hi]; joints that move no load drop out."""
+    """Coordinate search from ``start`` in the box [lo, hi] (:func:`_searched`)."""
     x = start.copy()
     value = objective(x)
-    active = [int(i) for i in np.flatnonzero(hi > lo)]
+    movable = [int(i) for i in np.flatnonzero(hi > lo)]
+    active = [i for i in movable if objective.moves_load(x, i, lo[i], hi[i])]
+    evaluations = 1
     for level in range(LEVELS):
         half = 0.5 * (hi - lo) / 2.0**level
-        for sweep in range(1 if level == 0 else 2):
+        for _ in range(1 if level == 0 else 2):
             for i in list(active):
+                if evaluations + GRID > BUDGET:
+                    return x
                 centre = 0.5 * (lo[i] + hi[i]) if level == 0 else x[i]
                 values = np.linspace(centre - half[i], centre + half[i], GRID)
                 values = np.clip(values, lo[i], hi[i])
                 trials = [np.concatenate((x[:i], [v], x[i + 1 :])) for v in values]
                 scores = [objective(t) for t in trials]
+                evaluations += GRID
                 k = int(np.argmin(scores))
                 if scores[k] < value:
                     x, value = trials[k], scores[k]
                 if level == 0 and max(scores) - min(scores) < SCREEN:
-                    active.remove(i)  # moves no load (a wheel, a light finger)
+                    active.remove(i)  # moves no load along the sweep
     return x
 
 
@@ -249,17 +267,23 @@ class _Objective:
     """
 
     def __init__(self, robot: Robot, model: Robot, neutral: np.ndarray) -> None:
+        from .named import OMEGA
+
         n = robot.n
-        self.robot, self.model, self.neutral = robot, model, neutral
+        self.model, self.neutral = model, neutral
         self.scale = 1.0 / robot.effort_limit  # 0 where a joint has no limit
+        self.lower, self.upper = robot.lower, robot.upper
+        self.velocity = robot.velocity_limit
+        self.omega = OMEGA
         phase = 2.0 * np.pi * np.arange(n) / n
         theta = 2.0 * np.pi * np.arange(SEARCH_SAMPLES) / SEARCH_SAMPLES
         self.sines = np.sin(theta[:, None] + phase[None, :])  # (K, n)
 
     def __call__(self, h: np.ndarray) -> float:
-        from .named import OMEGA, arm_amplitude
+        from .named import amplitude_within
 
-        sweep = h + arm_amplitude(self.robot, h, OMEGA) * self.sines
+        amplitude = amplitude_within(self.lower, self.upper, self.velocity, h, self.omega)
+        sweep = h + amplitude * self.sines
         g = np.abs(np.array([self.model.gravity(q) for q in sweep]) * self.scale)
         offset = h - self.neutral
         pull = PULL * float(np.sum(offset * offset)) / np.pi**2
@@ -267,3 +291,12 @@ class _Objective:
         if top == 0.0:
             return pull
         return top * float(np.mean((g / top) ** P_MEAN)) ** (1.0 / P_MEAN) + pull
+
+    def moves_load(self, x: np.ndarray, i: int, lo: float, hi: float) -> bool:
+        """Whether moving joint ``i`` from ``x`` to either end of [lo, hi] changes a share."""
+        here = self.model.gravity(x)
+        for v in (lo, hi):
+            there = self.model.gravity(np.concatenate((x[:i], [v], x[i + 1 :])))
+            if float(np.max(np.abs(there - here) * self.scale)) >= SCREEN:
+                return True
+        return False

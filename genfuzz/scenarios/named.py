@@ -81,9 +81,16 @@ RAMP = 2.0
 
 def arm_amplitude(robot: Robot, home: np.ndarray, omega: float = OMEGA) -> np.ndarray:
     """The default sinusoids' amplitudes around ``home`` [rad or m], shape (n,)."""
-    room = np.minimum(home - robot.lower, robot.upper - home)  # inf for continuous
+    return amplitude_within(robot.lower, robot.upper, robot.velocity_limit, home, omega)
+
+
+def amplitude_within(
+    lower: np.ndarray, upper: np.ndarray, velocity: np.ndarray, home: np.ndarray, omega: float
+) -> np.ndarray:
+    """:func:`arm_amplitude` from the limits [rad or m, rad/s or m/s], each (n,)."""
+    room = np.minimum(home - lower, upper - home)  # inf for continuous
     amplitude = np.minimum(MAX_AMPLITUDE, 0.4 * room)
-    amplitude = np.minimum(amplitude, 0.5 * robot.velocity_limit / omega)
+    amplitude = np.minimum(amplitude, 0.5 * velocity / omega)
     return np.maximum(amplitude, 0.0)
 
 
