@@ -24,6 +24,7 @@ from numba import njit
 
 from .. import _checks
 from ..exceptions import ConfigError, FrankaNotFound, PlantError, PlantStop
+from ..loop import LoopModel
 from ..robot import Robot
 from .plant import Plant
 
@@ -114,6 +115,9 @@ class FrankaPlant(Plant):
     """
 
     clocked = True
+    #: The loop the robot brings: 1 kHz, the command applied over the next tick, q̇ as the
+    #: robot reports it (exact in franky-sim; a real FR3's is its own estimate).
+    loop = LoopModel.ideal(TICK)
     _compute: list[float]
     _periods: list[float]
     _sent: list[np.ndarray]
