@@ -20,9 +20,11 @@ import time as _time
 from typing import Any, NoReturn
 
 import numpy as np
+from numba import njit
 
 from .. import _checks
 from ..exceptions import ConfigError, FrankaNotFound, PlantError, PlantStop
+from ..loop import LoopModel
 from ..robot import Robot
 from .plant import Plant
 
@@ -113,6 +115,9 @@ class FrankaPlant(Plant):
     """
 
     clocked = True
+    #: The loop the robot brings: 1 kHz, the command applied over the next tick, q̇ as the
+    #: robot reports it (exact in franky-sim; a real FR3's is its own estimate).
+    loop = LoopModel.ideal(TICK)
     _compute: list[float]
     _periods: list[float]
     _sent: list[np.ndarray]
@@ -124,6 +129,7 @@ class FrankaPlant(Plant):
     _clipped: int
     _stopped: str | None
     _t_read: float
+    _dead: bool
 
     def __init__(
         self,
@@ -179,6 +185,9 @@ class FrankaPlant(Plant):
         self._t = 0.0
         self._last = np.zeros(7)  # the last command sent [N·m]
         self._clear_figures()
+        zeros = np.zeros(7)  # the cycle's kernels compiled (or loaded) before connecting
+        _limit(zeros, self._effort, zeros, 1.0, np.zeros(7), np.empty(7))
+        _outside(zeros, zeros, self._lower, self._upper, self._vmax)
 
     # ------------------------------------------------------------- protocol
     @property
@@ -256,13 +265,10 @@ class FrankaPlant(Plant):
         franka = self._franka
         if self._robot is None:
             raise PlantError(self.name, "not connected: reset() first")
-        cmd = np.clip(tau, -self._effort, self._effort)
-        if np.any(cmd != tau):
-            self._clipped += 1
-        low, high = self._last - self._step, self._last + self._step
-        limited = np.clip(cmd, low, high)
-        if np.any(limited != cmd):
-            self._rate_limited += 1
+        limited = np.empty(7)
+        flags = _limit(tau, self._effort, self._last, self._step, self._max_rate, limited)
+        self._clipped += flags & 1
+        self._rate_limited += flags >> 1
         control = self._control
         if control is None:  # the motion starts with the first command
             try:
@@ -271,8 +277,6 @@ class FrankaPlant(Plant):
             except Exception as exc:  # noqa: BLE001 - pylibfranka's families, one line
                 self._lost(exc)
             self._t_read = _time.perf_counter()
-        rate = np.abs(limited - self._last) / TICK
-        np.maximum(self._max_rate, rate, out=self._max_rate)
         self._last = limited
         self._sent.append(limited)
         command = franka.Torques(limited.tolist())
@@ -294,7 +298,8 @@ class FrankaPlant(Plant):
         self._set_state(state)
         if self._run >= self.max_missed:
             self._stop(f"{self._run} consecutive ticks missed (max_missed = {self.max_missed})")
-        self._guard(state)
+        if _outside(self._q, self._dq, self._lower, self._upper, self._vmax):
+            self._guard()
 
     def close(self) -> None:
         """End the motion and disconnect; safe to call again, and after any failure.
@@ -307,6 +312,8 @@ class FrankaPlant(Plant):
         self._control = None
         if control is not None:
             try:
+                if self._dead:  # nothing would receive the last commands: cancel
+                    raise ConnectionError(self._stopped)
                 self._finish(control)
             except BaseException:  # a second Ctrl-C, a dead link: cancel instead
                 try:
@@ -423,13 +430,13 @@ class FrankaPlant(Plant):
                 t += period.to_sec()
             del control
             state = self._read_idle()
-        except PlantError:
-            raise
-        except Exception as exc:  # noqa: BLE001
+        except BaseException as exc:  # Ctrl-C, SIGTERM, a lost link: the motion is cancelled
             try:
                 self._robot.stop()
             except Exception:  # noqa: BLE001
                 pass
+            if isinstance(exc, (PlantError, KeyboardInterrupt)) or not isinstance(exc, Exception):
+                raise
             raise PlantError(self.name, f"the move to the start failed: {_reason(exc)}") from None
         return state
 
@@ -442,7 +449,7 @@ class FrankaPlant(Plant):
         try:
             self._robot = franka.Robot(self.host, config)
         except Exception as exc:  # noqa: BLE001
-            raise PlantError(self.name, f"no robot at {self.host} ({_reason(exc)})") from None
+            raise PlantError(self.name, f"no robot answers ({_reason(exc)})") from None
 
     def _read_idle(self) -> Any:
         """The robot's state outside a motion; refuses a robot in an error state."""
@@ -465,7 +472,8 @@ class FrankaPlant(Plant):
         self._q = np.array(state.q, dtype=float)
         self._dq = np.array(state.dq, dtype=float)
 
-    def _guard(self, state: Any) -> None:
+    def _guard(self) -> None:
+        """Stop, saying which joint is outside the guards and why."""
         q, dq = self._q, self._dq
         low = np.flatnonzero(q < self._lower)
         high = np.flatnonzero(q > self._upper)
@@ -488,15 +496,13 @@ class FrankaPlant(Plant):
                 f"{self.velocity_fraction:.0%} of its {self._vmax[j] / self.velocity_fraction:g}"
                 " rad/s limit"
             )
-        errors = _errors(state)
-        if errors:
-            self._stop(f"the robot is in an error state ({errors})")
 
     def _stop(self, why: str) -> NoReturn:
         self._stopped = why
         raise PlantStop(self.name, why)
 
     def _lost(self, exc: BaseException) -> NoReturn:
+        self._dead = True
         text = _reason(exc)
         if "timeout" in text.lower() or type(exc).__name__ == "NetworkException":
             self._stop(f"the link was lost mid-run ({text})")
@@ -532,6 +538,53 @@ class FrankaPlant(Plant):
         self._clipped = 0
         self._stopped = None
         self._t_read = 0.0
+        self._dead = False
+
+
+@njit(cache=True)
+def _limit(
+    tau: np.ndarray,
+    effort: np.ndarray,
+    last: np.ndarray,
+    step: float,
+    max_rate: np.ndarray,
+    out: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    """τ clipped to ±effort, then to last ± step, into ``out``; the rates into ``max_rate``.
+
+    Returns 1 if the effort limit acted, + 2 if the rate limit did.
+    """
+    flags = 0
+    for i in range(tau.shape[0]):
+        u = tau[i]
+        if u > effort[i]:
+            u = effort[i]
+            flags |= 1
+        elif u < -effort[i]:
+            u = -effort[i]
+            flags |= 1
+        if u > last[i] + step:
+            u = last[i] + step
+            flags |= 2
+        elif u < last[i] - step:
+            u = last[i] - step
+            flags |= 2
+        out[i] = u
+        rate = abs(u - last[i]) / TICK
+        if rate > max_rate[i]:
+            max_rate[i] = rate
+    return flags
+
+
+@njit(cache=True)
+def _outside(
+    q: np.ndarray, dq: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray
+) -> bool:  # pragma: no cover - compiled
+    """Whether a joint is outside [lower, upper] or faster than vmax."""
+    for i in range(q.shape[0]):
+        if q[i] < lower[i] or q[i] > upper[i] or abs(dq[i]) > vmax[i]:
+            return True
+    return False
 
 
 def _reason(exc: BaseException) -> str:
@@ -545,5 +598,5 @@ def _errors(state: Any) -> str:
     errors = getattr(state, "current_errors", None)
     if errors is None or not bool(errors):
         return ""
-    text = str(errors).strip()
-    return text.strip("[]") or "unknown error"
+    text = str(errors).strip().strip("[]").replace('"', "").strip()  # ["a", "b"] → a, b
+    return text or "unknown error"
