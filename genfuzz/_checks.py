@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -9,6 +10,36 @@ import numpy as np
 
 from .exceptions import ConfigError as ConfigError
 from .exceptions import DimensionError
+
+#: A number as genfuzz reads it from text (the CLI, a reference CSV): ASCII digits with
+#: an optional point and exponent, or nan / inf / infinity, spaces around allowed.
+#: Python's float() also takes ``1_0`` (10) and other scripts' digits (``٣`` is 3).
+NUMBER = re.compile(
+    r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)\s*",
+    re.ASCII | re.IGNORECASE,
+)
+
+#: An integer as genfuzz reads it from text: ASCII digits, an optional sign.
+INTEGER = re.compile(r"\s*[+-]?[0-9]+\s*", re.ASCII)
+
+
+def parse_number(text: str) -> float:
+    """``text`` as a float if it is a :data:`NUMBER`.
+
+    Raises:
+        ValueError: It is not (``1_0``, ``٣``, ``0x10``, ``5 6``, empty).
+
+    """
+    if not NUMBER.fullmatch(text):
+        raise ValueError(f"not a number: {text!r}")
+    return float(text)
+
+
+def parse_integer(text: str) -> int:
+    """``text`` as an int if it is an :data:`INTEGER` (ValueError otherwise)."""
+    if not INTEGER.fullmatch(text):
+        raise ValueError(f"not an integer: {text!r}")
+    return int(text)
 
 
 def real_array(name: str, value: Any) -> np.ndarray:

@@ -230,6 +230,10 @@ class MeshcatNotFound(VizError):
         super().__init__("meshcat not found, try: pip install 'genfuzz[viz]'")
 
 
+class PlantWarning(UserWarning):
+    """A plant's engine noted something (MuJoCo's ``WARNING:`` lines), shown as one line."""
+
+
 class VizWarning(UserWarning):
     """Something of the robot could not be drawn as described (e.g. a missing mesh)."""
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import abc
 import array
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -243,14 +242,6 @@ class CsvReference(Reference):
 #: its two derivatives' 3 + 2 (scipy's PPoly arrays, float64).
 _BYTES_PER_CELL = 8 * (1 + 4 + 3 + 2)
 
-#: A number in a reference CSV: decimal, optional exponent, white space around
-#: allowed; ``nan``/``inf`` are read (then refused as not finite). No ``_``,
-#: hex or non-ASCII digits, which Python's ``float`` would take.
-_CSV_NUMBER = re.compile(
-    r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)\s*",
-    re.ASCII | re.IGNORECASE,
-)
-
 
 def _read_reference_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
     """Header, times (m,) and positions (m, n) of a reference CSV, streamed row by row.
@@ -324,7 +315,7 @@ def _csv_row(path: Path, line: int, row: list[str], header: list[str]) -> list[f
             path, f"row {line} has {len(row)} columns, the header has {len(header)}"
         )
     for cell in row:
-        if not _CSV_NUMBER.fullmatch(cell):
+        if not _checks.NUMBER.fullmatch(cell):
             raise ReferenceFileError(path, f"row {line} holds a value that is not a number")
     values = [float(c) for c in row]
     if not all(math.isfinite(v) for v in values):

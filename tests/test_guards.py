@@ -119,3 +119,119 @@ def test_simulate_refuses_a_run_that_cannot_fit(twolink, duration, dt, shown) ->
     assert str(info.value) == (
         f"a run of {shown} exceeds the limit of 1e+08 steps (set GENFUZZ_MAX_STEPS to raise it)"
     )
+
+
+def test_mujocos_warnings_are_genfuzz_warnings() -> None:
+    pytest.importorskip("mujoco")
+    from genfuzz.exceptions import PlantWarning
+    from genfuzz.plants.mujoco_plant import _mujoco
+
+    mujoco = _mujoco()
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint type="hinge"/><geom size="0.1"/></body>'
+        "</worldbody></mujoco>"
+    )
+    data = mujoco.MjData(model)
+    data.qfrc_applied[0] = np.nan
+    with pytest.warns(PlantWarning) as caught:
+        mujoco.mj_step(model, data)
+    assert str(caught[0].message) == (
+        "MuJoCo: Nan, Inf or huge value in QACC at DOF 0. The simulation is unstable. "
+        "Time = 0.0000."
+    )
+
+
+@pytest.mark.parametrize("value", ["1_0", "٣", "0x10", "1e5e5", "１"])
+def test_one_number_parser_for_the_cli(capsys, value) -> None:
+    from genfuzz.cli import main
+
+    assert main(["info", "twolink", "--lock", f"joint1={value}"]) == 2
+    assert capsys.readouterr().err == (
+        f"genfuzz: error: --lock: value of 'joint1' is not a number: {value!r}\n"
+    )
+    with pytest.raises(SystemExit):
+        main(["make-arm", "1_0", "--out", "never.urdf"])
+    assert "'1_0' is not an integer" in capsys.readouterr().err
+
+
+def test_make_arm_refuses_lengths_that_overflow(tmp_path, capsys) -> None:
+    from genfuzz.cli import main
+
+    out = tmp_path / "arm.urdf"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code = main(["make-arm", "2", "--lengths", "1e308,1e308", "--out", str(out)])
+    assert code == 2
+    assert capsys.readouterr().err == (
+        "genfuzz: error: lengths and masses overflow: the arm's holding torque is not a finite "
+        "number (give lengths [m] and masses [kg] of an arm)\n"
+    )
+    assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    from genfuzz.cli import main
+
+    out = tmp_path_factory.mktemp("replay") / "run"
+    argv = ["run", "twolink", "--controller", "ctc", "--duration", "0.01", "--out", str(out)]
+    assert main([*argv, "--quiet", "--no-figures"]) == 0
+    return out
+
+
+def _edited(run_folder, tmp_path, edit):
+    import shutil
+
+    folder = tmp_path / "run"
+    shutil.copytree(run_folder, folder)
+    lines = (folder / "ctc.csv").read_text().splitlines()
+    (folder / "ctc.csv").write_text("\n".join(edit(lines)) + "\n")
+    return folder
+
+
+def _cell(lines, row, value):
+    cells = lines[row - 1].split(",")
+    cells[0] = value
+    return [*lines[: row - 1], ",".join(cells), *lines[row:]]
+
+
+@pytest.mark.parametrize(
+    "edit, reason",
+    [
+        (lambda lines: _cell(lines, 4, "nan"), "time is not finite on row 4"),
+        (lambda lines: _cell(lines, 2, "-1"), "time is negative on row 2"),
+        (lambda lines: _cell(lines, 5, "0"), "time does not increase on row 5"),
+    ],
+)
+def test_replay_refuses_times_it_cannot_play(run_folder, tmp_path, capsys, edit, reason) -> None:
+    from genfuzz.cli import main
+
+    folder = _edited(run_folder, tmp_path, edit)
+    assert main(["replay", str(folder), "--html", str(tmp_path / "r.html")]) == 1
+    assert capsys.readouterr().err == f"genfuzz: error: {folder / 'ctc.csv'}: {reason}\n"
+    assert not (tmp_path / "r.html").exists()
+
+
+def test_replay_of_an_empty_csv_is_one_line_and_no_warning(run_folder, tmp_path, capsys) -> None:
+    from genfuzz.cli import main
+
+    folder = _edited(run_folder, tmp_path, lambda lines: lines[:1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["replay", str(folder), "--html", str(tmp_path / "r.html")]) == 1
+    assert capsys.readouterr().err == "genfuzz: error: ctc: the result has no sample to replay\n"
+
+
+def test_replay_html_refuses_a_fifo(run_folder, tmp_path, capsys) -> None:
+    import os
+
+    from genfuzz.cli import main
+
+    fifo = tmp_path / "r.html"
+    os.mkfifo(fifo)
+    assert main(["replay", str(run_folder), "--html", str(fifo)]) == 1
+    assert capsys.readouterr().err == (
+        f"genfuzz: error: {fifo}: is a FIFO (named pipe), not a regular file; "
+        "genfuzz replaces only files\n"
+    )
+    assert fifo.is_fifo()

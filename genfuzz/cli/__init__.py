@@ -84,13 +84,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 @contextmanager
 def _one_line_warnings() -> Iterator[None]:
-    """Show genfuzz's viewer warnings as ``genfuzz: warning: …`` lines."""
-    from ..exceptions import VizWarning
+    """Show genfuzz's viewer and plant warnings as ``genfuzz: warning: …`` lines."""
+    from ..exceptions import PlantWarning, VizWarning
 
     original = warnings.showwarning
 
     def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
-        if issubclass(category, VizWarning):
+        if issubclass(category, (VizWarning, PlantWarning)):
             print(f"genfuzz: warning: {message}", file=sys.stderr)
         else:
             original(message, category, filename, lineno, file, line)

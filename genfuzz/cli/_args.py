@@ -13,6 +13,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .._checks import parse_integer, parse_number
 from ..exceptions import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -24,7 +25,7 @@ EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 def positive_float(text: str) -> float:
     try:
-        value = float(text)
+        value = parse_number(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not (value > 0 and value < float("inf")):
@@ -32,9 +33,17 @@ def positive_float(text: str) -> float:
     return value
 
 
+def integer(text: str) -> int:
+    """An integer argument (ASCII digits and a sign: not ``1_0``, not ``٣``)."""
+    try:
+        return parse_integer(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
 def positive_int(text: str) -> int:
     try:
-        value = int(text)
+        value = parse_integer(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
     if value < 1:
@@ -46,7 +55,7 @@ def float_list(text: str) -> list[float]:
     values = []
     for part in text.split(","):
         try:
-            values.append(float(part))
+            values.append(parse_number(part))
         except ValueError:
             raise argparse.ArgumentTypeError(f"{part!r} is not a number") from None
     return values
@@ -71,7 +80,7 @@ def parse_lock(text: str) -> dict[str, float]:
                 message=f"--lock: malformed entry {part!r}, expected JOINT or JOINT=VALUE",
             )
         try:
-            number = float(value) if sep else 0.0
+            number = parse_number(value) if sep else 0.0
         except ValueError:
             raise ConfigError(
                 "--lock",

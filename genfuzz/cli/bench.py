@@ -7,14 +7,14 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ._args import EXIT_OK
+from ._args import EXIT_OK, integer
 
 
 def add_parser(sub: Any) -> None:
     """Add ``bench`` to ``sub`` (``argparse`` subparsers)."""
     bench = sub.add_parser("bench", help="measure the performance figures on this machine")
     bench.add_argument("--quick", action="store_true", help="a subset that runs in seconds")
-    bench.add_argument("--repeats", type=int, default=None, help="repeats per figure")
+    bench.add_argument("--repeats", type=integer, default=None, help="repeats per figure")
     bench.add_argument("--out", type=Path, default=None, help="write the figures as JSON")
     bench.set_defaults(func=cmd_bench)
 

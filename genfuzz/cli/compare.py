@@ -14,6 +14,7 @@ from ._args import (
     add_lock,
     command_line,
     copy_config,
+    integer,
     load_study_arg,
     positive_float,
     scenario_names,
@@ -32,7 +33,9 @@ def add_parser(sub: Any) -> None:
     cmp.add_argument("--config", type=Path, default=None, help="study file (TOML)")
     cmp.add_argument("--duration", type=positive_float, default=None, help="simulated time [s]")
     cmp.add_argument("--dt", type=positive_float, default=None, help="controller period [s]")
-    cmp.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    cmp.add_argument(
+        "--jobs", type=integer, default=None, help="worker processes (default: all cores)"
+    )
     add_lock(cmp)
     cmp.add_argument("--out", type=Path, default=Path("genfuzz-out/compare"), help="output folder")
     cmp.add_argument("--markdown", type=Path, default=None, help="also write the report here")

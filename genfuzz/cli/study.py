@@ -17,7 +17,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any, TextIO
 
-from ._args import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, command_line, positive_int
+from ._args import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, command_line, integer, positive_int
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..config import Study
@@ -44,7 +44,7 @@ def add_commands(sub: Any) -> None:
     tune.add_argument("--config", type=Path, default=None, help="study file of the samples")
     tune.add_argument("--samples", type=positive_int, default=8, help="K samples per trial")
     tune.add_argument("--holdout", type=positive_int, default=40, help="held-out samples")
-    tune.add_argument("--seed", type=int, default=0, help="seed of the sampler (TPE)")
+    tune.add_argument("--seed", type=integer, default=0, help="seed of the sampler (TPE)")
     tune.add_argument("--out", type=Path, default=None, help="folder (default genfuzz-out/tune-…)")
     _add_scheduler(tune)
     tune.add_argument("--quiet", action="store_true", help="no progress display")

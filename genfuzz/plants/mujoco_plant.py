@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import _checks
-from ..exceptions import ConfigError, MuJoCoNotFound, PlantError
+from ..exceptions import ConfigError, MuJoCoNotFound, PlantError, PlantWarning
 from ..robot import Robot
 from ..uncertainty import Payload, Uncertainty
 from . import _kernels
@@ -36,7 +37,14 @@ def _mujoco() -> Any:
         import mujoco
     except ImportError:
         raise MuJoCoNotFound() from None
+    if mujoco.get_mju_user_warning() is not _engine_warning:
+        mujoco.set_mju_user_warning(_engine_warning)  # its raw "WARNING:" lines, translated
     return mujoco
+
+
+def _engine_warning(message: str) -> None:
+    """MuJoCo's warning (printed raw on stdout by default) as a :class:`PlantWarning`."""
+    warnings.warn(f"MuJoCo: {message.strip()}", PlantWarning, stacklevel=2)
 
 
 class MuJoCoPlant(Plant):

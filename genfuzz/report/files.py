@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import IO, Any
 
@@ -72,9 +73,10 @@ def read_result_csv(path: str | Path) -> dict[str, np.ndarray]:
     from .._files import open_text
     from ..exceptions import RunFolderError
 
-    with open_text(path, limits.RUN_FILE_MB, RunFolderError) as fh:
+    with open_text(path, limits.RUN_FILE_MB, RunFolderError) as fh, warnings.catch_warnings():
         header = next(csv.reader([fh.readline()]))
-        data = np.loadtxt(fh, delimiter=",", ndmin=2)
+        warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
+        data = np.loadtxt(fh, delimiter=",", ndmin=2)  # a run cut at its start has no rows
     if data.size == 0:
         data = np.empty((0, len(header)))
     return {name: data[:, i] for i, name in enumerate(header)}

@@ -63,12 +63,21 @@ def planar_urdf(
     ls = _checks.positive_vector("lengths", lengths, n)
     ms = _checks.positive_vector("masses", masses, n)
     if effort is None:
-        tips = np.cumsum(ls)  # x of each tip when horizontal [m]
-        base = np.concatenate(([0.0], tips[:-1]))  # x of each joint [m]
-        loaded = ms.copy()
-        loaded[-1] += PAYLOAD_ALLOWANCE * float(ms.sum())  # a payload at the tip
-        gravity = [float(np.sum(loaded[i:] * (tips[i:] - base[i]))) * GRAVITY for i in range(n)]
-        efforts = np.ceil(EFFORT_MARGIN * np.array(gravity))
+        with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+            tips = np.cumsum(ls)  # x of each tip when horizontal [m]
+            base = np.concatenate(([0.0], tips[:-1]))  # x of each joint [m]
+            loaded = ms.copy()
+            loaded[-1] += PAYLOAD_ALLOWANCE * float(ms.sum())  # a payload at the tip
+            gravity = [float(np.sum(loaded[i:] * (tips[i:] - base[i]))) * GRAVITY for i in range(n)]
+            efforts = np.ceil(EFFORT_MARGIN * np.array(gravity))
+        if not np.all(np.isfinite(efforts)) or not np.all(np.isfinite(tips)):
+            raise ConfigError(
+                "lengths",
+                lengths,
+                "",
+                message="lengths and masses overflow: the arm's holding torque is not a finite "
+                "number (give lengths [m] and masses [kg] of an arm)",
+            )
     else:
         efforts = _checks.positive_vector("effort", effort, n)
     velocities = _checks.positive_vector("velocity", velocity, n)

@@ -83,6 +83,25 @@ def _robot(info: dict[str, Any], run_dir: Path) -> Robot:
     raise VizError(f"{run_dir}: robot {name!r} not found (URDF {urdf!r})")
 
 
+def _check_times(t: np.ndarray, path: Path) -> None:
+    """Refuse a time column a replay cannot play: not finite, negative, or going back.
+
+    Raises:
+        RunFolderError: Naming the first bad row (the header is row 1).
+
+    """
+    for bad, what in (
+        (~np.isfinite(t), "is not finite"),
+        (t < 0, "is negative"),
+    ):
+        if np.any(bad):
+            row = int(np.flatnonzero(bad)[0]) + 2
+            raise RunFolderError(path, f"time {what} on row {row}")
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if back.size:
+        raise RunFolderError(path, f"time does not increase on row {int(back[0]) + 3}")
+
+
 def _same_file(a: str | Path, b: str | Path) -> bool:
     try:
         return Path(a).resolve() == Path(b).resolve()
@@ -101,6 +120,7 @@ def _result(
     if "t" not in cols:
         raise VizError(f"{path}: no column 't'")
     t = cols["t"]
+    _check_times(t, path)
 
     def series(prefix: str) -> np.ndarray:
         keys = [f"{prefix}[{j}]" for j in joints]
@@ -111,6 +131,10 @@ def _result(
     for key in (f"q[{j}]" for j in joints):
         if key not in cols:
             raise VizError(f"{path}: no column {key!r}")
+    for key in (f"{kind}[{j}]" for kind in ("q", "q_des") for j in joints):
+        if key in cols and not np.all(np.isfinite(cols[key])):
+            row = int(np.flatnonzero(~np.isfinite(cols[key]))[0]) + 2  # the header is row 1
+            raise RunFolderError(path, f"{key} is not finite on row {row}")
     return SimResult(
         controller=name,
         joint_names=joints,
