@@ -393,7 +393,7 @@ def _idle(robot: Any, host: str) -> None:
 
 def _args(host: str, out: Path, *extra: str) -> list[str]:
     return [
-        "run", str(FR3), "--joints", JOINTS, "--plant", f"franka:{host}", "--yes",
+        "run", str(FR3), "--joints", JOINTS, "--plant", f"franka:{host},move_speed=1", "--yes",
         "--controller", "afismc-prior", "--out", str(out), "--quiet", "--no-figures", *extra,
     ]  # fmt: skip
 
@@ -438,7 +438,7 @@ def _cli(host: str, out: Path) -> subprocess.Popen[str]:
     )
 
 
-def _running(proc: subprocess.Popen[str], seconds: float = 12.0) -> None:
+def _running(proc: subprocess.Popen[str], seconds: float = 8.0) -> None:
     """Wait for the run's first line (connected, asked), then for its loop to be running."""
     assert proc.stderr is not None
     for line in proc.stderr:

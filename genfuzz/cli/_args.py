@@ -150,7 +150,7 @@ def add_plant(parser: argparse.ArgumentParser) -> None:
         help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco]), or "
         "a Franka at HOST through libfranka (genfuzz[franka]; options after commas: "
         "rate_limit=N·m/s, max_missed=TICKS, budget=S, position_margin=RAD, "
-        "velocity_fraction=F, realtime=1; docs/robots.md)",
+        "velocity_fraction=F, move_speed=RAD/S, realtime=1; docs/robots.md)",
     )
     parser.add_argument(
         "--yes",

@@ -29,6 +29,7 @@ FRANKA_OPTIONS: dict[str, type] = {
     "budget": float,
     "position_margin": float,
     "velocity_fraction": float,
+    "move_speed": float,
     "realtime": bool,
 }
 

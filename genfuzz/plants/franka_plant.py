@@ -104,6 +104,7 @@ class FrankaPlant(Plant):
         budget: Time a cycle of genfuzz may take [s], > 0 (counted, reported).
         move: Whether :meth:`reset` may move the robot to the start with a
             joint-position motion when it is not there (else it refuses).
+        move_speed: Peak joint speed of that motion [rad/s], > 0.
         realtime: libfranka's ``RealtimeConfig.kEnforce`` (a real-time
             kernel) if True, ``kIgnore`` (a simulator, a desktop) if False.
         interface: The pylibfranka module, or a stand-in of its API (tests).
@@ -142,6 +143,7 @@ class FrankaPlant(Plant):
         max_missed: int = MAX_MISSED,
         budget: float = BUDGET,
         move: bool = False,
+        move_speed: float = MOVE_SPEED,
         realtime: bool = False,
         interface: Any = None,
     ) -> None:
@@ -170,6 +172,7 @@ class FrankaPlant(Plant):
         self.max_missed = max_missed
         self.budget = _checks.positive("budget", budget)
         self.move = bool(move)
+        self.move_speed = _checks.positive("move_speed", move_speed)
         self.realtime = bool(realtime)
         effort = robot.effort_limit
         self._effort = np.where(np.isfinite(effort), effort, np.inf)
@@ -385,12 +388,13 @@ class FrankaPlant(Plant):
         }
 
     # ------------------------------------------------------------- the move
-    def move_to(self, q_goal: np.ndarray, speed: float = MOVE_SPEED) -> Any:
+    def move_to(self, q_goal: np.ndarray, speed: float | None = None) -> Any:
         """Move to ``q_goal`` [rad] with a smooth libfranka joint-position motion.
 
         A cosine profile in the robot's clock, every joint arriving together
         with zero velocity and acceleration at both ends, its peak speed
-        ``speed`` [rad/s] on the joint that moves furthest. Returns the state
+        ``speed`` [rad/s] (``move_speed`` if None) on the joint that moves
+        furthest. Returns the state
         at the end.
 
         Raises:
@@ -411,6 +415,7 @@ class FrankaPlant(Plant):
         self._connect()
         start = np.array(self._read_idle().q, dtype=float)
         delta = goal - start
+        speed = self.move_speed if speed is None else _checks.positive("speed", speed)
         duration = max(math.pi * float(np.max(np.abs(delta))) / (2.0 * speed), 0.5)
         try:
             control = self._robot.start_joint_position_control(franka.ControllerMode.JointImpedance)
