@@ -74,14 +74,41 @@ def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
     return SlotineLi.for_robot(robot, **gains)
 
 
+#: What a factory takes from the run itself, never from a gains table or file.
+RUN_ARGUMENTS = ("robot", "scenario", "reference", "duration", "prior", "loop", "dt")
+
+
+def _gains_only(factory: ControllerFactory) -> ControllerFactory:
+    """``factory`` refusing, as one line, a gain named like an argument the run sets."""
+
+    def build(robot: Robot, scenario: Scenario, /, **gains: Any) -> Controller:
+        taken = [key for key in gains if key in RUN_ARGUMENTS]
+        if taken:
+            raise ConfigError(
+                "gain",
+                taken[0],
+                "",
+                message=f"{taken[0]!r} is not a gain: the run sets it "
+                f"({', '.join(RUN_ARGUMENTS)} are the run's)",
+            )
+        return factory(robot, scenario, **gains)
+
+    build.__name__ = build.__qualname__ = factory.__name__
+    build.__doc__ = factory.__doc__
+    return build
+
+
 #: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
 CONTROLLERS: dict[str, ControllerFactory] = {
-    "afismc": _afismc,
-    "afismc-prior": _afismc_prior,
-    "ctc": _ctc,
-    "pdg": _pdg,
-    "smc": _smc,
-    "slotine-li": _slotine_li,
+    name: _gains_only(factory)
+    for name, factory in (
+        ("afismc", _afismc),
+        ("afismc-prior", _afismc_prior),
+        ("ctc", _ctc),
+        ("pdg", _pdg),
+        ("smc", _smc),
+        ("slotine-li", _slotine_li),
+    )
 }
 
 #: Controllers of :data:`CONTROLLERS` whose learned state a run folder keeps.
