@@ -241,7 +241,8 @@ def _run_locked(
         if hasattr(controller, "save"):
             learned[name] = state_files.dumps(controller)  # type: ignore[arg-type]
         results.append(result)
-        if workers is not None and staging is not None:
+        # Not beside a robot's loop: no worker's reply may wake a thread of this process.
+        if workers is not None and staging is not None and not isinstance(engine, FrankaPlant):
             draw = figures and bool(results[0].t.size)
             early += _write_early(workers, staging, result, draw, robot.units)
         del controller
