@@ -44,6 +44,14 @@ BUDGET = 0.5e-3
 START_TOLERANCE = 0.02
 #: Peak joint speed of the move to the start [rad/s].
 MOVE_SPEED = 0.3
+#: How long the move may hold the goal after its profile, for the robot to settle [s]
+#: (then it starts where it is if that is within START_TOLERANCE of the goal).
+SETTLE_S = 2.0
+
+
+def _settled(error: np.ndarray, dq: np.ndarray) -> bool:
+    """At the goal (a quarter of the start tolerance) and at rest (0.02 rad/s) on every joint."""
+    return bool(np.all(np.abs(error) < 0.25 * START_TOLERANCE) and np.all(np.abs(dq) < 0.02))
 
 
 def _pylibfranka() -> Any:
@@ -421,12 +429,14 @@ class FrankaPlant(Plant):
             control = self._robot.start_joint_position_control(franka.ControllerMode.JointImpedance)
             state, _ = control.readOnce()
             t = 0.0
-            while True:
+            while True:  # the profile, then the goal held until the robot is there and at rest
                 s = min(t / duration, 1.0)
                 command = franka.JointPositions(
                     (start + delta * 0.5 * (1.0 - math.cos(math.pi * s))).tolist()
                 )
-                if s >= 1.0:
+                q, dq = np.asarray(state.q, dtype=float), np.asarray(state.dq, dtype=float)
+                settled = s >= 1.0 and _settled(q - goal, dq)
+                if settled or t > duration + SETTLE_S:
                     command.motion_finished = True
                     control.writeOnce(command)
                     break
@@ -435,6 +445,14 @@ class FrankaPlant(Plant):
                 t += period.to_sec()
             del control
             state = self._read_idle()
+            q = np.asarray(state.q, dtype=float)
+            j = int(np.argmax(np.abs(q - goal)))
+            if not settled and abs(q[j] - goal[j]) > START_TOLERANCE:
+                raise PlantError(
+                    self.name,
+                    f"the move to the start did not settle within {SETTLE_S:g} s (joint "
+                    f"{self.joint_names[j]!r} {abs(q[j] - goal[j]):.3f} rad away)",
+                )
         except BaseException as exc:  # Ctrl-C, SIGTERM, a lost link: the motion is cancelled
             try:
                 self._robot.stop()
