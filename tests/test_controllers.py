@@ -319,11 +319,12 @@ def test_ring_guard_lowers_the_layer_where_s_alternates(fast: bool) -> None:
     guarded = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
     plain = AdaptiveFuzzyISMC(2, gains.replace(ring_decay=0.0), guarded.universes, fast=fast)
     inside = AdaptiveFuzzyISMC(2, gains, guarded.universes, fast=fast)
+    de = np.array([0.0, 0.1])  # joint 1's q̇ is its q's derivative (D20 leaves it alone)
     for k in range(200):  # joint 0's error alternates, joint 1's grows smoothly
         e = np.array([0.2 * (-1) ** k, 1e-4 * k])  # s_0 = c e_0 = ±0.24, beyond Φ = 0.1
-        guarded.step(e, z, z, z, z, 1e-3)
-        plain.step(e, z, z, z, z, 1e-3)
-        inside.step(0.05 * e, z, z, z, z, 1e-3)  # s_0 = ±0.012: inside the layer
+        guarded.step(e, de, z, z, z, 1e-3)
+        plain.step(e, de, z, z, z, 1e-3)
+        inside.step(0.05 * e, 0.05 * de, z, z, z, 1e-3)  # s_0 = ±0.012: inside the layer
     scale = guarded.layer_scale
     assert scale[0] == pytest.approx(_kernels.RING_FLOOR) and scale[1] == 1.0  # 0.95^180, floored
     assert np.all(plain.layer_scale == 1.0)
@@ -334,6 +335,32 @@ def test_ring_guard_lowers_the_layer_where_s_alternates(fast: bool) -> None:
     assert guarded.last_a[1] == pytest.approx(plain.last_a[1])
     guarded.reset()
     assert np.all(guarded.layer_scale == 1.0)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_noise_cap_lowers_the_layer_where_dq_is_not_q_s_derivative(fast: bool) -> None:
+    """D20: a q̇ that is not the derivative of q (counts through a filter) caps κ at p dt."""
+    gains = paper_controller().gains.replace(phi_sampling=0.4, ring_decay=0.05, projection="rule")
+    exact = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
+    noisy = AdaptiveFuzzyISMC(2, gains, exact.universes, fast=fast)
+    plain = AdaptiveFuzzyISMC(2, gains.replace(ring_decay=0.0), exact.universes, fast=fast)
+    rng = np.random.default_rng(0)
+    z = np.zeros(2)
+    dt = 1e-3
+    for k in range(400):
+        t = k * dt
+        q = np.array([0.3 * np.sin(t), 0.1 * t * t])  # held-torque samples: q̈ smooth
+        dq = np.array([0.3 * np.cos(t), 0.2 * t])
+        exact.step(q, dq, z, z, z, dt)
+        quantum = 2.0 * np.pi / 2**19  # 19-bit counts, q̇ with the noise of a filter on them
+        counts = quantum * np.round(q / quantum)
+        noisy.step(counts, dq + 0.01 * rng.standard_normal(2), z, z, z, dt)
+        plain.step(counts, dq + 0.01 * rng.standard_normal(2), z, z, z, dt)
+    assert np.all(np.isinf(exact.noise_cap))  # the loop the design was told of: untouched
+    assert noisy.noise_cap == pytest.approx(0.5 * np.asarray(gains.c) * dt)  # K ≤ p = c/2
+    assert np.all(np.isinf(plain.noise_cap))  # 0 decay: off
+    noisy.reset()
+    assert np.all(np.isinf(noisy.noise_cap))
 
 
 def test_step_allocations_do_not_grow_with_the_rule_count() -> None:

@@ -286,3 +286,25 @@ def test_bounds_see_the_gravity_a_lift_carries(write_urdf) -> None:
     residual = np.abs(loaded.gravity(q) - nominal.gravity(q)) / np.diag(loaded.mass_matrix(q))
     g = AdaptiveFuzzyISMC.for_robot(robot, ref, 2 * np.pi, prior=True).gains
     assert np.all(g.bound_f[1:] > 1.5 * residual[1:])
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "xarm7"])
+def test_a_loop_it_was_not_told_of_does_not_shake_the_arm(name: str) -> None:
+    """Issue 20, D20: designed for the ideal loop, run in ``realistic``: ≤ 1.5× ctc's chatter.
+
+    On main (no noise cap) the ratio was 3.9 (UR5), 3.1 (Panda), 6.6 (xArm7) over 3 s.
+    """
+    from genfuzz.controllers.registry import CONTROLLERS
+    from genfuzz.metrics import compute_metrics
+    from genfuzz.scenarios import default_scenario, scenario_variant
+    from genfuzz.sim import simulate_scenario
+
+    robot = load_robot(name)
+    told = default_scenario(robot, 3.0)  # exact q and q̇: what the controller is designed for
+    real = scenario_variant(robot, told, "realistic")
+    chatter = {}
+    for controller in ("afismc-prior", "ctc"):
+        result = simulate_scenario(robot, CONTROLLERS[controller](robot, told), real)
+        assert not result.diverged
+        chatter[controller] = sum(compute_metrics(result, tail_s=1.0).chattering)
+    assert chatter["afismc-prior"] <= 1.5 * chatter["ctc"]

@@ -32,8 +32,14 @@ WORK_FIELDS = (
 )  # fmt: skip
 
 #: Rows of the ``ring`` field: s and Δs of the last step, the average r of
-#: sign(Δs_k) sign(Δs_k−1), the layer's scale, and κ_i this step (:func:`layer_ring`).
+#: sign(Δs_k) sign(Δs_k−1), the layer's scale, κ_i this step (:func:`layer_ring`),
+#: the cap of κ_i where q̇ is noisy (inf: none yet), q and q̇ of the last step
+#: (NaN before the first) and the share ν of steps whose q̇ is not q's derivative
+#: (:func:`layer_noise`).
 RING_S, RING_DS, RING_R, RING_SCALE, RING_KAPPA = 0, 1, 2, 3, 4
+RING_CAP, RING_Q, RING_DQ, RING_N = 5, 6, 7, 8
+#: Rows of the ``ring`` field.
+RING_ROWS = 9
 #: Steps the average r spans (its weight 1/RING_STEPS per step).
 RING_STEPS = 20.0
 #: r below this: s alternates from one sample to the next, the layer rings.
@@ -41,13 +47,18 @@ RING_THRESHOLD = -0.5
 #: Least scale the guard leaves a layer: a joint that alternates only as a
 #: passenger of a neighbour's ringing keeps a tenth of its layer (D18).
 RING_FLOOR = 0.1
+#: |ε_i| / Φ_i above this: q̇_i is not the derivative of q_i this step (D20).
+NOISE_AMPLITUDE = 1e-3
+#: ν_i above this: q̇_i is noisy (a reversal under Coulomb friction, a wrap of a
+#: continuous joint, are single steps).
+NOISE_SHARE = 0.5
 
 
 def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
     """Shape of each of :data:`WORK_FIELDS` for n joints (the layout :func:`afismc_step` reads)."""
     return (
         (4, n), (3,), (4, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
-        (n,), (5, n), (n,), (n,), (n,), (n,), (n * n,),
+        (n,), (RING_ROWS, n), (n,), (n,), (n,), (n,), (n * n,),
     )  # fmt: skip
 
 
@@ -101,8 +112,8 @@ def afismc_step(
     o += nn
     hold = work[o : o + n]
     o += n
-    ring = work[o : o + 5 * n].reshape((5, n))
-    o += 5 * n
+    ring = work[o : o + RING_ROWS * n].reshape((RING_ROWS, n))
+    o += RING_ROWS * n
     s = work[o : o + n]
     o += n
     a = work[o : o + n]
@@ -168,6 +179,47 @@ def layer_ring(ring: np.ndarray, i: int, si: float, width: float, decay: float) 
 
 
 @_jit
+def layer_noise(
+    ring: np.ndarray,
+    i: int,
+    qi: float,
+    dqi: float,
+    kappa: float,
+    width: float,
+    decay: float,
+    floor: float,
+    dt: float,
+) -> float:
+    """κ_i this step, at most the cap that the noise of the q̇ seen has set (D20).
+
+    With exact samples of q and q̇ under a torque held over the step (the
+    loop the design was told of), q̈ is nearly constant within a step and
+    the trapezoid ε_i = (q_k − q_k−1)/dt − (q̇_k + q̇_k−1)/2 is O(dt² q⃛): the
+    q̇ seen is the derivative of the q seen, ringing or not. An estimated or
+    noisy q̇ (encoder counts through a filter) breaks it by the quantum over
+    dt. ν_i averages over :data:`RING_STEPS` steps whether |ε_i| exceeds
+    :data:`NOISE_AMPLITUDE` ``width``; while ν_i > :data:`NOISE_SHARE` the
+    cap drops by the factor 1 − ``decay`` per step, from κ down to ``floor``
+    (the noisy-q̇ design's p dt, D16: the noise reaches τ through the layer's
+    gain κ/dt), and it never rises again. 0 ``decay``: off.
+    """
+    cap = ring[RING_CAP, i]
+    if decay <= 0.0:
+        return kappa
+    last_q, last_dq = ring[RING_Q, i], ring[RING_DQ, i]
+    ring[RING_Q, i] = qi
+    ring[RING_DQ, i] = dqi
+    if last_q == last_q:  # not the first step (NaN)
+        eps = (qi - last_q) / dt - 0.5 * (dqi + last_dq)
+        hit = 1.0 if abs(eps) > NOISE_AMPLITUDE * width else 0.0
+        ring[RING_N, i] += (hit - ring[RING_N, i]) / RING_STEPS
+        if ring[RING_N, i] > NOISE_SHARE:
+            cap = max(min(cap, kappa) * (1.0 - decay), floor)
+            ring[RING_CAP, i] = cap
+    return min(kappa, cap)
+
+
+@_jit
 def afismc_law(
     q: np.ndarray,
     dq: np.ndarray,
@@ -229,7 +281,7 @@ def afismc_law(
         limit: Torque limits [N·m], shape (n,) (inf: none).
         hold: In: 1 where joint i adapts this step, 0 where its last torque
             was clipped; out: the same for the next step, shape (n,).
-        ring: The layer's ring guard (:data:`RING_S` …), updated, shape (5, n).
+        ring: The layer's ring guard (:data:`RING_S` …), updated, shape (RING_ROWS, n).
         s: Output: the sliding variable (13), shape (n,).
         a: Output: a = −F̂ + v' [rad/s²], shape (n,).
         tau: Output: τ (23) [N·m], shape (n,).
@@ -256,6 +308,9 @@ def afismc_law(
         c, k, phi, eta = gains[0, i], gains[1, i], gains[2, i], gains[3, i]
         si = c * e[i] + de[i] + k * ie[i]  # (13)
         kappa = layer_kappa(rates, m_hat, i, n) * layer_ring(ring, i, si, phi, ring_decay)
+        kappa = layer_noise(
+            ring, i, q[i], dq[i], kappa, phi, ring_decay, 0.5 * c * dt, dt
+        )  # K ≤ p = c/2 (D20)
         ring[RING_KAPPA, i] = kappa
         if kappa > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
             phi = max(phi, (rho[i] + eta) * dt / kappa)

@@ -312,6 +312,9 @@ class AdaptiveFuzzyISMC(Controller):
         self._ring[...] = 0.0  # s, Δs of the last step; r = 1 (smooth) and the scale 1 (D18)
         self._ring[_kernels.RING_R] = 1.0
         self._ring[_kernels.RING_SCALE] = 1.0
+        self._ring[_kernels.RING_CAP] = np.inf  # no noise seen yet (D20)
+        self._ring[_kernels.RING_Q] = np.nan  # no last sample
+        self._ring[_kernels.RING_DQ] = np.nan
         self._norms_current = False
         if self._initial is not None:
             theta_f, theta_m, rho, ie, s = self._initial
@@ -431,6 +434,7 @@ class AdaptiveFuzzyISMC(Controller):
             ratio = np.asarray(g.layer_inertia) / np.where(online, m_ii, 1.0)
             kappa = np.where(online, np.minimum(kappa, ratio), kappa)
         kappa = kappa * self._ring_scale(s, phi)  # lowered where the layer rings (D18)
+        kappa = self._noise_cap(q, dq, kappa, phi, dt)  # K ≤ p where q̇ is noisy (D20)
         wide = np.where(kappa > 0.0, (self.rho + self._eta) * dt / np.where(kappa > 0, kappa, 1), 0)
         if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
             phi = np.maximum(phi, wide)
@@ -477,6 +481,33 @@ class AdaptiveFuzzyISMC(Controller):
         ring[_kernels.RING_S] = s
         ring[_kernels.RING_DS] = ds
         return ring[_kernels.RING_SCALE].copy()
+
+    def _noise_cap(
+        self, q: np.ndarray, dq: np.ndarray, kappa: np.ndarray, width: np.ndarray, dt: float
+    ) -> np.ndarray:
+        """:func:`_kernels.layer_noise` for every joint, in numpy (the reference path)."""
+        decay = float(self.gains.ring_decay)
+        ring = self._ring
+        if decay <= 0.0:
+            return kappa
+        last_q, last_dq = ring[_kernels.RING_Q].copy(), ring[_kernels.RING_DQ].copy()
+        ring[_kernels.RING_Q] = q
+        ring[_kernels.RING_DQ] = dq
+        if np.all(np.isnan(last_q)):  # the first step
+            return np.minimum(kappa, ring[_kernels.RING_CAP])
+        eps = (q - last_q) / dt - 0.5 * (dq + last_dq)
+        hit = (np.abs(eps) > _kernels.NOISE_AMPLITUDE * width).astype(float)
+        ring[_kernels.RING_N] += (hit - ring[_kernels.RING_N]) / _kernels.RING_STEPS
+        floor = 0.5 * self._c * dt  # the layer's gain K ≤ p = c/2 (D16)
+        cap = ring[_kernels.RING_CAP]
+        noisy = ring[_kernels.RING_N] > _kernels.NOISE_SHARE
+        cap[...] = np.where(noisy, np.maximum(np.minimum(cap, kappa) * (1.0 - decay), floor), cap)
+        return np.minimum(kappa, cap)
+
+    @property
+    def noise_cap(self) -> np.ndarray:
+        """Cap of each joint's κ set by a noisy q̇ (inf: none seen; D20), shape (n,)."""
+        return self._ring[_kernels.RING_CAP].copy()
 
     @property
     def layer_scale(self) -> np.ndarray:
