@@ -166,3 +166,13 @@ def test_tune_afismc_with_per_entry_gains(tmp_path: Path) -> None:
     gamma_m = gains["gamma_m"]
     assert len(gamma_m) == 2 and all(len(row) == 2 for row in gamma_m)
     assert "| gamma_m | [[" in (out / "tune.md").read_text()
+
+
+def test_tune_takes_a_named_scenario() -> None:
+    """Issue 20: ``genfuzz tune NAME --scenario realistic`` tunes on the real arm's loop."""
+    from genfuzz.studies.tune import check_tune
+
+    study = check_tune("twodof", "afismc-prior", None, 2, "realistic")
+    assert study.config.scenarios == ("realistic",)
+    with pytest.raises(ConfigError, match="unknown scenario 'real'"):
+        check_tune("twodof", "afismc-prior", None, 2, "real")

@@ -42,6 +42,9 @@ def add_commands(sub: Any) -> None:
     tune.add_argument("--controller", required=True, help="the controller to tune")
     tune.add_argument("--trials", type=positive_int, default=40, help="optuna trials")
     tune.add_argument("--config", type=Path, default=None, help="study file of the samples")
+    tune.add_argument(
+        "--scenario", default=None, help="a named scenario the samples run in (e.g. realistic)"
+    )
     tune.add_argument("--samples", type=positive_int, default=8, help="K samples per trial")
     tune.add_argument("--holdout", type=positive_int, default=40, help="held-out samples")
     tune.add_argument("--seed", type=int, default=0, help="seed of the sampler (TPE)")
@@ -230,7 +233,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from ..studies.tune import check_tune, run_tune
 
     out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
-    check_tune(args.robot, args.controller, args.config, args.samples)  # before any cluster
+    check_tune(args.robot, args.controller, args.config, args.samples, args.scenario)
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
         quiet_dask_logs()
@@ -247,6 +250,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                 config=args.config,
                 progress=None if args.quiet else sys.stderr,
                 command=command_line(args),
+                scenario=args.scenario,
             )
         except KeyboardInterrupt:
             print(

@@ -46,6 +46,7 @@ from ..config import ConfigRobot
 from ..controllers.registry import CONTROLLERS
 from ..exceptions import ConfigError
 from ..report import atomic_open, write_json
+from ..scenarios import parse_scenarios
 from .executor import Executor
 from .spec import MonteCarloStudy, fingerprint, load_montecarlo, parse_montecarlo
 from .statistics import quantile, values
@@ -118,8 +119,10 @@ class TuneReport:
     summary: str = ""
 
 
-def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCarloStudy:
-    """The study whose samples a tuning runs on, for ``robot``."""
+def tuning_study(
+    robot: str, config: str | Path | None, samples: int, scenario: str | None = None
+) -> MonteCarloStudy:
+    """The study whose samples a tuning runs on, for ``robot`` (in ``scenario`` if given)."""
     import tomllib
 
     if config is None:
@@ -127,11 +130,17 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
     else:
         study = load_montecarlo(config)
     one_robot = replace(study.config, robots=(ConfigRobot(robot),))
+    if scenario is not None:  # the named scenario (issue 20: ``--scenario realistic``)
+        one_robot = replace(one_robot, scenarios=tuple(parse_scenarios([scenario])))
     return replace(study, config=one_robot, samples=samples)
 
 
 def check_tune(
-    robot: str, controller: str, config: str | Path | None, samples: int
+    robot: str,
+    controller: str,
+    config: str | Path | None,
+    samples: int,
+    scenario: str | None = None,
 ) -> MonteCarloStudy:
     """The tuning study, with the controller, robot, gains and settings checked.
 
@@ -141,7 +150,7 @@ def check_tune(
 
     """
     _check_tunable(controller)
-    study = tuning_study(robot, config, samples)
+    study = tuning_study(robot, config, samples, scenario)
     plan_study(study, controllers=[controller], samples=[0])
     return study
 
@@ -224,6 +233,7 @@ def run_tune(
     config: str | Path | None = None,
     progress: TextIO | None = None,
     command: str = "",
+    scenario: str | None = None,
 ) -> TuneReport:
     """Tune ``controller`` on ``robot`` (see the module docstring).
 
@@ -241,6 +251,8 @@ def run_tune(
             :data:`DEFAULT_TUNING_STUDY` if None.
         progress: Stream for a line per trial.
         command: The command line, quoted in the report.
+        scenario: A named scenario (``realistic``) the samples run in, over the
+            study file's; None: the file's.
 
     """
     import optuna
@@ -251,7 +263,7 @@ def run_tune(
     from .gains import write_gains
 
     out = Path(out)
-    study = check_tune(robot, controller, config, samples)
+    study = check_tune(robot, controller, config, samples, scenario)
     ref = RobotRef.from_spec(study.config.robots[0])
     robot_name = ref.load().name
     defaults = default_gains(study, controller)
