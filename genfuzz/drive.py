@@ -29,12 +29,15 @@ Both plants apply the sum of the two the same way: Pinocchio's
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import _checks
 from .exceptions import ConfigError, DimensionError
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 #: The fields of a drive, in the order of the TOML table ``[robot.drive]``.
 DRIVE_FIELDS = ("armature", "damping", "coulomb")
@@ -154,4 +157,41 @@ def parse_drive(table: Any, source: str = "robot.drive") -> Drive:
     return Drive(**table)
 
 
-__all__ = ["DRIVE_FIELDS", "Drive", "parse_drive"]
+#: The typical drive per √(effort limit [N·m or N]) (:func:`typical_drive`): armature
+#: [kg·m²], viscous [N·m·s/rad] and Coulomb [N·m] friction. Fitted to the Franka FR3
+#: (MuJoCo Menagerie's ``franka_fr3/fr3.xml``: armature 0.195 kg·m², damping 0.21,
+#: frictionloss 1.137 on joints 1–4, effort limit 87 N·m; armature 0.074 and
+#: frictionloss 0.763, 0.44, 0.248 on joints 5–7, limit 12 N·m).
+TYPICAL_ARMATURE, TYPICAL_DAMPING, TYPICAL_COULOMB = 0.021, 0.0225, 0.12
+
+
+def typical_drive(robot: Robot) -> Drive:
+    """The drive a geared arm of this size typically has, per joint, from its effort limits.
+
+    A joint's drive is sized for its torque: a motor of torque τ_m through a
+    gear of ratio N gives τ_max = N τ_m and reflects N² I_rotor. Over the
+    Franka FR3's two drive sizes (87 and 12 N·m) the armature goes as
+    √τ_max (0.195 and 0.074 kg·m²: 0.0209 and 0.0214 √τ_max), and so does
+    its Coulomb friction (1.137 N·m on the large drives, 0.25–0.76 on the
+    small: 0.12 √τ_max at their median); the viscous term is the large
+    drives' 0.21 N·m·s/rad at the same scaling (:data:`TYPICAL_ARMATURE`,
+    :data:`TYPICAL_DAMPING`, :data:`TYPICAL_COULOMB`, docs/design.md). A
+    joint whose effort limit is unspecified (inf or 0) gets none.
+
+    Args:
+        robot: The arm (its URDF effort limits).
+
+    Returns:
+        A :class:`Drive` with every field of shape (n,).
+
+    """
+    limit = np.asarray(robot.effort_limit, dtype=float)
+    root = np.where(np.isfinite(limit) & (limit > 0.0), np.sqrt(np.abs(limit)), 0.0)
+    return Drive(
+        armature=TYPICAL_ARMATURE * root,
+        damping=TYPICAL_DAMPING * root,
+        coulomb=TYPICAL_COULOMB * root,
+    )
+
+
+__all__ = ["DRIVE_FIELDS", "Drive", "parse_drive", "typical_drive"]
