@@ -1,9 +1,12 @@
 """The catalogue at defaults: what ``genfuzz run NAME --duration D`` gives on every arm.
 
 Prints a Markdown table (docs/design.md quotes it): per robot, the worst
-joint's tail RMS error of each controller and the largest |τ| as a share of
-its effort limit, marking the issue's thresholds (afismc ≤ 0.03 rad,
-afismc-prior ≤ 0.01 rad). A robot that is more than an arm runs with the
+joint's tail RMS error of each controller (Slotine–Li, the adaptive
+baseline, beside genfuzz's defaults), the largest |τ| as a share of its
+effort limit and the total chattering as a multiple of computed torque's on
+the same loop, marking the issue's thresholds (afismc ≤ 0.03 rad,
+afismc-prior ≤ 0.01 rad; in ``realistic``, chattering ≤ 1.5× ctc's: in the
+ideal loop ctc's own chattering is next to none). A robot that is more than an arm runs with the
 selection ``genfuzz robots`` suggests (:data:`ARMS`); ``--robots`` also takes
 URDF paths. A controller ``genfuzz run`` leaves out of its defaults on an arm
 (``registry.default_controllers_and_notes``) is not run: its cell says "left
@@ -34,7 +37,12 @@ ARMS = {"talos": ["arm_left_*"], "tiago": ["arm_*"], "baxter": ["left_[sew]*"]}
 #: The issue's thresholds on the worst joint's tail RMS error [rad].
 THRESHOLDS = {"afismc": 0.03, "afismc-prior": 0.01}
 
-CONTROLLER_NAMES = ("afismc", "afismc-prior", "ctc")
+#: Chattering at most this multiple of computed torque's on the same loop (issue 20).
+CHATTER_RATIO = 1.5
+
+CONTROLLER_NAMES = ("afismc", "afismc-prior", "ctc", "slotine-li")
+#: Baselines run whatever the defaults are.
+BASELINES = ("slotine-li",)
 
 
 def measure(
@@ -51,7 +59,7 @@ def measure(
     defaults, notes = default_controllers_and_notes(robot)
     rows: dict[str, dict] = {}
     for controller in CONTROLLER_NAMES:
-        if controller not in defaults:
+        if controller not in defaults and controller not in BASELINES:
             rows[controller] = {"n": robot.n, "left_out": True, "torque_share": float("nan")}
             continue
         start = time.perf_counter()
@@ -87,8 +95,11 @@ def main() -> None:
 
 def print_table(names: list[str], duration: float, scenario_name: str | None) -> bool:
     """Print the table for ``names`` (catalogue names or URDF paths); True if none missed."""
-    print("| robot | n | afismc | afismc-prior | ctc | max\\|τ\\|/limit (afismc, prior) |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(
+        "| robot | n | afismc | afismc-prior | ctc | slotine-li | max\\|τ\\|/limit (afismc, prior) "
+        "| chattering / ctc's (afismc, prior) |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     ok = True
     left_out = []
     for name in names:
@@ -101,6 +112,8 @@ def print_table(names: list[str], duration: float, scenario_name: str | None) ->
                 cells.append("left out")
                 continue
             missed = r["diverged"] or r["tail"] > THRESHOLDS.get(controller, np.inf)
+            if controller in BASELINES:  # what the others are measured against, no threshold
+                missed = False
             ok &= not missed
             mark = " ✗" if missed else ""
             text = "diverged" if r["diverged"] else f"{r['tail']:.4f} ({r['joint']})"
@@ -110,7 +123,21 @@ def print_table(names: list[str], duration: float, scenario_name: str | None) ->
             "–" if np.isnan(rows[c]["torque_share"]) else f"{rows[c]['torque_share']:.2f}"
             for c in ("afismc", "afismc-prior")
         )
-        row = f"| {label} | {rows['afismc']['n']} | " + " | ".join(cells) + f" | {shares} |"
+        ratios = []
+        for c in ("afismc", "afismc-prior"):
+            r, base = rows[c], rows["ctc"]
+            if "chattering" not in r or "chattering" not in base or base["chattering"] <= 0:
+                ratios.append("–")
+                continue
+            ratio = r["chattering"] / base["chattering"]
+            over = scenario_name == "realistic" and ratio > CHATTER_RATIO  # a real arm's loop
+            ok &= not over
+            ratios.append(f"{ratio:.2f}" + (" ✗" if over else ""))
+        row = (
+            f"| {label} | {rows['afismc']['n']} | "
+            + " | ".join(cells)
+            + f" | {shares} | {', '.join(ratios)} |"
+        )
         print(row, flush=True)
     for note in left_out:
         print(f"\n{note}")
