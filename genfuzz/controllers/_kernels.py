@@ -47,8 +47,10 @@ RING_THRESHOLD = -0.5
 #: Least scale the guard leaves a layer: a joint that alternates only as a
 #: passenger of a neighbour's ringing keeps a tenth of its layer (D18).
 RING_FLOOR = 0.1
-#: |ε_i| / Φ_i above this: q̇_i is not the derivative of q_i this step (D20).
-NOISE_AMPLITUDE = 1e-3
+#: |ε_i| / Φ_i above this: q̇_i is not the derivative of q_i this step (D20). With
+#: Φ = 0.05 rad/s, 1e-3 rad/s: 7 times the largest |ε| of the ideal loop measured
+#: (xArm7's wrist, 1.5e-4 under afismc), half the median of ``realistic``'s (3.8e-3).
+NOISE_AMPLITUDE = 0.02
 #: ν_i above this: q̇_i is noisy (a reversal under Coulomb friction, a wrap of a
 #: continuous joint, are single steps).
 NOISE_SHARE = 0.5

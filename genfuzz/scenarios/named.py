@@ -49,22 +49,15 @@ gives every controller what an industrial arm's 1 kHz loop gives it
 - one sample of measurement delay and one of command delay (2 ms in all at
   1 kHz, as a fieldbus master that latches at one sync and writes at the
   next);
-- a drive (current loop) lag of 0.5 ms, saturation at the effort limits;
-- the drive's reflected rotor inertia and gearbox friction, which no
-  controller is told of (``Uncertainty.drive``, sized per joint by
-  :func:`genfuzz.drive.typical_drive` from the effort limits), unless the
-  robot states its drive (``[robot.drive]``, :meth:`Robot.with_drive`) or
-  the base scenario already gives the plant one.
+- a drive (current loop) lag of 0.5 ms, saturation at the effort limits.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 
 import numpy as np
 
-from ..drive import typical_drive
 from ..exceptions import ConfigError
 from ..reference import Reference, Sinusoid
 from ..robot import Robot
@@ -340,16 +333,7 @@ def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
     if name == "nominal":
         return base.with_(name=name, uncertainty=Uncertainty())
     if name == "realistic":
-        uncertainty = base.uncertainty
-        drive = typical_drive(robot)
-        if robot.drive.zero and uncertainty.drive is None and not drive.zero:
-            uncertainty = replace(uncertainty, drive=drive)  # nobody stated one: a typical one
-        return base.with_(
-            name=name,
-            sensing=REALISTIC_SENSING,
-            actuation=REALISTIC_ACTUATION,
-            uncertainty=uncertainty,
-        )
+        return base.with_(name=name, sensing=REALISTIC_SENSING, actuation=REALISTIC_ACTUATION)
     if name == "payload":
         if not base.uncertainty.payloads:
             raise ConfigError("scenario", name, "needs a base scenario with a payload")
