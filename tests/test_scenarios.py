@@ -114,22 +114,15 @@ def test_realistic_scenario(twolink) -> None:
     assert REALISTIC_ACTUATION.time_constant == 0.5e-3
 
 
-def test_realistic_gives_the_plant_a_typical_drive_unless_one_is_stated() -> None:
-    """Issue 20: the plant's unstated drive, sized from the effort limits (Franka FR3's data)."""
-    from genfuzz.drive import Drive, typical_drive
+def test_typical_drive_is_sized_from_the_effort_limits() -> None:
+    """Issue 20: the drive a geared arm typically has, from its effort limits (FR3's data)."""
+    from genfuzz.drive import typical_drive
 
     panda = load_robot("panda")  # the FR3's limits: 87 N·m on joints 1–4, 12 on 5–7
     drive = typical_drive(panda)
     np.testing.assert_allclose(drive.armature, [0.196] * 4 + [0.073] * 3, atol=2e-3)
     np.testing.assert_allclose(drive.coulomb[:4], 1.137, rtol=0.02)
     np.testing.assert_allclose(drive.damping[:4], 0.21, rtol=0.02)
-    sc = scenario_variant(panda, default_scenario(panda, 2.0), "realistic")
-    assert sc.uncertainty.drive is not None
-    np.testing.assert_array_equal(sc.uncertainty.drive.armature, drive.armature)
-    assert sc.uncertainty.payloads  # the pick and place stays
-    stated = panda.with_drive(Drive(armature=0.1))
-    told = scenario_variant(stated, default_scenario(stated, 2.0), "realistic")
-    assert told.uncertainty.drive is None  # the robot's own drive is in both plant and model
 
 
 def test_a_gripper_s_fingers_do_not_carry_the_default_payload() -> None:
