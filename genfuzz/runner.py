@@ -136,12 +136,21 @@ def run(
     check_output_folder(out, names=names_)
     states = None
     if warm_start is not None:
+        if not adaptive:
+            raise ConfigError(
+                "--warm-start",
+                str(warm_start),
+                "",
+                message=f"--warm-start {warm_start}: no controller of this run learns "
+                f"(only {', '.join(ADAPTIVE)} start from a learned state)",
+            )
         states = {name: state_file(warm_start, name) for name in adaptive}
         for name, path in states.items():  # every file checked before any run
             if not path.is_file():
                 raise StateFileError(
                     f"{path}: no learned state of {name!r} in {warm_start} (run it there first)"
                 )
+            factories[name]().load(path)  # type: ignore[attr-defined]  # identity, before any run
     # The figure workers start now and import matplotlib while the arm simulates; each
     # run's files are written by them while the next controller runs.
     jobs = 2 * len(factories) + 1 if figures else 0
@@ -216,7 +225,7 @@ def _run_locked(
             result = exc.result
             interrupted = True
         if isinstance(engine, FrankaPlant):
-            figures_ = {**engine.cycles(), "report": engine.report()}
+            figures_: dict[str, Any] = {**engine.cycles(), "report": engine.report()}
             sent = figures_["tau_sent"][: result.tau.shape[0]]
             result.tau[: sent.shape[0]] = sent  # τ is what the robot got (effort and rate limits)
             cycles.append((name, figures_))
@@ -293,39 +302,19 @@ def _run_locked(
     return report
 
 
-#: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
-#: telemetry), times two for the CSV's stacked copy.
-_FLOATS_PER_SAMPLE_AND_JOINT = 2 * 12
-
-
 def check_run_size(n: int, scenario: Scenario) -> None:
     """Refuse, before anything is allocated, a run too long for the guards.
 
     Checks the step count ``duration / dt`` against :data:`genfuzz.limits.STEPS`
-    and the memory of the recorded samples against :data:`genfuzz.limits.RUN_MB`.
+    and the memory of the recorded samples against :data:`genfuzz.limits.RUN_MB`
+    (:func:`genfuzz.limits.check_run`).
 
     Raises:
         ConfigError: One line with the size, the limit and its variable.
 
     """
     steps = math.ceil(scenario.duration / scenario.dt - 1e-9)
-    what = f"duration {scenario.duration:g} s / dt {scenario.dt:g} s"
-    if steps > limits.STEPS.value():
-        raise ConfigError(
-            "duration",
-            scenario.duration,
-            "",
-            message=f"a run of {steps:.3g} steps ({what}) exceeds the {limits.STEPS.hint()}",
-        )
-    megabytes = steps * (1 + n * _FLOATS_PER_SAMPLE_AND_JOINT) * 8 / 1e6
-    if megabytes > limits.RUN_MB.value():
-        raise ConfigError(
-            "duration",
-            scenario.duration,
-            "",
-            message=f"a run of {steps:.3g} steps × {n} joints ({what}) would record "
-            f"{megabytes:.4g} MB, over the {limits.RUN_MB.hint()}",
-        )
+    limits.check_run(steps, n, f"duration {scenario.duration:g} s / dt {scenario.dt:g} s")
 
 
 @contextmanager
