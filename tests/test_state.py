@@ -32,9 +32,11 @@ def ur5():
 
 @pytest.mark.parametrize("prior", [False, True])
 def test_save_load_step_gives_the_same_torque(ur5, tmp_path, prior: bool) -> None:
-    ctrl = _trained(ur5, prior=prior)
+    # The loop's guards (D18's ring scale, D20's noise cap, which this noise trips) are
+    # not learned state (docs/state.md): off here, so the torques compare.
+    ctrl = _trained(ur5, prior=prior, ring_decay=0.0)
     path = ctrl.save(tmp_path / "ctrl.npz")
-    again = AdaptiveFuzzyISMC.for_robot(ur5, arm_reference(ur5), 10.0, prior=prior)
+    again = AdaptiveFuzzyISMC.for_robot(ur5, arm_reference(ur5), 10.0, prior=prior, ring_decay=0.0)
     again.load(path)
     np.testing.assert_array_equal(again.rho, ctrl.rho)
     np.testing.assert_array_equal(again._ie, ctrl._ie)
