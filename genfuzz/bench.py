@@ -331,9 +331,7 @@ def loop_breakdown(duration: float) -> list[dict[str, Any]]:
         total = (time.perf_counter() - t0) / steps * 1e6
         t0 = time.perf_counter()
         for k0 in range(0, steps, sim_module._BLOCK):  # as the loop reads it: a block at a time
-            sim_module._reference_block(
-                sc.reference, k0, min(steps, k0 + sim_module._BLOCK), sc.dt
-            )
+            sim_module._reference_block(sc.reference, k0, min(steps, k0 + sim_module._BLOCK), sc.dt)
         reference = (time.perf_counter() - t0) / steps * 1e6
         plant = PinocchioPlant(robot, sc.uncertainty)
         plant.reset(sc.q0, np.zeros(robot.n))

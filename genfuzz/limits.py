@@ -106,6 +106,31 @@ MESH_MB = Limit(
 RUN_FILE_MB = Limit(
     "GENFUZZ_MAX_RUN_FILE_MB", 1024, "MB", "size of a run's summary.json or CSV read by replay"
 )
+#: Every network wait (a connection, a peer's answer, a scheduler's silence).
+NETWORK_TIMEOUT_S = Limit(
+    "GENFUZZ_NETWORK_TIMEOUT_S",
+    30,
+    "s",
+    "any network wait: connecting to a --scheduler, its handshake, its silence during a study",
+)
+#: Samples of one study.
+STUDY_SAMPLES = Limit(
+    "GENFUZZ_MAX_STUDY_SAMPLES",
+    1_000_000,
+    "samples",
+    "samples of one study (`samples`, `--samples`)",
+)
+#: Worker processes a study or tuning starts on this machine.
+WORKERS = Limit(
+    "GENFUZZ_MAX_WORKERS", 256, "workers", "worker processes of a local cluster (`--workers`)"
+)
+#: A study folder's rows.jsonl or optuna.journal, read back to resume.
+STUDY_ROWS_MB = Limit(
+    "GENFUZZ_MAX_STUDY_ROWS_MB",
+    1024,
+    "MB",
+    "size of a study or tuning folder's rows.jsonl or optuna.journal, read back to resume",
+)
 
 #: Every guard, in the order of docs/limits.md.
 LIMITS: tuple[Limit, ...] = (
@@ -121,6 +146,10 @@ LIMITS: tuple[Limit, ...] = (
     COMPARE_JOBS,
     MESH_MB,
     RUN_FILE_MB,
+    NETWORK_TIMEOUT_S,
+    STUDY_SAMPLES,
+    WORKERS,
+    STUDY_ROWS_MB,
 )
 
 

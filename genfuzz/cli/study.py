@@ -84,20 +84,6 @@ def _add_scheduler(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def quiet_dask_logs() -> None:
-    """Dask's own log lines (a lost connection's traceback) off: genfuzz says what happened."""
-    import logging
-
-    try:
-        import distributed  # noqa: F401 - its logging configuration first, then ours over it
-    except ImportError:  # pragma: no cover - the serial and process executors need no Dask
-        return
-
-    names = [n for n in logging.root.manager.loggerDict if n.startswith(("distributed", "tornado"))]
-    for name in ["distributed", "distributed.client", "tornado", *names]:
-        logging.getLogger(name).setLevel(logging.CRITICAL)
-
-
 @contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt here, so it stops a study as Ctrl-C does."""
@@ -155,11 +141,12 @@ def cmd_study(args: argparse.Namespace) -> int:
     """``genfuzz study``."""
     from ..controllers.registry import parse_controllers
     from ..exceptions import ClusterError
-    from ..studies.executor import make_executor
+    from ..studies.executor import check_scheduler, make_executor
     from ..studies.gains import load_gains
     from ..studies.spec import load_montecarlo
     from ..studies.study import check_study_folder, plan_study, run_study
 
+    check_scheduler(args.scheduler)
     study = load_montecarlo(args.file)
     names = parse_controllers(args.controller) if args.controller else list(study.controllers)
     gains = {name: study.gains(name) for name in names}
@@ -179,7 +166,6 @@ def cmd_study(args: argparse.Namespace) -> int:
     progress = None if args.quiet else RowProgress(sys.stderr)
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
-        quiet_dask_logs()
         try:
             run = run_study(
                 plan,
@@ -226,14 +212,14 @@ def _interrupted(out: Path, total: int, hint: str = "rerun the same command") ->
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """``genfuzz tune``."""
-    from ..studies.executor import make_executor
+    from ..studies.executor import check_scheduler, make_executor
     from ..studies.tune import check_tune, run_tune
 
+    check_scheduler(args.scheduler)
     out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
     check_tune(args.robot, args.controller, args.config, args.samples)  # before any cluster
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
-        quiet_dask_logs()
         try:
             report = run_tune(
                 args.robot,

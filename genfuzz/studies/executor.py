@@ -20,6 +20,7 @@ in job order. Results never depend on the executor.
 from __future__ import annotations
 
 import abc
+import logging
 import os
 import signal
 from collections.abc import Callable, Iterator, Sequence
@@ -147,14 +148,17 @@ class DaskExecutor(Executor):
         workers: Worker processes of the local cluster; ``os.cpu_count()`` if
             None (ignored when joining a cluster).
         retries: Times a job that raised is run again before its error counts.
-        timeout: Seconds to wait for the scheduler to answer.
+        timeout: Seconds any wait on the scheduler may last (connecting, its
+            handshake, its silence while jobs run);
+            :func:`genfuzz._network.network_timeout` if None.
 
     Only plain data travels: the function is pickled by reference (its module
     must be importable on the workers, i.e. genfuzz installed there) and the
     jobs are frozen dataclasses of strings and numbers.
 
     Raises:
-        ConfigError: ``workers`` is not a positive integer.
+        ConfigError: ``workers`` is not a positive integer (or over its
+            limit), or ``address`` is malformed.
         ClusterError: dask.distributed is missing, or the scheduler does not answer.
 
     """
@@ -165,37 +169,49 @@ class DaskExecutor(Executor):
         workers: int | None = None,
         *,
         retries: int = 2,
-        timeout: float = 30.0,
+        timeout: float | None = None,
     ) -> None:
+        from .._network import LOOPBACK, dask_timeouts, loopback_address, network_timeout
+
+        target = None if address == "local" else _scheduler_address(address)
+        n = _worker_count(workers) if target is None else 0
         try:
+            import dask
             from distributed import Client, LocalCluster
         except ImportError:  # pragma: no cover - the extra is part of [test]
             raise ClusterError(
                 "dask.distributed not found, try: pip install 'genfuzz[study]'"
             ) from None
+        quiet_dask_logs()
+        self.timeout = network_timeout() if timeout is None else timeout
         self.address = address
         self.retries = retries
         self._cluster: Any = None
-        if address == "local":
-            n = _worker_count(workers)
+        self._config = dask.config.set(dask_timeouts(self.timeout))
+        if target is None:
             with _sigint_ignored():  # the workers inherit it: Ctrl-C is the client's to handle
                 self._cluster = LocalCluster(
                     n_workers=n,
                     threads_per_worker=1,
                     processes=True,
-                    dashboard_address=":0",  # a free port: never a clash with another cluster
-                    silence_logs=40,  # logging.ERROR: workers restarting is reported by genfuzz
+                    host=LOOPBACK,  # scheduler, nannies and workers: loopback only
+                    dashboard_address=loopback_address(0),  # a free port, loopback only
+                    worker_dashboard_address=None,
+                    silence_logs=logging.CRITICAL,  # a task's failure is genfuzz's one line
                 )
-            self.client = Client(self._cluster, timeout=timeout)
+            self.client = Client(self._cluster, timeout=self.timeout)
             self.description = f"dask LocalCluster, {n} workers × 1 thread"
         else:
+            from .._network import probe_scheduler
+
+            probe_scheduler(target, self.timeout)
             try:
-                self.client = Client(address, timeout=timeout)
+                self.client = Client(str(target), timeout=self.timeout)
             except (OSError, TimeoutError) as exc:
                 raise ClusterError(
-                    f"cannot reach the Dask scheduler at {address}: {_reason(exc)}"
+                    f"cannot reach the Dask scheduler at {target}: {_reason(exc)}"
                 ) from None
-            self.description = f"dask {address}, {self.workers} workers"
+            self.description = f"dask {target}, {self.workers} workers"
 
     @property
     def workers(self) -> int:
@@ -214,26 +230,53 @@ class DaskExecutor(Executor):
                 worker it was given to (e.g. each one was killed running it).
 
         """
-        from distributed import as_completed
+        from distributed import wait
 
-        futures = {}
+        futures: dict[Any, int] = {}
         try:
             for i, job in enumerate(jobs):
                 future = self.client.submit(fn, job, pure=False, retries=self.retries)
                 futures[future] = i
-            for future in as_completed(list(futures)):
-                i = futures.pop(future)
+            while futures:
                 try:
-                    result = future.result()
-                except Exception as exc:
-                    raise self._failure(exc) from None
-                yield i, result
+                    done = wait(
+                        list(futures), timeout=self.timeout, return_when="FIRST_COMPLETED"
+                    ).done
+                except TimeoutError:  # nothing finished for a whole timeout
+                    done = set()
+                if not done:
+                    self._check_alive()  # is the scheduler still there, with workers?
+                    continue
+                for future in done:
+                    i = futures.pop(future)
+                    try:
+                        result = future.result(timeout=self.timeout)
+                    except Exception as exc:
+                        raise self._failure(exc) from None
+                    yield i, result
         finally:
             if futures:
                 try:
                     self.client.cancel(list(futures), force=True)
                 except Exception:  # the scheduler may be gone already
                     pass
+
+    def _check_alive(self) -> None:
+        """The scheduler answers within the timeout and has workers, else ClusterError."""
+        try:
+            identity = self.client.sync(
+                self.client.scheduler.identity, callback_timeout=self.timeout
+            )
+        except Exception as exc:
+            raise ClusterError(
+                f"lost the Dask scheduler at {self.where}: no answer within {self.timeout:g} s "
+                f"({_reason(exc)})"
+            ) from None
+        if isinstance(identity, dict) and not identity.get("workers"):
+            raise ClusterError(
+                f"the Dask scheduler at {self.where} has no workers (none for "
+                f"{self.timeout:g} s); start some (dask worker {self.where})"
+            )
 
     def _failure(self, exc: Exception) -> Exception:
         from distributed import KilledWorker
@@ -265,6 +308,7 @@ class DaskExecutor(Executor):
             except Exception:
                 pass
             self._cluster = None
+        self._config.__exit__(None, None, None)
 
 
 def make_executor(scheduler: str = "local", workers: int | None = None) -> Executor:
@@ -281,12 +325,27 @@ def make_executor(scheduler: str = "local", workers: int | None = None) -> Execu
         ClusterError: The scheduler does not answer.
 
     """
+    check_scheduler(scheduler)
     if scheduler == "serial":
         return SerialExecutor()
     if scheduler == "processes":
         return LocalProcessExecutor(workers)
-    if scheduler == "local" or scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
-        return DaskExecutor(scheduler, workers)
+    return DaskExecutor(scheduler, workers)
+
+
+def check_scheduler(scheduler: str) -> None:
+    """Refuse, before anything runs or connects, a ``--scheduler`` value that cannot work.
+
+    Raises:
+        ConfigError: An unknown value or a malformed address
+            (:func:`genfuzz._network.parse_scheduler`).
+
+    """
+    if scheduler in SCHEDULERS:
+        return
+    if "://" in scheduler:
+        _scheduler_address(scheduler)
+        return
     raise ConfigError(
         "--scheduler",
         scheduler,
@@ -316,11 +375,41 @@ def _sigint_ignored() -> Iterator[None]:
 
 
 def _worker_count(workers: int | None) -> int:
+    from .. import limits
+
     if workers is None:
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError("workers", workers, "must be a positive integer")
+    if workers > limits.WORKERS.value():
+        raise ConfigError(
+            "--workers",
+            workers,
+            "",
+            message=f"--workers: {workers} workers exceed the {limits.WORKERS.hint()}",
+        )
     return workers
+
+
+def _scheduler_address(address: str) -> Any:
+    from .._network import parse_scheduler
+
+    return parse_scheduler(address)
+
+
+def quiet_dask_logs() -> None:
+    """Dask's own log lines off (a lost connection's or a failed task's traceback).
+
+    genfuzz says what happened in one line. Called before any cluster starts,
+    so that nothing of Dask's logging reaches the terminal.
+    """
+    try:
+        import distributed  # noqa: F401 - its logging configuration first, then ours over it
+    except ImportError:  # pragma: no cover - the serial and process executors need no Dask
+        return
+    names = [n for n in logging.root.manager.loggerDict if n.startswith(("distributed", "tornado"))]
+    for name in ["distributed", "distributed.client", "tornado", "asyncio", *names]:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
 def _reason(exc: BaseException) -> str:

@@ -17,11 +17,12 @@ import sys
 import time
 from pathlib import Path
 
+from .._network import LOOPBACK, is_loopback
 from ..exceptions import VizError
 from ._meshcat import require
 
-#: The only interface the server listens on.
-HOST = "127.0.0.1"
+#: The only interface the server listens on (genfuzz's one loopback rule).
+HOST = LOOPBACK
 
 #: Seconds to wait for the server to report its URLs.
 START_TIMEOUT_S = 30.0
@@ -45,7 +46,7 @@ class MeshcatServer:
     """
 
     def __init__(self, host: str = HOST) -> None:
-        if not host.startswith("127."):
+        if not is_loopback(host) or ":" in host:  # the bridge takes an IPv4 loopback
             raise VizError(f"the viewer listens on loopback only, not on {host!r}")
         require()
         self._proc = subprocess.Popen(
