@@ -219,6 +219,21 @@ def load_study(path: str | Path) -> Study:
         ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
 
     """
+    path = Path(path)
+    parsed, text = read_toml(path)
+    return parse_study(parsed, source=str(path), base_dir=path.parent, text=text)
+
+
+def read_toml(path: str | Path, option: str = "--config") -> tuple[dict[str, Any], str]:
+    """The document and text of a TOML file genfuzz reads (a study file, a gains file).
+
+    The file must be a regular UTF-8 file within :data:`genfuzz.limits.STUDY_MB`.
+
+    Raises:
+        ConfigError: ``PATH: <why>`` (named ``option``): not a regular file,
+            too large, not UTF-8, invalid or too deeply nested TOML.
+
+    """
     from . import limits
     from ._files import read_limited
 
@@ -230,7 +245,7 @@ def load_study(path: str | Path) -> Study:
     path = Path(path)
 
     def refuse(where: Any, reason: str) -> ConfigError:
-        return ConfigError("--config", str(where), "", message=f"{where}: {reason}")
+        return ConfigError(option, str(where), "", message=f"{where}: {reason}")
 
     data = read_limited(path, limits.STUDY_MB, refuse)
     try:
@@ -243,7 +258,7 @@ def load_study(path: str | Path) -> Study:
         raise refuse(path, f"invalid TOML: {exc}") from None
     except RecursionError:
         raise refuse(path, "invalid TOML: nested too deeply") from None
-    return parse_study(parsed, source=str(path), base_dir=path.parent, text=text)
+    return parsed, text
 
 
 def parse_study(

@@ -144,7 +144,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     from ..studies.executor import check_scheduler, make_executor
     from ..studies.gains import load_gains
     from ..studies.spec import load_montecarlo
-    from ..studies.study import check_study_folder, plan_study, run_study
+    from ..studies.study import check_study_folder, plan_study, run_study, study_files
 
     check_scheduler(args.scheduler)
     study = load_montecarlo(args.file)
@@ -162,7 +162,7 @@ def cmd_study(args: argparse.Namespace) -> int:
                 print(f"note: --gains: {name} is not run, its gains are unused", file=sys.stderr)
     samples = range(args.samples if args.samples is not None else study.samples)
     plan = plan_study(study, controllers=names, samples=samples, gains=gains)
-    check_study_folder(args.out)
+    check_study_folder(args.out, study_files(plan))
     progress = None if args.quiet else RowProgress(sys.stderr)
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
@@ -217,7 +217,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     check_scheduler(args.scheduler)
     out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
-    check_tune(args.robot, args.controller, args.config, args.samples)  # before any cluster
+    check_tune(args.robot, args.controller, args.config, args.samples, args.seed)  # no cluster yet
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
         try:

@@ -124,6 +124,10 @@ def parse_distribution(key: str, value: Any) -> Distribution:
     if len(xs) != 2:
         raise ConfigError(key, args, "", message=f"{key}.{kind}: expected 2 numbers, got {len(xs)}")
     a, b = xs
+    if not math.isfinite(b - a):  # numpy would draw inf and nan
+        raise ConfigError(
+            key, args, "", message=f"{key}.{kind}: {a:g} and {b:g} span more than a float holds"
+        )
     if kind in ("uniform", "loguniform") and not a <= b:
         raise ConfigError(key, args, "", message=f"{key}.{kind}: low {a:g} > high {b:g}")
     if kind == "loguniform" and a <= 0:

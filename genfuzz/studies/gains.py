@@ -34,21 +34,15 @@ def load_gains(path: str | Path) -> Gains:
     """The gains of a gains file.
 
     Raises:
-        ConfigError: Unreadable file, invalid TOML, a key other than
-            ``controllers``, or an unknown controller.
+        ConfigError: Unreadable file (:func:`genfuzz.config.read_toml`: a
+            regular UTF-8 file within ``GENFUZZ_MAX_STUDY_MB``), invalid TOML,
+            a key other than ``controllers``, or an unknown controller.
 
     """
-    import tomllib
+    from ..config import read_toml
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError("--gains", str(path), "", message=f"{path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(
-            "--gains", str(path), "", message=f"{path}: invalid TOML: {exc}"
-        ) from None
+    data, _ = read_toml(path, "--gains")
     other = [k for k in data if k != "controllers"]
     if other:
         raise ConfigError(
@@ -71,8 +65,17 @@ def with_gains(study: Study, gains: Mapping[str, Mapping[str, Any]], names: Sequ
 
 
 def write_gains(path: str | Path, gains: Gains, header: Sequence[str] = ()) -> Path:
-    """Write ``gains`` as a gains file, ``header`` lines as comments above."""
-    lines = [f"# {line}" for line in header]
+    """Write ``gains`` as a gains file, ``header`` lines as comments above.
+
+    A header line holding a line break (an ``--out`` of a newline) becomes
+    several comment lines, and any other control character a ``?``, so the
+    header never leaves the comments.
+    """
+    lines = [
+        "# " + "".join(c if c.isprintable() or c == "\t" else "?" for c in part)
+        for line in header
+        for part in (str(line).splitlines() or [""])
+    ]
     for name, table in gains.items():
         lines += ["", f"[controllers.{name}]"]
         for key, value in table.items():

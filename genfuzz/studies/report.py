@@ -79,6 +79,8 @@ def _num(x: Any) -> str:
         return "∞"
     if x == 0:
         return "0"
+    if abs(x) >= 1e6:  # never hundreds of digits (−1e308)
+        return f"{x:.3g}"
     if abs(x) >= 100:
         return f"{x:.0f}"
     if abs(x) >= 1e-3:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import ConfigError, DimensionError
 from ..robot import Robot
 from ..scenarios import Scenario, scenario_variant
 from ..uncertainty import Disturbance, Friction, Payload
@@ -59,8 +60,8 @@ def make_sample(study: MonteCarloStudy, robot: Robot, base: Scenario, index: int
     p = study.draw(index, robot.n)
     u = base.uncertainty
     changes: dict[str, Any] = {}
-    if any(k.startswith("payload.") for k in p):
-        changes["payloads"] = (_payload(robot, base, p),)
+    if any(k.startswith("payload.") for k in p):  # the first payload is the sampled pick-up
+        changes["payloads"] = (_payload(robot, base, p), *u.payloads[1:])
     if any(k.startswith("friction.") for k in p):
         changes["friction"] = _friction(robot, base, p)
     if any(k.startswith("disturbance.") for k in p):
@@ -81,6 +82,43 @@ def make_sample(study: MonteCarloStudy, robot: Robot, base: Scenario, index: int
     if "model_error.mass" in p or "model_error.inertia" in p:
         nominal = perturbed(robot, p.get("model_error.mass"), p.get("model_error.inertia"))
     return Sample(index, p, scenario, nominal)
+
+
+def check_values(study: MonteCarloStudy, base: Scenario, source: str) -> None:
+    """Refuse, before any sample runs, a distribution that can draw a value that cannot run.
+
+    Every value a sample can take is checked, not sample 0's: each
+    ``sensing.*`` / ``actuation.*`` distribution's lowest and highest value
+    (each choice of a ``choice``) builds the base's settings, and a pick-up
+    time must come before the end of the run.
+
+    Raises:
+        ConfigError: ``SOURCE: study.GROUP.KEY: can be VALUE: <why>``.
+
+    """
+    for name, dist in study.distributions:
+        where = f"{source}: study.{name}"
+        if name == "payload.time" and dist.bounds[1] >= base.duration:
+            raise ConfigError(
+                f"study.{name}",
+                None,
+                "",
+                message=f"{where}: can be {dist.bounds[1]:g} s, not before the end of the "
+                f"run ({base.duration:g} s): the pick-up would never happen",
+            )
+        group, _, key = name.partition(".")
+        current = getattr(base, group, None) if group in ("sensing", "actuation") else None
+        if current is None:
+            continue
+        candidates = dist.args if dist.kind in ("choice", "fixed") else dist.bounds
+        for value in candidates:
+            try:
+                replace(current, **{key: coerce(current, key, value)})
+            except (ConfigError, DimensionError, OverflowError, ValueError, TypeError) as exc:
+                shown = f"{value:g}" if isinstance(value, float) else repr(value)
+                raise ConfigError(
+                    f"study.{name}", value, "", message=f"{where}: can be {shown}: {exc}"
+                ) from None
 
 
 def coerce(config: Any, name: str, value: Any) -> Any:

@@ -155,21 +155,17 @@ def sample_rng(seed: int, index: int, stream: str) -> np.random.Generator:
 def load_montecarlo(path: str | Path) -> MonteCarloStudy:
     """Read and check a Monte Carlo study file.
 
+    The file goes through :func:`genfuzz.config.read_toml` (a regular UTF-8
+    file within ``GENFUZZ_MAX_STUDY_MB``).
+
     Raises:
         ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
 
     """
-    import tomllib
+    from ..config import read_toml
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError("FILE", str(path), "", message=f"{path}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("FILE", str(path), "", message=f"{path}: invalid TOML: {exc}") from None
+    data, _ = read_toml(path, "FILE")
     return parse_montecarlo(data, source=str(path), base_dir=path.parent)
 
 

@@ -10,18 +10,18 @@ report are written from the rows on disk.
 
 from __future__ import annotations
 
-import shutil
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..controllers.registry import CONTROLLERS, parse_controllers
-from ..exceptions import ConfigError, DimensionError, OutputError
+from ..exceptions import ConfigError, DimensionError
 from ..report import atomic_open, write_json
 from .executor import Executor
-from .sample import make_sample
+from .sample import check_values, make_sample
 from .spec import MonteCarloStudy
 from .statistics import summarize_rows
 from .store import ROWS, Key, RowStore
@@ -101,7 +101,17 @@ def plan_study(
         raise ConfigError(
             "robot", None, "", message=f"{study.source}: a study needs robot = … (names or URDFs)"
         )
+    from .. import limits
+
     names = parse_controllers(list(controllers or study.controllers))
+    count = study.samples if samples is None else len(samples)
+    if count > limits.STUDY_SAMPLES.value():
+        raise ConfigError(
+            "samples",
+            count,
+            "",
+            message=f"{study.source}: {count} samples exceed the {limits.STUDY_SAMPLES.hint()}",
+        )
     indices = list(range(study.samples)) if samples is None else list(samples)
     gains = gains or {}
     robots: list[tuple[RobotRef, str]] = []
@@ -130,6 +140,7 @@ def _check(
     """Build the base scenario and each controller once, so bad settings fail before any run."""
     scenarios = study.config.scenarios
     base = study.config.scenario(robot, scenarios[0] if scenarios else None)
+    check_values(study, base, study.source)
     sample = make_sample(study, robot.with_gravity(base.gravity), base, 0)
     nominal = sample.nominal.with_gravity(sample.scenario.gravity)
     for c in names:
@@ -142,19 +153,67 @@ def _check(
             ) from None
 
 
-def check_study_folder(out: Path) -> None:
-    """Refuse a file, or a non-empty folder that holds no study rows.
+def study_files(plan: Plan) -> list[str]:
+    """The files a study writes into its folder (rows, report, each robot's figures)."""
+    names = [ROWS, "study.json", "study.md"]
+    for stem in figure_stems(plan).values():
+        names += [f"spread_{stem}.png", f"sensitivity_{stem}.png"]
+    return names
+
+
+def figure_stems(plan: Plan) -> dict[str, str]:
+    """Robot name → the part of its figures' file names: one safe name each, never a path."""
+    from ..report.folder import safe_folder_name
+
+    stems: dict[str, str] = {}
+    for _, name in plan.robots:
+        stem = safe_folder_name(name)
+        if stem in stems.values():  # two names that clean to one: number the second
+            stem = f"{stem}-{len(stems) + 1}"
+        stems[name] = stem
+    return stems
+
+
+def check_study_folder(out: Path, names: Sequence[str] = (ROWS,), marker: str = ROWS) -> None:
+    """Refuse, before any work, a folder this study (or tuning) cannot or must not write.
+
+    The folder rule of every command (:func:`genfuzz.report.folder.check_output_folder`):
+    a file, a symbolic link, a folder of the user's files (no manifest and no
+    ``marker``), a user's file of one of ``names``, or a folder another
+    genfuzz process is writing (its lock) is refused. A folder of an earlier
+    genfuzz without a manifest but with ``marker`` counts its ``names`` as
+    genfuzz's.
 
     Raises:
         OutputError: ``out`` cannot hold this study.
 
     """
-    if out.exists() and not out.is_dir():
-        raise OutputError(out, "exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / ROWS).exists():
-        raise OutputError(
-            out, f"exists and is not a genfuzz study folder (no {ROWS}); choose another --out"
-        )
+    from ..report.folder import check_output_folder, read_manifest
+
+    legacy = out.is_dir() and read_manifest(out) is None and (out / marker).is_file()
+    check_output_folder(out, marker, () if legacy else names)
+
+
+@contextmanager
+def study_folder(out: Path, names: Sequence[str], marker: str = ROWS) -> Iterator[None]:
+    """Hold ``out``'s lock while a study or tuning writes it, its files in its manifest.
+
+    ``names`` (what will be written) go into the manifest first, so that a
+    run stopped half-way leaves a folder genfuzz knows as its own and the same
+    command resumes into it; a second study or tuning into it meanwhile is
+    refused (``is busy``).
+
+    Raises:
+        OutputError: The folder fails :func:`check_study_folder`, or is busy.
+
+    """
+    from ..report.folder import output_lock, record_written
+
+    check_study_folder(out, names, marker)
+    with output_lock(out):
+        out.mkdir(parents=True, exist_ok=True)
+        record_written(out, names)
+        yield
 
 
 def compute(
@@ -203,16 +262,20 @@ def run_study(
         source_file: The study file, copied into ``out``.
 
     """
+    from ..report.folder import MANIFEST, copy_into
+
     out = Path(out)
-    check_study_folder(out)
-    with RowStore(out) as store:
-        if source_file is not None:
-            shutil.copyfile(source_file, out / Path(source_file).name)
-        reused = sum(k in store for k in plan.keys)
-        computed, wall = compute(plan, store, executor, on_row)
-        rows = [store.rows[k] for k in plan.keys]
-    run = StudyRun(out, rows, summarize_rows(rows, plan.study.seed), computed, reused, wall)
-    run.files = write_report(plan, run, command=command, figures=figures, executor=executor)
+    names = study_files(plan)
+    with study_folder(out, names):
+        with RowStore(out) as store:
+            source = Path(source_file) if source_file is not None else None
+            if source is not None and source.name not in (*names, MANIFEST):
+                copy_into(source, out)  # never over a file the study writes (rows.jsonl …)
+            reused = sum(k in store for k in plan.keys)
+            computed, wall = compute(plan, store, executor, on_row)
+            rows = [store.rows[k] for k in plan.keys]
+        run = StudyRun(out, rows, summarize_rows(rows, plan.study.seed), computed, reused, wall)
+        run.files = write_report(plan, run, command=command, figures=figures, executor=executor)
     return run
 
 
@@ -227,11 +290,12 @@ def write_report(
     files: list[Path] = []
     pictures: list[tuple[str, str]] = []
     if figures:
+        stems = figure_stems(plan)
         for _, name in plan.robots:
             rows = [r for r in run.rows if r["robot"] == name]
             path = spread_figure(
                 rows,
-                out / f"spread_{name}.png",
+                out / f"spread_{stems[name]}.png",
                 f"{name}: spread over "
                 f"{len(plan.samples)} samples (box: quartiles, whiskers: 5–95 %)",
             )
@@ -239,7 +303,7 @@ def write_report(
             pictures.append((f"{name}: spread per controller", path.name))
             sens = sensitivity_figure(
                 rows,
-                out / f"sensitivity_{name}.png",
+                out / f"sensitivity_{stems[name]}.png",
                 f"{name}: tail RMS error against each sampled parameter",
             )
             if sens is not None:

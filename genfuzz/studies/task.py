@@ -15,6 +15,8 @@ import hashlib
 import json
 import math
 import os
+import secrets
+import stat
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +24,7 @@ from typing import Any
 
 from ..config import ConfigRobot
 from ..controllers.registry import CONTROLLERS
+from ..exceptions import ConfigError, GenfuzzError
 from ..metrics import DEFAULT_TOLERANCE, compute_metrics
 from ..robot import Robot
 from ..runner import run_one
@@ -117,7 +120,32 @@ def make_task(
     )
 
 
+class SampleError(ConfigError):
+    """One sample of a study cannot run (its drawn values); picklable, for the workers.
+
+    Dask sends a task's exception back pickled; genfuzz's exceptions keep
+    their data as arguments, so a worker sends this one line instead.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__("sample", None, "", message=message)
+
+
 def run_task(task: Task) -> Row:
+    """:func:`simulate_task`, a failure of the sample one picklable line (:class:`SampleError`).
+
+    Raises:
+        SampleError: ``sample I (CONTROLLER on ROBOT): <why>``.
+
+    """
+    try:
+        return simulate_task(task)
+    except GenfuzzError as exc:
+        robot = task.robot.name or "the study's URDF"
+        raise SampleError(f"sample {task.sample} ({task.controller} on {robot}): {exc}") from None
+
+
+def simulate_task(task: Task) -> Row:
     """Simulate one task and return its row.
 
     The row holds the keys (``robot``, ``controller``, ``sample``, ``hash``),
@@ -177,15 +205,61 @@ def _load(ref: RobotRef) -> Robot:
     lock = dict(ref.lock) or None
     if ref.name:
         return load_robot(ref.name, lock=lock)
-    digest = hashlib.sha256(ref.urdf.encode()).hexdigest()[:16]
-    folder = Path(tempfile.gettempdir()) / "genfuzz-urdf"
-    folder.mkdir(exist_ok=True)
+    return load_robot(urdf_file(ref.urdf), lock=lock)
+
+
+def urdf_file(text: str) -> Path:
+    """A file holding ``text`` (a study's URDF), for a worker to load, checked before use.
+
+    It lives in ``<tmp>/genfuzz-urdf-<uid>/<sha256>.urdf``: a folder of this
+    user's own, mode 0700 (one that is not, or is a symbolic link, is refused),
+    the file created with ``O_EXCL | O_NOFOLLOW`` and reused only if its
+    content hashes to its name; a file planted there by anyone else, or a
+    symbolic link, is never followed nor trusted.
+
+    Raises:
+        RobotError: The private folder cannot be made or is not private.
+
+    """
+    from ..exceptions import RobotError
+
+    data = text.encode("utf-8")
+    digest = hashlib.sha256(data).hexdigest()
+    folder = Path(tempfile.gettempdir()) / f"genfuzz-urdf-{os.getuid()}"
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+        info = os.lstat(folder)
+    except OSError as exc:
+        raise RobotError(folder, f"cannot make the workers' URDF folder: {exc.strerror}") from None
+    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o077:
+        raise RobotError(
+            folder, "is not a private folder of this user (mode 0700); remove it to go on"
+        )
     path = folder / f"{digest}.urdf"
-    if not path.exists():
-        tmp = folder / f".{digest}.{os.getpid()}.tmp"
-        tmp.write_text(ref.urdf, encoding="utf-8")
-        os.replace(tmp, path)
-    return load_robot(path, lock=lock)
+    if _holds(path, data):
+        return path
+    tmp = folder / f".{digest}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)  # over a wrong file or a link: the name is replaced, not followed
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _holds(path: Path, data: bytes) -> bool:
+    """Whether ``path`` is a regular file (not a link) whose bytes are ``data``."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
+        return False
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return False
+        return fh.read(len(data) + 1) == data
 
 
 @functools.lru_cache(maxsize=8)

@@ -44,12 +44,13 @@ import numpy as np
 
 from ..config import ConfigRobot
 from ..controllers.registry import CONTROLLERS
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, OutputError
 from ..report import atomic_open, write_json
 from .executor import Executor
+from .journal import JOURNAL, check_journal, replaying
 from .spec import MonteCarloStudy, fingerprint, load_montecarlo, parse_montecarlo
 from .statistics import quantile, values
-from .store import RowStore
+from .store import ROWS, RowStore
 from .study import plan_study
 from .task import RobotRef, Row, Task, make_task, run_task
 
@@ -72,6 +73,20 @@ RATE_FACTOR = 10.0
 
 #: Weight w of the chattering penalty.
 CHATTER_WEIGHT = 1.0
+
+#: J of a diverged trial where the defaults diverge too [rad]: above any tail error.
+DIVERGED_J = 1e6
+
+#: Files a tuning writes into its folder.
+TUNE_FILES = (
+    "gains.toml",
+    "tune.md",
+    "tune.json",
+    "tune_history.png",
+    "tune_holdout.png",
+    ROWS,
+    JOURNAL,
+)
 
 #: First held-out sample index (training samples are 0 … K − 1).
 HOLDOUT_START = 1_000_000
@@ -131,16 +146,19 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
 
 
 def check_tune(
-    robot: str, controller: str, config: str | Path | None, samples: int
+    robot: str, controller: str, config: str | Path | None, samples: int, seed: int = 0
 ) -> MonteCarloStudy:
     """The tuning study, with the controller, robot, gains and settings checked.
 
     Raises:
-        ConfigError: An untunable controller, a bad study file or gain.
+        ConfigError: An untunable controller, a seed out of [0, 2³²), a bad
+            study file or gain.
         RobotError: The robot cannot be loaded.
 
     """
     _check_tunable(controller)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise ConfigError("--seed", seed, "", message=f"--seed must be in [0, 2**32), got {seed}")
     study = tuning_study(robot, config, samples)
     plan_study(study, controllers=[controller], samples=[0])
     return study
@@ -191,13 +209,25 @@ def objective_parts(rows: Sequence[Row]) -> dict[str, float]:
 
 
 def objective(parts: dict[str, float], base: dict[str, float]) -> float:
-    """J of the module docstring; a trial with a diverged sample scores 100 × the defaults'."""
+    """J of the module docstring, always a finite number (optuna's journal is JSON).
+
+    A trial with a diverged sample ("diverged counts as ∞") scores 100 × the
+    defaults' p95, or :data:`DIVERGED_J` where the defaults diverge too, so
+    it is never the best while any trial holds; where the defaults diverge,
+    a trial that does not scores its p95 alone.
+    """
     if not math.isfinite(parts["p95"]) or not math.isfinite(parts["chattering"]):
-        return 100.0 * base["p95"]
+        worse = 100.0 * base["p95"]
+        return worse if math.isfinite(worse) and worse > 0 else DIVERGED_J
+    if not math.isfinite(base["p95"]) or not base["chattering"] > 0:
+        return parts["p95"]
+    if not math.isfinite(base["chattering"]):
+        return parts["p95"]
     excess = parts["chattering"] / base["chattering"] - 1.0
     if excess <= 0.0:
         return parts["p95"]
-    return max(parts["p95"], base["p95"]) + CHATTER_WEIGHT * base["p95"] * excess
+    value = max(parts["p95"], base["p95"]) + CHATTER_WEIGHT * base["p95"] * excess
+    return value if math.isfinite(value) else DIVERGED_J
 
 
 def _rows(
@@ -243,6 +273,32 @@ def run_tune(
         command: The command line, quoted in the report.
 
     """
+    from .study import study_folder
+
+    out = Path(out)
+    study = check_tune(robot, controller, config, samples, seed)
+    with study_folder(out, TUNE_FILES, marker=JOURNAL):
+        return _tune(
+            study, robot, controller, out, executor, trials=trials, samples=samples,
+            holdout=holdout, seed=seed, progress=progress, command=command,
+        )  # fmt: skip
+
+
+def _tune(
+    study: MonteCarloStudy,
+    robot: str,
+    controller: str,
+    out: Path,
+    executor: Executor,
+    *,
+    trials: int,
+    samples: int,
+    holdout: int,
+    seed: int,
+    progress: TextIO | None,
+    command: str,
+) -> TuneReport:
+    """:func:`run_tune` in its locked folder."""
     import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
@@ -250,8 +306,6 @@ def run_tune(
 
     from .gains import write_gains
 
-    out = Path(out)
-    study = check_tune(robot, controller, config, samples)
     ref = RobotRef.from_spec(study.config.robots[0])
     robot_name = ref.load().name
     defaults = default_gains(study, controller)
@@ -265,16 +319,28 @@ def run_tune(
     base = objective_parts(_rows(tasks({}, train), store, executor, study))
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     key = fingerprint(robot_name, controller, study.scenario_data, samples, defaults, FACTOR)
-    storage = JournalStorage(JournalFileBackend(str(out / "optuna.journal")))
-    opt = optuna.create_study(
-        storage=storage,
-        study_name=f"genfuzz-{robot_name}-{controller}-{key}",
-        sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=10),
-        direction="minimize",
-        load_if_exists=True,
-    )
-    if not opt.trials:
-        opt.enqueue_trial({name: 1.0 for name in defaults})  # trial 0: the defaults
+    journal = out / JOURNAL
+    check_journal(journal)
+    study_name = f"genfuzz-{robot_name}-{controller}-{key}"
+    with replaying(journal):
+        storage = JournalStorage(JournalFileBackend(str(journal)))
+        others = [s.study_name for s in storage.get_all_studies() if s.study_name != study_name]
+        if others:
+            raise OutputError(
+                out,
+                f"holds another tuning ({others[0]}); give another --out for "
+                f"{robot_name} {controller} with these samples",
+            )
+        opt = optuna.create_study(
+            storage=storage,
+            study_name=study_name,
+            sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=10),
+            direction="minimize",
+            load_if_exists=True,
+        )
+        if not opt.trials:
+            opt.enqueue_trial({name: 1.0 for name in defaults})  # trial 0: the defaults
+        running = opt.get_trials(states=(TrialState.RUNNING,))
 
     def suggest(trial: optuna.trial.Trial) -> dict[str, float]:
         return {
@@ -298,7 +364,7 @@ def run_tune(
             )
             progress.flush()
 
-    for frozen in opt.get_trials(states=(TrialState.RUNNING,)):
+    for frozen in running:
         # asked but never told (an interrupted call): finish it with its own params;
         # optuna has no public way from a FrozenTrial back to its Trial
         evaluate(optuna.trial.Trial(opt, frozen._trial_id))
