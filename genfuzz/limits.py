@@ -106,6 +106,32 @@ MESH_MB = Limit(
 RUN_FILE_MB = Limit(
     "GENFUZZ_MAX_RUN_FILE_MB", 1024, "MB", "size of a run's summary.json or CSV read by replay"
 )
+#: Gains files (TOML) and other small text files genfuzz reads.
+GAINS_MB = Limit(
+    "GENFUZZ_MAX_GAINS_MB", 4, "MB", "size of a gains file (TOML) and a run's manifest"
+)
+#: A study's rows.jsonl and a tuning's optuna.journal.
+ROWS_MB = Limit(
+    "GENFUZZ_MAX_ROWS_MB",
+    1024,
+    "MB",
+    "size of a study's rows.jsonl or a tuning's optuna.journal read on resuming",
+)
+#: A learned-state file: its size and the declared size of its content.
+STATE_MB = Limit(
+    "GENFUZZ_MAX_STATE_MB",
+    1024,
+    "MB",
+    "size of a controller state file (.npz) and of the content its archive declares, "
+    "checked before anything is decompressed",
+)
+#: Nesting of a TOML or JSON document genfuzz reads.
+DEPTH = Limit(
+    "GENFUZZ_MAX_DEPTH",
+    64,
+    "levels",
+    "nesting of tables, arrays and objects in a TOML or JSON file genfuzz reads",
+)
 #: Every network wait (a connection, a peer's answer, a scheduler's silence).
 NETWORK_TIMEOUT_S = Limit(
     "GENFUZZ_NETWORK_TIMEOUT_S",
@@ -124,13 +150,6 @@ STUDY_SAMPLES = Limit(
 WORKERS = Limit(
     "GENFUZZ_MAX_WORKERS", 256, "workers", "worker processes of a local cluster (`--workers`)"
 )
-#: A study folder's rows.jsonl or optuna.journal, read back to resume.
-STUDY_ROWS_MB = Limit(
-    "GENFUZZ_MAX_STUDY_ROWS_MB",
-    1024,
-    "MB",
-    "size of a study or tuning folder's rows.jsonl or optuna.journal, read back to resume",
-)
 
 #: Every guard, in the order of docs/limits.md.
 LIMITS: tuple[Limit, ...] = (
@@ -146,10 +165,13 @@ LIMITS: tuple[Limit, ...] = (
     COMPARE_JOBS,
     MESH_MB,
     RUN_FILE_MB,
+    GAINS_MB,
+    ROWS_MB,
+    STATE_MB,
+    DEPTH,
     NETWORK_TIMEOUT_S,
     STUDY_SAMPLES,
     WORKERS,
-    STUDY_ROWS_MB,
 )
 
 

@@ -5,7 +5,7 @@ operation: create a study, a trial, set a parameter, tell a value). A tuning
 stopped mid-write leaves a last line without its newline: optuna skips it
 when reading but appends the next operation to it, and the journal is then
 broken for good. :func:`check_journal` reads the file through the input gate
-(a regular file, not a symbolic link, within ``GENFUZZ_MAX_STUDY_ROWS_MB``,
+(a regular file, not a symbolic link, within ``GENFUZZ_MAX_ROWS_MB``,
 UTF-8), cuts such a torn last line off, and refuses in one line a journal
 whose other lines are not operations; :func:`replaying` turns whatever
 optuna raises while replaying the rest (a tampered value of the wrong type,
@@ -34,7 +34,7 @@ def check_journal(path: Path) -> int:
             large, not UTF-8, or a line that is not an optuna operation.
 
     """
-    lines, keep, torn = read_jsonl(path, "its journal", _MOVE, strict=False)
+    lines, keep, torn = read_jsonl(path, "its journal", _MOVE)
     for number, op in lines:
         why = _not_an_operation(op)
         if why:

@@ -155,17 +155,19 @@ def sample_rng(seed: int, index: int, stream: str) -> np.random.Generator:
 def load_montecarlo(path: str | Path) -> MonteCarloStudy:
     """Read and check a Monte Carlo study file.
 
-    The file goes through :func:`genfuzz.config.read_toml` (a regular UTF-8
-    file within ``GENFUZZ_MAX_STUDY_MB``).
-
     Raises:
         ConfigError: Unreadable file, invalid TOML, unknown key or bad value.
 
     """
-    from ..config import read_toml
+    from .. import limits
+    from .._files import read_toml
 
     path = Path(path)
-    data, _ = read_toml(path, "FILE")
+
+    def refuse(where: Any, reason: str) -> ConfigError:
+        return ConfigError("FILE", str(where), "", message=f"{where}: {reason}")
+
+    data, _ = read_toml(path, limits.STUDY_MB, refuse)
     return parse_montecarlo(data, source=str(path), base_dir=path.parent)
 
 

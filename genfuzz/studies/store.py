@@ -17,7 +17,7 @@ and any ``null`` metric, as +∞. So every row is valid JSON and a diverging
 sample is stored like any other.
 
 **Reading back** goes through the input gate (a regular file, not a symbolic
-link, within ``GENFUZZ_MAX_STUDY_ROWS_MB``, UTF-8): a last line cut short by a
+link, within ``GENFUZZ_MAX_ROWS_MB``, UTF-8): a last line cut short by a
 crash (no newline at its end) is dropped, and cut off the file before the
 next append; any other line that is not a row (not JSON, not an object,
 a key missing, a value of the wrong type) is one error naming the line.
@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import limits
-from .._files import read_limited
+from .._files import loads_json, read_limited
 from ..exceptions import OutputError, RunFolderError
 from ..report.files import jsonable
 
@@ -98,20 +98,19 @@ def check_row(row: Any) -> str:
 _MOVE_ROWS = "move the file away to recompute"
 
 
-def _no_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not JSON")
-
-
-def read_jsonl(
-    path: Path, what: str, move: str, *, strict: bool
-) -> tuple[list[tuple[int, Any]], int, int]:
+def read_jsonl(path: Path, what: str, move: str) -> tuple[list[tuple[int, Any]], int, int]:
     """The lines of a JSON-lines file genfuzz appends to, through the input gate.
+
+    Each line is parsed by :func:`genfuzz._files.loads_json` (no ``NaN``, nesting
+    within ``GENFUZZ_MAX_DEPTH``). Unlike :func:`genfuzz._files.read_jsonl`, a
+    bad line is not skipped: only a last line cut short (no newline after it)
+    is, anything else is refused, so that nothing is recomputed or lost
+    silently.
 
     Args:
         path: The file (missing: no lines).
         what: What it holds, for messages ("rows", "its journal").
         move: What the user can do, appended to a refusal.
-        strict: Refuse ``NaN`` and ``Infinity`` (not JSON) in a line.
 
     Returns:
         ((line number, parsed value) of each whole non-blank line, bytes of
@@ -119,7 +118,7 @@ def read_jsonl(
 
     Raises:
         RunFolderError: A symbolic link, not a regular file, larger than
-            ``GENFUZZ_MAX_STUDY_ROWS_MB``, not UTF-8, or a line that is not JSON.
+            ``GENFUZZ_MAX_ROWS_MB``, or a line that is not UTF-8 JSON.
 
     """
     if not os.path.lexists(path):
@@ -128,21 +127,18 @@ def read_jsonl(
         raise RunFolderError(
             path, f"is a symbolic link; genfuzz reads and appends {what} only in its folder"
         )
-    data = read_limited(path, limits.STUDY_ROWS_MB, RunFolderError)
+    data = read_limited(path, limits.ROWS_MB, RunFolderError)
     raw_lines = data.split(b"\n")
     torn = raw_lines.pop()  # after the last newline: b"" unless a write was cut short
     out: list[tuple[int, Any]] = []
     for number, raw in enumerate(raw_lines, start=1):
         if not raw.strip():
             continue
-        try:
-            text = raw.decode("utf-8")
-            value = json.loads(text, parse_constant=_no_constant) if strict else json.loads(text)
-        except UnicodeDecodeError:
-            raise RunFolderError(path, f"line {number}: not UTF-8 text") from None
-        except (ValueError, RecursionError):
-            raise RunFolderError(path, f"line {number}: not JSON; {move}") from None
-        out.append((number, value))
+
+        def refuse(_: Any, reason: str, number: int = number) -> RunFolderError:
+            return RunFolderError(path, f"line {number}: {reason}; {move}")
+
+        out.append((number, loads_json(raw, path, refuse)))
     return out, len(data) - len(torn), 1 if torn else 0
 
 
@@ -173,7 +169,7 @@ class RowStore:
         self._fd: int | None = None
 
     def _read(self) -> Iterator[dict[str, Any]]:
-        lines, self._keep, torn = read_jsonl(self.path, "rows", _MOVE_ROWS, strict=True)
+        lines, self._keep, torn = read_jsonl(self.path, "rows", _MOVE_ROWS)
         self.skipped += torn
         for number, row in lines:
             why = check_row(row)
