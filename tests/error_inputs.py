@@ -92,6 +92,19 @@ FILES: dict[str, str | bytes] = {
     ),
     "mc_range.toml": 'robot = "twolink"\n[study]\n[study.friction]\nscale = { normal = [1, 1] }\n',
     "bad_gains.toml": 'robot = "ur5"\n[controllers.ctc]\nkp = 1\n',
+    # h23net: studies, tuning, rows, journals
+    "mc_late_pickup.toml": (
+        'robot = "twolink"\nduration = 2.0\n[controllers.ctc]\n[study]\nsamples = 1\n'
+        "[study.payload]\nmass = 1.0\ntime = { uniform = [1.0, 3.0] }\n"
+    ),
+    "mc_span.toml": (
+        'robot = "twolink"\n[study]\n[study.payload]\nmass = { uniform = [-1.7e308, 1.7e308] }\n'
+    ),
+    "gain_robot.toml": 'robot = "twolink"\n[controllers.afismc]\nrobot = 1\n',
+    "badrows/rows.jsonl": (
+        '{"robot":"twolink","controller":"ctc","sample":"0","hash":"h","diverged":false}\n'
+    ),
+    "badtune/optuna.journal": '{"worker_id": "w"}\n',
 }
 
 LINK_B = (

@@ -206,9 +206,16 @@ def test_model_error_changes_the_nominal_copy_only() -> None:
 
 
 # -------------------------------------------------------------------- rows
+ROW = {
+    "robot": "r", "controller": "c", "sample": 0, "hash": "h", "diverged": False,
+    "saturated": False, "x": {"payload.mass": 1.0}, "params": {"payload.mass": 1.0},
+    "duration_s": 1.0, "tail_rms_error": 0.01, "chattering": 5.0, "peak_torque": 3.0,
+}  # fmt: skip
+
+
 def test_rows_survive_a_line_cut_short(tmp_path: Path) -> None:
     store = RowStore(tmp_path)
-    row = {"robot": "r", "controller": "c", "sample": 0, "hash": "h", "x": 1.0}
+    row = ROW
     store.append(row)
     store.close()
     with open(tmp_path / ROWS, "a") as fh:
@@ -282,7 +289,7 @@ def test_a_folder_of_something_else_is_refused(tmp_path: Path, capsys) -> None:
     code = main(["study", str(tiny(tmp_path)), "--out", str(tmp_path / "other"), "--quiet"])
     assert code == 1
     assert capsys.readouterr().err.strip() == (
-        f"genfuzz: error: {tmp_path / 'other'}: exists and is not a genfuzz study folder "
+        f"genfuzz: error: {tmp_path / 'other'}: exists and is not a genfuzz output folder "
         "(no rows.jsonl); choose another --out"
     )
 

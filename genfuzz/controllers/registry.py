@@ -72,14 +72,42 @@ def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
     return SlotineLi.for_robot(robot, **gains)
 
 
+#: What the factories set from the robot and the scenario: never a gain.
+FACTORY_ARGUMENTS = (
+    "robot", "scenario", "reference", "duration", "prior", "loop", "sensing", "actuation", "dt",
+)  # fmt: skip
+
+
+def _gains_only(factory: ControllerFactory) -> ControllerFactory:
+    """``factory`` refusing, in one line, a gain named like one of its own arguments."""
+
+    def build(robot: Robot, scenario: Scenario, /, **gains: Any) -> Controller:
+        taken = [name for name in gains if name in FACTORY_ARGUMENTS]
+        if taken:
+            raise ConfigError(
+                "gain",
+                taken[0],
+                "",
+                message=f"unknown gain {taken[0]!r}: genfuzz sets it from the robot and "
+                "the scenario",
+            )
+        return factory(robot, scenario, **gains)
+
+    build.__doc__, build.__name__ = factory.__doc__, factory.__name__
+    return build
+
+
 #: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
 CONTROLLERS: dict[str, ControllerFactory] = {
-    "afismc": _afismc,
-    "afismc-prior": _afismc_prior,
-    "ctc": _ctc,
-    "pdg": _pdg,
-    "smc": _smc,
-    "slotine-li": _slotine_li,
+    name: _gains_only(factory)
+    for name, factory in {
+        "afismc": _afismc,
+        "afismc-prior": _afismc_prior,
+        "ctc": _ctc,
+        "pdg": _pdg,
+        "smc": _smc,
+        "slotine-li": _slotine_li,
+    }.items()
 }
 
 #: Controllers of :data:`CONTROLLERS` whose learned state a run folder keeps.

@@ -244,6 +244,8 @@ class DaskExecutor(Executor):
                     ).done
                 except TimeoutError:  # nothing finished for a whole timeout
                     done = set()
+                except Exception as exc:  # the futures were cancelled: the scheduler is gone
+                    raise self._failure(exc) from None
                 if not done:
                     self._check_alive()  # is the scheduler still there, with workers?
                     continue
@@ -286,6 +288,7 @@ class DaskExecutor(Executor):
         if self.client.status != "running" or type(exc).__name__ in (
             "CancelledError",
             "FutureCancelledError",
+            "FuturesCancelledError",
             "CommClosedError",
         ):
             return ClusterError(f"lost the Dask scheduler at {self.where}: {_reason(exc)}")

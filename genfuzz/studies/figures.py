@@ -13,6 +13,12 @@ from .spec import UNITS
 from .statistics import METRICS, values
 
 
+def _log_scale(ax: Any, data: Sequence[np.ndarray]) -> None:
+    """A log y axis where some value is finite and > 0 (every sample diverged: linear)."""
+    if any(np.any(np.isfinite(d) & (d > 0)) for d in data):
+        ax.set_yscale("log")
+
+
 def _palette(controllers: Sequence[str]) -> dict[str, str]:
     colours = [f"C{i}" for i in range(10) if i != 3]  # no red: red marks divergence
     return {c: colours[i % len(colours)] for i, c in enumerate(controllers)}
@@ -50,7 +56,7 @@ def spread_figure(rows: Sequence[dict[str, Any]], path: str | Path, title: str =
         ax.set_xticks(range(1, len(controllers) + 1))
         ax.set_xticklabels(labels, rotation=30, ha="right", fontsize=8)
         if key != "peak_torque":
-            ax.set_yscale("log")
+            _log_scale(ax, data)
         ax.set_ylabel(f"{label} [{unit}]")
         ax.grid(alpha=0.3, axis="y", which="both")
     fig.suptitle(title or "spread over the samples (box: quartiles, whiskers: 5–95 %)")
@@ -144,7 +150,7 @@ def comparison_figure(
             patch.set_alpha(0.55)
         ax.set_xticks(range(1, len(names) + 1))
         ax.set_xticklabels(names, fontsize=9)
-        ax.set_yscale("log")
+        _log_scale(ax, data)
         ax.set_ylabel(f"{label} [{unit}]")
         ax.grid(alpha=0.3, axis="y", which="both")
     fig.suptitle(title)

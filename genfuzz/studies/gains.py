@@ -69,8 +69,17 @@ def with_gains(study: Study, gains: Mapping[str, Mapping[str, Any]], names: Sequ
 
 
 def write_gains(path: str | Path, gains: Gains, header: Sequence[str] = ()) -> Path:
-    """Write ``gains`` as a gains file, ``header`` lines as comments above."""
-    lines = [f"# {line}" for line in header]
+    """Write ``gains`` as a gains file, ``header`` lines as comments above.
+
+    A header line holding a line break (an ``--out`` of a newline) becomes
+    several comment lines, and any other control character a ``?``, so the
+    header never leaves the comments.
+    """
+    lines = [
+        "# " + "".join(c if c.isprintable() or c == "\t" else "?" for c in part)
+        for line in header
+        for part in (str(line).splitlines() or [""])
+    ]
     for name, table in gains.items():
         lines += ["", f"[controllers.{name}]"]
         for key, value in table.items():

@@ -299,6 +299,8 @@ def _tune(
     command: str,
 ) -> TuneReport:
     """:func:`run_tune` in its locked folder."""
+    journal = out / JOURNAL
+    check_journal(journal)  # before any sample runs: a tampered journal is one line
     import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
@@ -319,8 +321,6 @@ def _tune(
     base = objective_parts(_rows(tasks({}, train), store, executor, study))
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     key = fingerprint(robot_name, controller, study.scenario_data, samples, defaults, FACTOR)
-    journal = out / JOURNAL
-    check_journal(journal)
     study_name = f"genfuzz-{robot_name}-{controller}-{key}"
     with replaying(journal):
         storage = JournalStorage(JournalFileBackend(str(journal)))
