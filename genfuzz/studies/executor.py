@@ -384,13 +384,7 @@ def _worker_count(workers: int | None) -> int:
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError("workers", workers, "must be a positive integer")
-    if workers > limits.WORKERS.value():
-        raise ConfigError(
-            "--workers",
-            workers,
-            "",
-            message=f"--workers: {workers} workers exceed the {limits.WORKERS.hint()}",
-        )
+    limits.check_count(limits.WORKERS, workers, "--workers", f"--workers: {workers} workers exceed")
     return workers
 
 

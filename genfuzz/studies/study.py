@@ -105,13 +105,9 @@ def plan_study(
 
     names = parse_controllers(list(controllers or study.controllers))
     count = study.samples if samples is None else len(samples)
-    if count > limits.STUDY_SAMPLES.value():
-        raise ConfigError(
-            "samples",
-            count,
-            "",
-            message=f"{study.source}: {count} samples exceed the {limits.STUDY_SAMPLES.hint()}",
-        )
+    limits.check_count(
+        limits.STUDY_SAMPLES, count, "samples", f"{study.source}: {count} samples exceed"
+    )
     indices = list(range(study.samples)) if samples is None else list(samples)
     gains = gains or {}
     robots: list[tuple[RobotRef, str]] = []
