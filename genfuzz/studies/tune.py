@@ -340,6 +340,7 @@ def _tune(
         )
         if not opt.trials:
             opt.enqueue_trial({name: 1.0 for name in defaults})  # trial 0: the defaults
+        _check_trials(journal, opt.trials, defaults)
         running = opt.get_trials(states=(TrialState.RUNNING,))
 
     def suggest(trial: optuna.trial.Trial) -> dict[str, float]:
@@ -371,9 +372,10 @@ def _tune(
     while sum(t.state == TrialState.COMPLETE for t in opt.trials) < trials:
         evaluate(opt.ask())
 
-    best = opt.best_trial
-    gains = scaled(defaults, {name: best.params[name] for name in defaults})
-    best_parts = {k: best.user_attrs.get(k) for k in ("p95", "chattering", "diverged")}
+    with replaying(journal):
+        best = opt.best_trial
+        gains = scaled(defaults, {name: best.params[name] for name in defaults})
+        best_parts = {k: best.user_attrs.get(k) for k in ("p95", "chattering", "diverged")}
 
     held = list(range(HOLDOUT_START, HOLDOUT_START + holdout))
     default_rows = _rows(tasks({}, held), store, executor, study)
@@ -408,6 +410,36 @@ def _tune(
                                  controller, command)  # fmt: skip
     report.summary = "\n".join(header[1:])
     return report
+
+
+def _check_trials(journal: Path, trials: Sequence[Any], defaults: dict[str, Any]) -> None:
+    """Every trial of the journal draws this tuning's factors, every told one a finite J.
+
+    Raises:
+        RunFolderError: A trial with a parameter this tuning does not draw, a
+            factor out of its range or not a number, or a value that is not
+            a finite number.
+
+    """
+    from ..exceptions import RunFolderError
+
+    def bad(trial: Any, why: str) -> RunFolderError:
+        return RunFolderError(
+            journal, f"trial {trial.number}: {why}; move it away to start the tuning afresh"
+        )
+
+    for trial in trials:
+        for name, value in trial.params.items():
+            if name not in defaults:
+                raise bad(trial, f"parameter {name!r} is not a gain this tuning draws")
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not ok or not 1.0 / _factor(name) <= value <= _factor(name):
+                raise bad(trial, f"factor {name} = {value!r} is not in its range")
+        value = trial.value if trial.values is not None and len(trial.values) == 1 else None
+        if trial.values is not None and (
+            value is None or isinstance(value, bool) or not math.isfinite(value)
+        ):
+            raise bad(trial, f"value {trial.values!r} is not a finite number")
 
 
 def _factor(name: str) -> float:
