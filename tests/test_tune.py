@@ -172,7 +172,7 @@ def test_tune_takes_a_named_scenario() -> None:
     """Issue 20: ``genfuzz tune NAME --scenario realistic`` tunes on the real arm's loop."""
     from genfuzz.studies.tune import check_tune
 
-    study = check_tune("twodof", "afismc-prior", None, 2, "realistic")
+    study = check_tune("twodof", "afismc-prior", None, 2, scenario="realistic")
     assert study.config.scenarios == ("realistic",)
     with pytest.raises(ConfigError, match="unknown scenario 'real'"):
-        check_tune("twodof", "afismc-prior", None, 2, "real")
+        check_tune("twodof", "afismc-prior", None, 2, scenario="real")
