@@ -132,6 +132,24 @@ DEPTH = Limit(
     "levels",
     "nesting of tables, arrays and objects in a TOML or JSON file genfuzz reads",
 )
+#: Every network wait (a connection, a peer's answer, a scheduler's silence).
+NETWORK_TIMEOUT_S = Limit(
+    "GENFUZZ_NETWORK_TIMEOUT_S",
+    30,
+    "s",
+    "any network wait: connecting to a --scheduler, its handshake, its silence during a study",
+)
+#: Samples of one study.
+STUDY_SAMPLES = Limit(
+    "GENFUZZ_MAX_STUDY_SAMPLES",
+    1_000_000,
+    "samples",
+    "samples of one study (`samples`, `--samples`)",
+)
+#: Worker processes a study or tuning starts on this machine.
+WORKERS = Limit(
+    "GENFUZZ_MAX_WORKERS", 256, "workers", "worker processes of a local cluster (`--workers`)"
+)
 
 #: Every guard, in the order of docs/limits.md.
 LIMITS: tuple[Limit, ...] = (
@@ -151,6 +169,9 @@ LIMITS: tuple[Limit, ...] = (
     ROWS_MB,
     STATE_MB,
     DEPTH,
+    NETWORK_TIMEOUT_S,
+    STUDY_SAMPLES,
+    WORKERS,
 )
 
 
@@ -201,6 +222,17 @@ def check_memory(what: str, nbytes: float, name: str = "size", verb: str = "reco
             "",
             message=f"{what} would {verb} {megabytes:.4g} MB, over the {RUN_MB.hint()}",
         )
+
+
+def check_count(limit: Limit, count: float, name: str, what: str) -> None:
+    """Refuse ``count`` over ``limit``: ``WHAT exceed(s) the limit of … (set ENV to raise it)``.
+
+    Raises:
+        ConfigError: ``count`` is over the limit (``name`` is the parameter).
+
+    """
+    if count > limit.value():
+        raise ConfigError(name, count, "", message=f"{what} the {limit.hint()}")
 
 
 def file_size_limit(limit: Limit) -> int:

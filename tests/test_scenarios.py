@@ -114,6 +114,17 @@ def test_realistic_scenario(twolink) -> None:
     assert REALISTIC_ACTUATION.time_constant == 0.5e-3
 
 
+def test_typical_drive_is_sized_from_the_effort_limits() -> None:
+    """Issue 20: the drive a geared arm typically has, from its effort limits (FR3's data)."""
+    from genfuzz.drive import typical_drive
+
+    panda = load_robot("panda")  # the FR3's limits: 87 N·m on joints 1–4, 12 on 5–7
+    drive = typical_drive(panda)
+    np.testing.assert_allclose(drive.armature, [0.196] * 4 + [0.073] * 3, atol=2e-3)
+    np.testing.assert_allclose(drive.coulomb[:4], 1.137, rtol=0.02)
+    np.testing.assert_allclose(drive.damping[:4], 0.21, rtol=0.02)
+
+
 def test_a_gripper_s_fingers_do_not_carry_the_default_payload() -> None:
     """With the Panda's fingers kept, the payload rides on the hand and ctc no longer diverges.
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any, TextIO
 
-from ._args import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, command_line, positive_int
+from ._args import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, command_line, integer, positive_int
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..config import Study
@@ -42,9 +42,12 @@ def add_commands(sub: Any) -> None:
     tune.add_argument("--controller", required=True, help="the controller to tune")
     tune.add_argument("--trials", type=positive_int, default=40, help="optuna trials")
     tune.add_argument("--config", type=Path, default=None, help="study file of the samples")
+    tune.add_argument(
+        "--scenario", default=None, help="a named scenario the samples run in (e.g. realistic)"
+    )
     tune.add_argument("--samples", type=positive_int, default=8, help="K samples per trial")
     tune.add_argument("--holdout", type=positive_int, default=40, help="held-out samples")
-    tune.add_argument("--seed", type=int, default=0, help="seed of the sampler (TPE)")
+    tune.add_argument("--seed", type=integer, default=0, help="seed of the sampler (TPE)")
     tune.add_argument("--out", type=Path, default=None, help="folder (default genfuzz-out/tune-…)")
     _add_scheduler(tune)
     tune.add_argument("--quiet", action="store_true", help="no progress display")
@@ -82,20 +85,6 @@ def _add_scheduler(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers", type=positive_int, default=None, help="local workers (default: all cores)"
     )
-
-
-def quiet_dask_logs() -> None:
-    """Dask's own log lines (a lost connection's traceback) off: genfuzz says what happened."""
-    import logging
-
-    try:
-        import distributed  # noqa: F401 - its logging configuration first, then ours over it
-    except ImportError:  # pragma: no cover - the serial and process executors need no Dask
-        return
-
-    names = [n for n in logging.root.manager.loggerDict if n.startswith(("distributed", "tornado"))]
-    for name in ["distributed", "distributed.client", "tornado", *names]:
-        logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
 @contextmanager
@@ -155,11 +144,12 @@ def cmd_study(args: argparse.Namespace) -> int:
     """``genfuzz study``."""
     from ..controllers.registry import parse_controllers
     from ..exceptions import ClusterError
-    from ..studies.executor import make_executor
+    from ..studies.executor import check_scheduler, make_executor
     from ..studies.gains import load_gains
     from ..studies.spec import load_montecarlo
-    from ..studies.study import check_study_folder, plan_study, run_study
+    from ..studies.study import check_study_folder, plan_study, run_study, study_files
 
+    check_scheduler(args.scheduler)
     study = load_montecarlo(args.file)
     names = parse_controllers(args.controller) if args.controller else list(study.controllers)
     gains = {name: study.gains(name) for name in names}
@@ -175,11 +165,10 @@ def cmd_study(args: argparse.Namespace) -> int:
                 print(f"note: --gains: {name} is not run, its gains are unused", file=sys.stderr)
     samples = range(args.samples if args.samples is not None else study.samples)
     plan = plan_study(study, controllers=names, samples=samples, gains=gains)
-    check_study_folder(args.out)
+    check_study_folder(args.out, study_files(plan))
     progress = None if args.quiet else RowProgress(sys.stderr)
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
-        quiet_dask_logs()
         try:
             run = run_study(
                 plan,
@@ -226,14 +215,16 @@ def _interrupted(out: Path, total: int, hint: str = "rerun the same command") ->
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """``genfuzz tune``."""
-    from ..studies.executor import make_executor
+    from ..studies.executor import check_scheduler, make_executor
     from ..studies.tune import check_tune, run_tune
 
+    check_scheduler(args.scheduler)
     out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
-    check_tune(args.robot, args.controller, args.config, args.samples)  # before any cluster
+    check_tune(
+        args.robot, args.controller, args.config, args.samples, args.seed, args.scenario
+    )  # no cluster yet
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
-        quiet_dask_logs()
         try:
             report = run_tune(
                 args.robot,
@@ -247,6 +238,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                 config=args.config,
                 progress=None if args.quiet else sys.stderr,
                 command=command_line(args),
+                scenario=args.scenario,
             )
         except KeyboardInterrupt:
             print(
