@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -43,8 +44,9 @@ class _Command:
 
 
 class _Control:
-    def __init__(self, robot: _Robot) -> None:
+    def __init__(self, robot: _Robot, position: bool = False) -> None:
         self.robot = robot
+        self.position = position  # a joint-position motion: the joints follow the command
 
     def readOnce(self) -> tuple[Any, Any]:  # noqa: N802 - pylibfranka's name
         robot = self.robot
@@ -56,6 +58,8 @@ class _Control:
 
     def writeOnce(self, command: _Command) -> None:  # noqa: N802 - UDP: never fails
         self.robot.sent.append(command)
+        if self.position:
+            self.robot.q = np.array(command.values)
 
 
 class _Robot:
@@ -85,7 +89,7 @@ class _Robot:
         return _Control(self)
 
     def start_joint_position_control(self, mode: Any) -> _Control:
-        return _Control(self)
+        return _Control(self, position=True)
 
     def stop(self) -> None:
         self.stopped = True
@@ -255,7 +259,7 @@ def test_away_from_the_start_it_refuses_unless_it_may_move(fr3) -> None:
         "let genfuzz move it there (--yes)"
     )
     plant = FrankaPlant(fr3, "fake", interface=fake, move=True)
-    plant.reset(start, np.zeros(7))  # the stand-in does not move: the profile is what is sent
+    plant.reset(start, np.zeros(7))
     moves = [c for c in fake.robots[-1].sent]
     assert moves[-1].motion_finished
     np.testing.assert_allclose(moves[-1].values, start)
@@ -424,28 +428,64 @@ def test_without_a_server_the_error_is_one_line(fr3, capsys) -> None:
     )
 
 
-def _cli(host: str, out: Path) -> subprocess.Popen[str]:
-    """``genfuzz run`` on the robot for 60 s, in its own process (signals are its own)."""
-    env = {**os.environ, "GENFUZZ_LATENCY_WARNING": "0"}
-    return subprocess.Popen(
-        [sys.executable, "-m", "genfuzz", *_args(host, out, "--duration", "60")],
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        cwd=Path(__file__).resolve().parents[1],
-    )
+class _Cli:
+    """``genfuzz run`` on the robot for 60 s in its own process, its stderr on a terminal.
 
+    The progress bar (drawn on a terminal only) says when the loop runs.
+    """
 
-def _running(proc: subprocess.Popen[str], seconds: float = 8.0) -> None:
-    """Wait for the run's first line (connected, asked), then for its loop to be running."""
-    assert proc.stderr is not None
-    for line in proc.stderr:
-        if "nominal model has no gravity" in line:
-            break
-    time.sleep(seconds)
-    assert proc.poll() is None
+    def __init__(self, host: str, out: Path) -> None:
+        import pty
+
+        self.master, slave = pty.openpty()
+        args = [a for a in _args(host, out, "--duration", "60") if a != "--quiet"]
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "genfuzz", *args],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=slave,
+            env={**os.environ, "GENFUZZ_LATENCY_WARNING": "0"},
+            cwd=Path(__file__).resolve().parents[1],
+        )
+        os.close(slave)
+        self.err = b""
+
+    def _read(self, timeout: float) -> bool:
+        import select
+
+        ready, _, _ = select.select([self.master], [], [], timeout)
+        if not ready:
+            return True
+        try:
+            chunk = os.read(self.master, 4096)
+        except OSError:  # the process closed its terminal
+            return False
+        self.err += chunk
+        return bool(chunk)
+
+    def running(self, timeout: float = 120.0) -> None:
+        """Wait until the loop has run 1 % of the duration (the bar's first step)."""
+        deadline = time.monotonic() + timeout
+        bar = re.compile(rb"\[[#.]+\] +[0-9.]+%")
+        while not bar.search(self.err) and time.monotonic() < deadline:
+            if not self._read(0.5) or self.proc.poll() is not None:
+                break
+        if not bar.search(self.err) or self.proc.poll() is not None:
+            self.proc.kill()
+            pytest.fail(f"the run's loop did not start: {self.err.decode(errors='replace')}")
+
+    def finish(self, timeout: float = 60.0) -> tuple[int, str]:
+        """The exit code and the last ``genfuzz:`` line on stderr."""
+        try:
+            self.proc.wait(timeout=timeout)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+        while self._read(0.2):
+            pass
+        os.close(self.master)
+        text = self.err.decode(errors="replace")
+        return int(self.proc.returncode), text[text.rindex("genfuzz: ") :].splitlines()[0]
 
 
 @pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
@@ -453,16 +493,12 @@ def test_an_interrupt_ends_the_motion_and_writes_the_folder(
     fr3, server, tmp_path, signum, code
 ) -> None:
     out = tmp_path / "o"
-    proc = _cli(server, out)
-    try:
-        _running(proc)
-        proc.send_signal(signum)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == code, err
-    assert err.strip().splitlines()[-1].startswith("genfuzz: interrupted at t = ")
+    run = _Cli(server, out)
+    run.running()
+    run.proc.send_signal(signum)
+    returncode, last = run.finish()
+    assert returncode == code, last
+    assert last.startswith("genfuzz: interrupted at t = "), last
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"]
     assert 1 < len((out / "afismc-prior.csv").read_text().splitlines()) < 60001
