@@ -56,7 +56,7 @@ def measure(
     scenario = default_scenario(robot, duration)
     if scenario_name:
         scenario = scenario_variant(robot, scenario, scenario_name)
-    defaults, notes = default_controllers_and_notes(robot)
+    defaults, notes = default_controllers_and_notes(robot, [scenario])
     rows: dict[str, dict] = {}
     for controller in CONTROLLER_NAMES:
         if controller not in defaults and controller not in BASELINES:

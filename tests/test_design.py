@@ -322,3 +322,22 @@ def test_a_loop_it_was_not_told_of_does_not_shake_the_arm(name: str) -> None:
         assert not result.diverged
         chatter[controller] = sum(compute_metrics(result, tail_s=1.0).chattering)
     assert chatter["afismc-prior"] <= 1.5 * chatter["ctc"]
+
+
+def test_lagged_loop_leaves_afismc_out_where_3ptl_is_over_the_figure() -> None:
+    """D21: the velocity loop's gain against the loop's lag along the lightest mode."""
+    from genfuzz.controllers.registry import default_controllers_and_notes
+    from genfuzz.loop import LoopModel
+    from genfuzz.scenarios import default_scenario, scenario_variant
+
+    xarm = load_robot("xarm7")
+    told = default_scenario(xarm, 20.0)
+    real = scenario_variant(xarm, told, "realistic")
+    note = design.lagged_loop(xarm, real.reference, 20.0, real.loop_model())
+    assert note is not None and "3pTλ = 19 > 2.4" in note and "'joint3' and 'joint1'" in note
+    assert design.lagged_loop(xarm, told.reference, 20.0, LoopModel.ideal()) is None  # T = dt
+    assert default_controllers_and_notes(xarm, [real]) == (("afismc-prior", "ctc"), (note,))
+    assert default_controllers_and_notes(xarm, [told])[0] == ("afismc", "afismc-prior", "ctc")
+    panda = load_robot("panda")  # 3pTλ = 1.8: tracks in realistic (0.0077 rad)
+    sc = scenario_variant(panda, default_scenario(panda, 20.0), "realistic")
+    assert design.lagged_loop(panda, sc.reference, 20.0, sc.loop_model()) is None

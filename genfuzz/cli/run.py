@@ -173,16 +173,17 @@ def run_request(args: argparse.Namespace) -> RunRequest:
     study = load_study_arg(args)
     robot = _robot(args, study)
     notes: tuple[str, ...] = ()
-    spec = args.controller or list(study.controllers)
-    if not spec:
-        defaults, notes = default_controllers_and_notes(robot)
-        spec = ",".join(defaults)
-    names = parse_controllers(spec)
-    study = structure_gains(args, apply_gains(args, study, names))
     base = None
     if args.reference is not None:
         base = _reference_scenario(args.reference, robot, args.duration)
     scenarios = scenario_names(args, study)
+    spec = args.controller or list(study.controllers)
+    if not spec:  # a named scenario's loop may leave afismc out (design.lagged_loop)
+        loops = [study.scenario(robot, name, base) for name in scenarios if name]
+        defaults, notes = default_controllers_and_notes(robot, loops)
+        spec = ",".join(defaults)
+    names = parse_controllers(spec)
+    study = structure_gains(args, apply_gains(args, study, names))
     plant_options: dict[str, Any] = {}
     if args.plant.startswith("franka:"):
         robot, plant_options = _franka(args, study, robot, base, len(names))

@@ -49,6 +49,7 @@ uncertainty), each default as documented here and in docs/design.md:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -374,6 +375,28 @@ def sampled_rate(
 LOOP_SAMPLES = 64
 
 
+def lightest_mode(robot: Robot, configurations: Sequence[np.ndarray]) -> tuple[float, list[str]]:
+    """λ_max of D^{1/2} M⁻¹ D^{1/2} (D = diag M) over ``configurations``, and its main joints.
+
+    The gain of the arm's lightest mode relative to its joints' own inertia
+    (1: decoupled); inf where M is singular.
+    """
+    worst, mode = 0.0, np.zeros(robot.n)
+    for q in configurations:
+        m = robot.mass_matrix(q)
+        d = np.sqrt(np.diag(m))
+        try:
+            inverse = np.linalg.inv(m)
+        except np.linalg.LinAlgError:
+            worst, mode = np.inf, np.ones(robot.n)
+            break
+        values, vectors = np.linalg.eigh(inverse * np.outer(d, d))
+        if values[-1] > worst:
+            worst, mode = float(values[-1]), vectors[:, -1]
+    order = np.argsort(-np.abs(mode))
+    return worst, [robot.joint_names[int(i)] for i in order[: min(2, robot.n)]]
+
+
 def unmodelled_loop(robot: Robot, dt: float = 1e-3, c: float = 8.0) -> str | None:
     r"""Why ``afismc`` cannot hold this arm in sampled time, or None (D17).
 
@@ -401,29 +424,68 @@ def unmodelled_loop(robot: Robot, dt: float = 1e-3, c: float = 8.0) -> str | Non
     rng = np.random.default_rng(0)
     lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
     upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-    worst, mode = 0.0, np.zeros(robot.n)
-    for k in range(LOOP_SAMPLES + 1):
-        q = robot.home if k == 0 else rng.uniform(lower, upper)
-        m = robot.mass_matrix(q)
-        d = np.sqrt(np.diag(m))
-        try:
-            inverse = np.linalg.inv(m)
-        except np.linalg.LinAlgError:
-            worst, mode = np.inf, np.ones(robot.n)
-            break
-        values, vectors = np.linalg.eigh(inverse * np.outer(d, d))
-        if values[-1] > worst:
-            worst, mode = float(values[-1]), vectors[:, -1]
+    configurations = [robot.home] + [rng.uniform(lower, upper) for _ in range(LOOP_SAMPLES)]
+    worst, joints = lightest_mode(robot, configurations)
     gain = c * dt * worst
     if gain <= 1.0:
         return None
-    order = np.argsort(-np.abs(mode))
-    joints = [robot.joint_names[int(i)] for i in order[: min(2, robot.n)]]
     return (
         f"afismc left out: without a model its sampled loop is unstable on this arm at "
         f"dt = {dt:g} s (the mode of joints {' and '.join(repr(j) for j in joints)} has "
         f"λ_max(M⁻¹ diag M) = {worst:.3g}: c dt times it is {gain:.3g} > 1); "
         "afismc-prior and ctc use the URDF's model"
+    )
+
+
+#: Largest 3pTλ at which ``afismc`` was measured to hold a lagged loop (D21): the
+#: catalogue's arms that track in ``realistic`` read ≤ 2.2 (z1 2.2, Panda 1.8), those
+#: that miss or diverge ≥ 2.6 (TALOS arm 2.6, SO-ARM101 3.2, double pendulum 3.0,
+#: SO-ARM100 3.9, xArm7 19).
+LAG_FIGURE = 2.4
+#: Samples of the reference for :func:`lagged_loop`.
+LAG_SAMPLES = 200
+
+
+def lagged_loop(
+    robot: Robot, reference: Reference | None, duration: float, loop: LoopModel
+) -> str | None:
+    r"""Why ``afismc`` cannot hold this arm in this loop's lag, or None (D21).
+
+    Without a model, M̂ is learned from a diagonal floor, and along the arm's
+    lightest mode the velocity loop's gain is its designed 3p times λ, the
+    largest eigenvalue of D^{1/2} M⁻¹ D^{1/2} (:func:`lightest_mode`); the
+    torque answers T late (the loop's lag). Where the figure 3pTλ along the
+    reference exceeds :data:`LAG_FIGURE` the loop loses its phase margin on
+    that mode. p is the one :func:`surface` places for ``afismc`` in this
+    loop. The exact loop (T = dt) is :func:`unmodelled_loop`'s, and this
+    check leaves it alone.
+
+    Args:
+        robot: The arm.
+        reference: What it will track (None: no check).
+        duration: Time span of ``reference`` [s].
+        loop: The loop the controller will see.
+
+    """
+    lag = float(loop.lag or loop.dt)
+    if reference is None or lag <= loop.dt:
+        return None
+    p = (
+        UNMODELLED_POLE
+        if loop.exact_velocity
+        else min(POLE, loop.velocity_bandwidth / NOISY_BANDWIDTH_RATIO)
+    )
+    ts = np.linspace(0.0, duration, LAG_SAMPLES)
+    worst, joints = lightest_mode(robot, list(reference.sample(ts).q))
+    figure = 3.0 * p * lag * worst
+    if figure <= LAG_FIGURE:
+        return None
+    return (
+        f"afismc left out: without a model its velocity loop (3p = {3.0 * p:g} /s) meets "
+        f"this loop's lag (T = {1e3 * lag:.3g} ms) along the mode of joints "
+        f"{' and '.join(repr(j) for j in joints)} (λ_max(M⁻¹ diag M) = {worst:.3g} on the "
+        f"reference): 3pTλ = {figure:.3g} > {LAG_FIGURE:g}; afismc-prior and ctc use the "
+        "URDF's model"
     )
 
 

@@ -125,15 +125,23 @@ def default_controllers(robot: Robot) -> tuple[str, ...]:
     return default_controllers_and_notes(robot)[0]
 
 
-def default_controllers_and_notes(robot: Robot) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def default_controllers_and_notes(
+    robot: Robot, scenarios: Sequence[Scenario] = ()
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """:func:`default_controllers`, and one line per controller they leave out, saying why.
 
     ``afismc`` is left out where it cannot hold the arm in sampled time
-    (:func:`~genfuzz.controllers.design.unmodelled_loop`).
+    (:func:`~genfuzz.controllers.design.unmodelled_loop`), or in the lag of
+    the loop of one of ``scenarios`` (:func:`~genfuzz.controllers.design.lagged_loop`).
     """
     if is_paper_arm(robot):
         return PAPER_CONTROLLERS, ()
     left_out = design.unmodelled_loop(robot)
+    for scenario in scenarios:
+        if left_out is None:
+            left_out = design.lagged_loop(
+                robot, scenario.reference, scenario.duration, scenario.loop_model()
+            )
     if left_out is not None:
         return tuple(name for name in DEFAULT_CONTROLLERS if name != "afismc"), (left_out,)
     return DEFAULT_CONTROLLERS, ()
