@@ -188,3 +188,54 @@ FILES.update(
 
 #: Special files the fixture makes (not text): name → kind.
 SPECIAL = {"pipe.urdf": "fifo", "pipe.csv": "fifo", "pipe.toml": "fifo"}
+
+
+# -- Files, learned state and numeric guards (issue 23, h23files) -----------------------
+def _states() -> dict[str, bytes]:
+    """Learned states of the paper's arm: a good one, and three tampered (docs/state.md)."""
+    import io
+    import json
+    import struct
+    import zipfile
+
+    import numpy as np
+
+    from genfuzz import paper_controller
+    from genfuzz.controllers.state import dumps
+
+    ctrl = paper_controller()
+    ctrl.joint_names, ctrl.robot_name = ["joint1", "joint2"], "twolink"
+    good = dumps(ctrl)
+    with zipfile.ZipFile(io.BytesIO(good)) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+
+    def archive_of(changes: dict[str, bytes], method: int = zipfile.ZIP_STORED) -> bytes:
+        buffer = io.BytesIO()
+        with zipfile.ZipFile(buffer, "w", method) as out:
+            for name, data in {**members, **changes}.items():
+                out.writestr(name, data)
+        return buffer.getvalue()
+
+    def npy(array: np.ndarray) -> bytes:
+        buffer = io.BytesIO()
+        np.lib.format.write_array(buffer, array)
+        return buffer.getvalue()
+
+    raw = npy(np.zeros(3))
+    huge = raw.replace(b"(3,), }", b"(1000000000000,), }").replace(b" " * 12 + b"\n", b"\n", 1)
+    deep = npy(np.frombuffer(("[" * 3000 + "]" * 3000).encode(), dtype=np.uint8))
+    bomb = bytearray(archive_of({"theta_m.npy": b"\0" * 1000}, zipfile.ZIP_DEFLATED))
+    struct.pack_into("<I", bomb, bomb.rindex(b"PK\x01\x02") + 24, 2_400_000_000)
+    assert json.loads(np.load(io.BytesIO(members["meta.npy"])).tobytes())["robot"] == "twolink"
+    return {
+        "warm_twolink/afismc.state.npz": good,
+        "warm_huge/afismc.state.npz": archive_of({"theta_f.npy": huge}),
+        "warm_deep/afismc.state.npz": archive_of({"meta.npy": deep}),
+        "warm_bomb/afismc.state.npz": bytes(bomb),
+    }
+
+
+FILES.update(_states())
+FILES["warm_empty/readme.txt"] = "a folder with no learned state"
+SPECIAL["pipe_gains.toml"] = "fifo"
+SPECIAL["pipe_arm.urdf"] = "fifo"
