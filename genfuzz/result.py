@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -42,6 +43,9 @@ class SimResult:
         step_latency: Wall time of each ``controller.step`` inside the loop
             [s], shape (steps,), float32 (every step, whatever
             ``record_every``); see :func:`genfuzz.metrics.step_latency`.
+        plant_report: What the plant measured (:meth:`Plant.report
+            <genfuzz.plants.Plant.report>`: cycle times, missed ticks),
+            JSON-able; empty for the simulated plants.
 
     """
 
@@ -65,6 +69,7 @@ class SimResult:
     q_meas: np.ndarray | None = None
     dq_meas: np.ndarray | None = None
     step_latency: np.ndarray | None = None
+    plant_report: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
