@@ -312,11 +312,11 @@ def loop_breakdown(duration: float) -> list[dict[str, Any]]:
     the run's torques, timed apart) and the rest: the loop itself (checks,
     saturation, recording).
     """
-    from . import sim as sim_module
     from .paper import paper_computed_torque, paper_controller, paper_scenario
     from .plants import PinocchioPlant
     from .robot import Robot
     from .sim import simulate
+    from .sim.parts import Ticks
 
     sc = paper_scenario()
     robot = Robot.from_urdf(_twolink_urdf(), gravity=sc.gravity)
@@ -330,8 +330,9 @@ def loop_breakdown(duration: float) -> list[dict[str, Any]]:
         steps = res.t.size
         total = (time.perf_counter() - t0) / steps * 1e6
         t0 = time.perf_counter()
-        for k0 in range(0, steps, sim_module._BLOCK):  # as the loop reads it: a block at a time
-            sim_module._reference_block(sc.reference, k0, min(steps, k0 + sim_module._BLOCK), sc.dt)
+        clock = Ticks(sc.reference, steps, sc.dt)  # as the loop reads it: a block at a time
+        for k in range(steps):
+            clock.at(k)
         reference = (time.perf_counter() - t0) / steps * 1e6
         plant = PinocchioPlant(robot, sc.uncertainty)
         plant.reset(sc.q0, np.zeros(robot.n))

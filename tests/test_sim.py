@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 
@@ -7,12 +9,19 @@ from genfuzz import (
     ComputedTorque,
     ConfigError,
     Controller,
+    ControllerError,
     DivergenceError,
+    InterruptedRun,
+    PinocchioPlant,
+    Plant,
+    PlantError,
+    PlantStop,
     Sinusoid,
     paper_controller,
     paper_scenario,
     simulate,
 )
+from genfuzz.sim import Part
 
 
 class Constant(Controller):
@@ -186,11 +195,11 @@ def test_interrupt_keeps_the_samples(twolink) -> None:
 
 
 def test_the_plants_state_check_speaks_the_loops_codes() -> None:
-    from genfuzz import sim
     from genfuzz.plants import _kernels
+    from genfuzz.sim import _kernels as loop
 
     assert (_kernels.OK, _kernels.NOT_FINITE, _kernels.RUNAWAY) == (
-        sim._OK, sim._NOT_FINITE, sim._RUNAWAY
+        loop.OK, loop.NOT_FINITE, loop.RUNAWAY
     )  # fmt: skip
     assert np.zeros(2).dtype is np.dtype(np.float64)  # the loop's dtype test is `is`
 
@@ -243,3 +252,202 @@ def test_a_user_controllers_telemetry_is_recorded_and_a_changed_shape_refused(tw
     kept = info.value.result
     assert kept is not None and kept.t.shape == (4,)  # the steps before it
     np.testing.assert_array_equal(kept.telemetry["k"][:, 0], [1, 2, 3, 4])
+
+
+# ------------------------------------------------------------ Shape 3: the plant's hooks
+class ClockedPlant(Plant):
+    """A robot-like plant: its own clock (ticks it misses count twice), stops, close() counted.
+
+    A unit-inertia double integrator, q̈ = τ, stepped by its own period.
+    """
+
+    clocked = True
+
+    def __init__(self, skip=(), stop_at=None, n=2):
+        self.n, self.joint_names = n, [f"joint{j + 1}" for j in range(n)]
+        self.skip, self.stop_at = set(skip), stop_at
+        self.closed = self.ticks = 0
+        self.periods: list[float] = []
+
+    def reset(self, q0, dq0):
+        self._q, self._dq, self._t, self.ticks = np.array(q0, float), np.array(dq0, float), 0.0, 0
+
+    def advance(self, tau, dt):
+        self.ticks += 1
+        if self.ticks == self.stop_at:
+            raise PlantStop("fake", "the guard tripped")
+        period = 2 * dt if self.ticks in self.skip else dt  # a missed tick: two periods
+        self._q = self._q + self._dq * period
+        self._dq = self._dq + tau * period
+        self._t += period
+        self.periods.append(period)
+
+    @property
+    def q(self):
+        return self._q
+
+    @property
+    def dq(self):
+        return self._dq
+
+    @property
+    def t(self):
+        return self._t
+
+    def close(self):
+        self.closed += 1
+
+    def report(self):
+        return {"ticks": self.ticks, "missed": len(self.skip)}
+
+
+def test_a_clocked_plant_keeps_the_time(twolink) -> None:
+    plant = ClockedPlant(skip={3, 7})
+    ref = Sinusoid(amplitude=[0.2, 0.1])
+    res = simulate(twolink, Constant([0.0, 0.0]), ref, 0.02, plant=plant)
+    expected = np.concatenate([[0.0], np.cumsum(plant.periods)[:-1]])
+    np.testing.assert_array_equal(res.t, expected)  # the plant's times, not k·dt
+    assert res.t[4] == pytest.approx(5e-3) and res.t.size == 18  # two ticks missed of 20
+    assert res.t[-1] < 0.02 <= plant.t and res.complete
+    for k in (0, 4, 17):  # the reference at the plant's time
+        np.testing.assert_array_equal(res.q_des[k], ref(float(res.t[k])).q)
+    assert res.plant_report == {"ticks": 18, "missed": 2} and plant.closed == 1
+    assert res.step_latency is not None and res.step_latency.size == 18
+
+
+def test_a_clocked_plant_that_ticks_more_often_grows_the_recorder(twolink) -> None:
+    class Fast(ClockedPlant):
+        def advance(self, tau, dt):
+            super().advance(tau, dt / 4)
+
+    plant = Fast()
+    res = simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0.1, 0]), 0.01, plant=plant)
+    assert res.t.size == 40 and plant.closed == 1
+    np.testing.assert_allclose(res.t, np.arange(40) * 2.5e-4)
+
+
+def test_a_clocked_plant_whose_clock_stands_still_is_refused(twolink) -> None:
+    class Stuck(ClockedPlant):
+        @property
+        def t(self):
+            return 0.0
+
+    plant = Stuck()
+    with pytest.raises(PlantError) as info:
+        simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), 0.01, plant=plant)
+    assert str(info.value) == (
+        "Stuck: a clocked plant's t must grow at every step, got 0.0 after 0.0"
+    )
+    assert plant.closed == 1
+
+
+def test_plant_stop_keeps_the_samples(twolink) -> None:
+    plant = ClockedPlant(stop_at=6)
+    with pytest.raises(PlantStop) as info:
+        simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), 1.0, plant=plant)
+    assert str(info.value) == "fake: the guard tripped"
+    res = info.value.result
+    assert res is not None and res.t.size == 6  # the sample whose advance stopped, kept
+    assert res.stopped_at == pytest.approx(5e-3) and not res.diverged and not res.complete
+    assert res.message == "plant stopped at t = 0.005 s: fake: the guard tripped"
+    assert res.plant_report == {"ticks": 6, "missed": 0} and plant.closed == 1
+    assert issubclass(PlantStop, PlantError)
+
+
+class Raises(Controller):
+    name = "raises"
+
+    def __init__(self, exc, at=3):
+        super().__init__(2)
+        self.exc, self.at, self.k = exc, at, 0
+
+    def compute(self, q, dq, ddq_des, err, dt):
+        self.k += 1
+        if self.k == self.at:
+            raise self.exc
+        return np.zeros(2)
+
+
+@pytest.mark.parametrize(
+    ("exit_", "controller", "plant", "raised"),
+    [
+        ("end", Constant([0.0, 0.0]), ClockedPlant(), None),
+        ("divergence", Constant([0.0, 1e6]), ClockedPlant(), DivergenceError),
+        ("controller error", Returns(None), ClockedPlant(), ControllerError),
+        ("interrupt", Raises(KeyboardInterrupt()), ClockedPlant(), InterruptedRun),
+        ("plant stop", Constant([0.0, 0.0]), ClockedPlant(stop_at=2), PlantStop),
+        ("other exception", Raises(RuntimeError("bug")), ClockedPlant(), RuntimeError),
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+def test_the_plant_is_closed_once_on_every_exit(twolink, exit_, controller, plant, raised) -> None:
+    run = partial(simulate, twolink, controller, Sinusoid(amplitude=[0, 0]), 0.01, plant=plant)
+    if raised is None:
+        assert run().plant_report == {"ticks": 10, "missed": 0}
+    else:
+        with pytest.raises(raised) as info:
+            run()
+        kept = getattr(info.value, "result", None)
+        assert kept is None or kept.plant_report["missed"] == 0
+    assert plant.closed == 1, exit_
+
+
+def test_a_plant_is_closed_when_its_reset_fails(twolink) -> None:
+    class Broken(ClockedPlant):
+        def reset(self, q0, dq0):
+            raise PlantStop("fake", "the robot is in error")
+
+    plant = Broken()
+    with pytest.raises(PlantStop) as info:
+        simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), 0.01, plant=plant)
+    assert info.value.result is None and plant.closed == 1
+
+
+def test_the_default_plant_reports_nothing_and_is_not_clocked(twolink) -> None:
+    res = simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), 0.01)
+    assert res.plant_report == {} and not PinocchioPlant.clocked
+    np.testing.assert_array_equal(res.t, np.arange(10) * 1e-3)
+
+
+class Seen(Part):
+    """A part of the loop: what it was told, in order."""
+
+    def __init__(self):
+        self.calls: list[tuple] = []
+
+    def start(self, steps, dt, duration):
+        self.calls.append(("start", steps, dt, duration))
+
+    def sample(self, t, q, q_des):
+        self.calls.append(("sample", t))
+
+    def end(self):
+        self.calls.append(("end",))
+
+
+def test_a_part_sees_start_every_sample_and_end(twolink) -> None:
+    seen, fractions = Seen(), []
+    simulate(
+        twolink,
+        Constant([0.0, 0.0]),
+        Sinusoid(amplitude=[0, 0]),
+        0.005,
+        parts=[seen],
+        progress=fractions.append,
+    )
+    assert seen.calls == [
+        ("start", 5, 1e-3, 0.005),
+        *[("sample", k * 1e-3) for k in range(5)],
+        ("end",),
+    ]
+    assert fractions == [0.2, 0.4, 0.6, 0.8, 1.0]
+    with pytest.raises(ConfigError) as info:
+        simulate(twolink, Constant([0.0, 0.0]), Sinusoid(amplitude=[0, 0]), 0.01, parts=[print])
+    assert str(info.value).startswith("parts must be genfuzz.sim.Part objects, got ")
+
+
+def test_a_part_ends_on_a_divergence_too(twolink) -> None:
+    seen = Seen()
+    with pytest.raises(DivergenceError):
+        simulate(twolink, Constant([np.nan, 0.0]), Sinusoid(amplitude=[0, 0]), 0.01, parts=[seen])
+    assert seen.calls[-1] == ("end",)
