@@ -66,7 +66,9 @@ def compute_metrics(
     """Metrics of ``result``; the tail is the last ``tail_s`` seconds of the duration.
 
     For a run that stopped early the tail is still measured against the
-    asked-for duration, so it may hold few or no samples (then NaN).
+    asked-for duration, so it may hold few or no samples (then NaN). Samples
+    unevenly spaced (a clocked plant that missed ticks) weigh the effort, the
+    chattering and the torque rate by their recorded times.
     """
     tail_s = _checks.positive("tail_s", tail_s)
     tolerance = _checks.positive("tolerance", tolerance)
@@ -74,13 +76,15 @@ def compute_metrics(
     e, tau = result.e, result.tau
     end = result.duration if result.duration > 0 else (result.t[-1] + dt if result.t.size else 0.0)
     tail = result.t >= end - tail_s - 1e-9 * max(end, 1.0)
-    span = result.t.size * dt
+    held = _held(result)  # [s] per sample where unevenly spaced, else None (dt each)
+    span = result.t.size * dt if held is None else float(held.sum())
     if result.t.size >= 2:
         steps = np.abs(np.diff(tau, axis=0))  # (T − 1, n) [N·m]
         chattering = steps.sum(axis=0) / span
-        peak_rate = steps.max(axis=0) / dt
+        peak_rate = steps.max(axis=0) / dt if held is None else (steps / held[:-1, None]).max(0)
     else:
         chattering = peak_rate = np.zeros(n)
+    effort = (tau**2).sum(axis=0) * dt if held is None else (tau**2 * held[:, None]).sum(axis=0)
     return Metrics(
         rms_error=_rms(e),
         rms_error_tail=_rms(e[tail]),
@@ -88,7 +92,7 @@ def compute_metrics(
         max_abs_error_tail=_max_abs(e[tail]),
         max_abs_tau=_max_abs(tau),
         rms_tau=_rms(tau),
-        effort=[float(x) for x in (tau**2).sum(axis=0) * dt] if tau.size else [0.0] * n,
+        effort=[float(x) for x in effort] if tau.size else [0.0] * n,
         chattering=[float(x) for x in chattering],
         peak_torque_rate=[float(x) for x in peak_rate],
         settling_time=settling_time(result, tolerance),
@@ -97,6 +101,21 @@ def compute_metrics(
         saturated_steps=int(result.saturated_steps),
         samples=int(result.t.size),
     )
+
+
+def _held(result: SimResult) -> np.ndarray | None:
+    """How long each sample's torque was held [s], (T,), if the samples are unevenly spaced.
+
+    t_{k+1} − t_k, and ``result.dt`` for the last; None when every gap is
+    ``result.dt`` (the loop's own clock), so those runs weigh each sample dt.
+    """
+    t, dt = result.t, result.dt
+    if t.size < 2:
+        return None
+    gaps = np.diff(t)
+    if np.allclose(gaps, dt, rtol=1e-6, atol=0.0):
+        return None
+    return np.append(gaps, dt)
 
 
 def settling_time(result: SimResult, tolerance: float) -> list[float | None]:

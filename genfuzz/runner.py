@@ -24,7 +24,7 @@ from . import limits
 from ._process import die_with_parent
 from .controllers import Controller
 from .controllers.registry import ADAPTIVE, CONTROLLERS, parse_controllers
-from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
+from .exceptions import ConfigError, DivergenceError, InterruptedRun, PlantStop, StateFileError
 from .metrics import step_latency
 from .report import (
     adaptation_figure,
@@ -56,7 +56,7 @@ class RunReport:
         results: One result per controller, in run order.
         summary: What ``summary.json`` holds.
         files: Paths written.
-        errors: Messages of controllers that diverged.
+        errors: Messages of controllers that diverged, or whose plant stopped the run.
         interrupted: Whether Ctrl-C or SIGTERM stopped the run (what was simulated is
             written).
         warnings: One line per controller whose step ever took longer than the
@@ -200,7 +200,8 @@ def _run_locked(
             assert exc.result is not None
             result = exc.result
             interrupted = True
-        if result.diverged:
+        stopped = not result.diverged and not interrupted and result.stopped_at is not None
+        if result.diverged or stopped:  # stopped: the plant stopped the run (PlantStop)
             errors.append(f"{name}: {result.message}")
         lat = step_latency(result, scenario.dt)
         if lat is not None and lat.over_period and latency_warnings():
@@ -216,7 +217,7 @@ def _run_locked(
             draw = figures and bool(results[0].t.size)
             early += _write_early(workers, staging, result, draw, robot.units)
         del controller
-        if interrupted:
+        if interrupted or stopped:  # a stopped plant (a robot in error) runs no more
             break
     summary = build_summary(robot, scenario, results, interrupted=interrupted, plant=plant)
     report = RunReport(
@@ -393,11 +394,13 @@ def run_one(
     observer: Observer | None = None,
     plant: str = "pinocchio",
 ) -> SimResult:
-    """One closed-loop run of ``scenario`` on ``plant``; a divergence is kept in the result.
+    """One closed-loop run of ``scenario`` on ``plant``; a divergence or a plant's stop is kept.
 
     ``robot`` should carry the scenario's gravity (:meth:`Robot.with_gravity`) when
     ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
-    [s]; if it diverged, ``diverged`` is set and ``message`` says where.
+    [s]; if it diverged, ``diverged`` is set and ``message`` says where; if the
+    plant stopped it (:class:`~genfuzz.exceptions.PlantStop`), ``stopped_at``
+    and ``message`` say when and why.
 
     Raises:
         InterruptedRun: Ctrl-C; its ``result`` holds what was simulated.
@@ -414,8 +417,9 @@ def run_one(
             observer=observer,
             name=name,
         )
-    except DivergenceError as exc:
-        assert exc.result is not None
+    except (DivergenceError, PlantStop) as exc:
+        if exc.result is None:  # a PlantStop before the loop ran (from the plant's reset)
+            raise
         result = exc.result
     result.wall_s = time.perf_counter() - start
     return result

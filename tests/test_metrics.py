@@ -91,3 +91,13 @@ def test_chattering_and_peak_torque_rate() -> None:
     assert m.chattering == pytest.approx([3.0 / 2.0, 8.0 / 2.0])  # T = 4 samples · 0.5 s
     assert m.peak_torque_rate == pytest.approx([2.0 / 0.5, 4.0 / 0.5])
     assert m.to_dict()["peak_torque_rate"] == m.peak_torque_rate
+
+
+def test_unevenly_spaced_samples_weigh_by_their_times() -> None:
+    """A clocked plant that missed a tick: sample 1 held 1 s, the others dt = 0.5 s."""
+    r = result(E, TAU)
+    r.t = np.array([0.0, 0.5, 1.5, 2.0])
+    m = compute_metrics(r, tail_s=1.0)
+    assert m.effort == pytest.approx([1 * 0.5 + 9 * 1.0 + 4 * 0.5 + 4 * 0.5, 4 * 1.0 + 4 * 0.5])
+    assert m.chattering == pytest.approx([3.0 / 2.5, 8.0 / 2.5])  # over 2.5 s
+    assert m.peak_torque_rate == pytest.approx([2.0 / 0.5, 4.0 / 1.0])

@@ -62,6 +62,36 @@ def test_cli_exit_code_on_divergence(tmp_path, monkeypatch, capsys) -> None:
     assert summary["controllers"]["ctc"]["diverged"] is False
 
 
+def test_a_plant_stop_is_one_line_exit_1_and_no_more_runs(tmp_path, monkeypatch, capsys) -> None:
+    from genfuzz.cli import main
+    from genfuzz.sim import api
+    from tests.test_sim import ClockedPlant
+
+    made: list[ClockedPlant] = []
+
+    def make_plant(name, robot, uncertainty=None, **options):
+        made.append(ClockedPlant(stop_at=50))
+        return made[-1]
+
+    monkeypatch.setattr(api, "make_plant", make_plant)
+    out = tmp_path / "o"
+    code = main(
+        ["run", str(TWOLINK), "--duration", "1", "--quiet", "--no-figures", "--out", str(out)]
+    )
+    assert code == 1
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert errors == [
+        "genfuzz: error: afismc: plant stopped at t = 0.049 s: fake: the guard tripped"
+    ]
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["controllers"]) == ["afismc"]  # a stopped robot runs no more
+    stopped = summary["controllers"]["afismc"]
+    assert stopped["diverged"] is False and stopped["stopped_at"] == pytest.approx(0.049)
+    assert stopped["plant"] == {"ticks": 50, "missed": 0} and stopped["samples"] == 50
+    assert len((out / "afismc.csv").read_text().splitlines()) == 51
+    assert len(made) == 1 and made[0].closed == 1
+
+
 def test_a_second_run_replaces_the_folder_whole(tmp_path, twolink) -> None:
     out = tmp_path / "out"
     scenario = paper_scenario().with_(duration=0.2)

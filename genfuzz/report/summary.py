@@ -69,7 +69,10 @@ class Summary:
         dt_s: Controller period [s].
         tail_s: Length of the tail the tail metrics cover [s].
         controllers: Controller name → its metrics (``genfuzz.metrics``'s
-            fields, plus ``diverged``, ``stopped_at``, ``message``, ``wall_s``).
+            fields, plus ``diverged``, ``stopped_at``, ``message``, ``wall_s``,
+            and ``plant``: what the plant measured over that run,
+            :attr:`SimResult.plant_report <genfuzz.result.SimResult.plant_report>`,
+            only when it reported something).
         interrupted: Whether the run was interrupted (Ctrl-C or SIGTERM).
         plant: The engine: ``"pinocchio"``, ``"mujoco"`` or a user plant's name.
         sensing: What the controller measured (``Sensing.describe()``).
@@ -168,6 +171,8 @@ class Summary:
                     check.number(f"{key}.{opt}", entry[opt])
             if "samples" in entry:
                 check.integer(f"{key}.samples", entry["samples"], minimum=0)
+            if "plant" in entry:
+                entry["plant"] = dict(check.table(f"{key}.plant", entry["plant"]))
             for per_joint in PER_JOINT:
                 if per_joint in entry:
                     check.numbers(f"{key}.{per_joint}", entry[per_joint], n)
@@ -235,6 +240,8 @@ def build_summary(
         lat = step_latency(result, scenario.dt)
         if lat is not None:
             metrics["step_latency"] = lat.to_dict()
+        if result.plant_report:
+            metrics["plant"] = dict(result.plant_report)
         if "theta_f_norm" in result.telemetry and result.t.size:
             metrics["final_rho"] = result.telemetry["rho"][-1].tolist()
             metrics["final_theta_f_norm"] = result.telemetry["theta_f_norm"][-1].tolist()
