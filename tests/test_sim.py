@@ -13,7 +13,6 @@ from genfuzz import (
     DivergenceError,
     InterruptedRun,
     PinocchioPlant,
-    Plant,
     PlantError,
     PlantStop,
     Sinusoid,
@@ -22,6 +21,7 @@ from genfuzz import (
     simulate,
 )
 from genfuzz.sim import Part
+from tests.test_plants import Pendulums
 
 
 class Constant(Controller):
@@ -255,22 +255,23 @@ def test_a_user_controllers_telemetry_is_recorded_and_a_changed_shape_refused(tw
 
 
 # ------------------------------------------------------------ Shape 3: the plant's hooks
-class ClockedPlant(Plant):
+class ClockedPlant(Pendulums):
     """A robot-like plant: its own clock (ticks it misses count twice), stops, close() counted.
 
-    A unit-inertia double integrator, q̈ = τ, stepped by its own period.
+    Unit-inertia joints, q̈ = τ, stepped by the plant's own period.
     """
 
     clocked = True
 
-    def __init__(self, skip=(), stop_at=None, n=2):
-        self.n, self.joint_names = n, [f"joint{j + 1}" for j in range(n)]
+    def __init__(self, skip=(), stop_at=None):
+        super().__init__(["joint1", "joint2"])
         self.skip, self.stop_at = set(skip), stop_at
         self.closed = self.ticks = 0
         self.periods: list[float] = []
 
     def reset(self, q0, dq0):
-        self._q, self._dq, self._t, self.ticks = np.array(q0, float), np.array(dq0, float), 0.0, 0
+        super().reset(q0, dq0)
+        self.ticks = 0
 
     def advance(self, tau, dt):
         self.ticks += 1
@@ -281,18 +282,6 @@ class ClockedPlant(Plant):
         self._dq = self._dq + tau * period
         self._t += period
         self.periods.append(period)
-
-    @property
-    def q(self):
-        return self._q
-
-    @property
-    def dq(self):
-        return self._dq
-
-    @property
-    def t(self):
-        return self._t
 
     def close(self):
         self.closed += 1

@@ -254,7 +254,7 @@ def test_simulation_knows_nothing_of_viz() -> None:
     imports = "genfuzz, genfuzz.sim, genfuzz.runner, genfuzz.controllers"
     assert loaded_after(imports, ("genfuzz.viz", "meshcat")) == []
     package = Path(genfuzz.__file__).parent  # the installed one when tested from a wheel
-    for path in [package / "sim.py", *(package / "controllers").glob("*.py")]:
+    for path in [*(package / "sim").glob("*.py"), *(package / "controllers").glob("*.py")]:
         assert "viz" not in path.read_text(), path
 
 
