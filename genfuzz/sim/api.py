@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _checks
+from .. import _checks, limits
 from ..controllers.controller import StepController
 from ..exceptions import ConfigError
 from ..plants import PLANTS, PinocchioPlant, Plant, make_plant
@@ -127,6 +127,7 @@ def simulate(
         plant = PinocchioPlant(robot, uncertainty, integrator, int(substeps))
     else:
         _check_plant(plant, n, uncertainty is not None or integrator != "rk4" or substeps != 1)
+    limits.check_run(duration / dt, n, f"duration {duration:g} s / dt {dt:g} s")  # before any alloc
     steps = int(round(duration / dt))
     if steps < 1:
         raise ConfigError("duration", duration, f"must be at least one step of dt = {dt}")
