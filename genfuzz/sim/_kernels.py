@@ -11,10 +11,8 @@ OK, SATURATED, NOT_FINITE, RUNAWAY = 0, 1, 2, 3
 
 @njit(cache=True)
 def post(
-    times: np.ndarray,
     data: np.ndarray,
     row: int,
-    t: float,
     q: np.ndarray,
     dq: np.ndarray,
     q_des: np.ndarray,
@@ -25,8 +23,7 @@ def post(
 ) -> int:  # pragma: no cover - compiled
     """Saturate τ_cmd into work[1] (limit work[0]) and record sample ``row`` (if >= 0).
 
-    ``data`` is the recorder's (6, T, n) array: q, q̇, q_d, q̇_d, τ, τ_cmd;
-    ``times`` its (T,) sample times [s], ``t`` this one's.
+    ``data`` is the recorder's (6, T, n) array: q, q̇, q_d, q̇_d, τ, τ_cmd.
     Returns OK, SATURATED or NOT_FINITE (then nothing is recorded).
     """
     status = OK
@@ -44,7 +41,6 @@ def post(
                 status = SATURATED
         work[1, i] = u
     if row >= 0:
-        times[row] = t
         for i in range(n):
             data[0, row, i] = q[i]
             data[1, row, i] = dq[i]

@@ -149,7 +149,14 @@ def simulate(
     label = str(name or getattr(controller, "name", type(controller).__name__))
     capacity = math.ceil(duration / dt - 1e-9) + 1 if clocked else steps
     rec = Recorder(
-        capacity, robot.joint_names, label, dt, duration, int(record_every), sensor is not None
+        capacity,
+        robot.joint_names,
+        label,
+        dt,
+        duration,
+        int(record_every),
+        measured=sensor is not None,
+        clocked=clocked,
     )
     loop = Loop(
         plant=plant,

@@ -109,9 +109,11 @@ def _steps(loop: Loop) -> SimResult:
     tel_rows = None
     limited, work, tau_sat = loop.saturation.limited, loop.saturation.work, loop.saturation.tau
     data, times, measured, latency = rec.data, rec.times, rec.measured, rec.latency
-    capacity, every = rec.capacity, rec.every
+    capacity, every, clocked = rec.capacity, rec.every, loop.clock.clocked
     both = measured is not None and actuator is not None
     clock, f64, shape, ndarray = _time.perf_counter, np.dtype(np.float64), (n,), np.ndarray
+    post, record_real = _kernels.post, _kernels.record_real  # locals: a lookup less per step
+    OK, SATURATED, NOT_FINITE = _kernels.OK, _kernels.SATURATED, _kernels.NOT_FINITE
     k, t = 0, 0.0
     collecting = gc.isenabled()
     gc.disable()  # no collection pause inside a step: the loop allocates no cycles
@@ -134,19 +136,19 @@ def _steps(loop: Loop) -> SimResult:
                 tau_cmd = _torque(tau_cmd, n, t, rec, k)
             # 5. saturation, and the sample recorded (every ``every``-th step)
             row = k if every == 1 else (k // every if k % every == 0 else -1)
-            status = _kernels.post(
-                times, data, row, t, q, dq, q_des, dq_des, tau_cmd, work, limited
-            )
-            if status == _kernels.NOT_FINITE:
+            status = post(data, row, q, dq, q_des, dq_des, tau_cmd, work, limited)
+            if status == NOT_FINITE:
                 what = "controller returned a non-finite torque"
                 raise diverged(rec.joint_names, t, tau_cmd, what, rec, k)
-            if status == _kernels.SATURATED:
+            if status == SATURATED:
                 rec.saturated += 1
             tau = tau_sat if actuator is None else actuator.apply(tau_sat)  # 6. the drives
-            if row >= 0:  # the rest of the sample: measured state, applied τ, telemetry
+            if row >= 0:  # the rest of the sample: its time, measured state, applied τ, telemetry
+                if clocked:  # the plant's time (else t_k = k·dt, made at the end)
+                    times[row] = t
                 if both:
                     assert measured is not None
-                    _kernels.record_real(measured, data, row, yq, ydq, tau)
+                    record_real(measured, data, row, yq, ydq, tau)
                 elif actuator is not None:
                     data[4, row] = tau
                 elif measured is not None:
@@ -165,7 +167,7 @@ def _steps(loop: Loop) -> SimResult:
                 status = advance(tau, dt, runaway)
             except PlantStop as exc:
                 raise _stopped(exc, t, rec, k + 1) from None
-            if status != _kernels.OK:
+            if status != OK:
                 later = float(plant.t) if loop.clock.clocked else t + dt
                 raise loop.guard.diverged(plant, status, later, rec, k + 1)
     except KeyboardInterrupt:

@@ -101,7 +101,7 @@ class Ticks:
     def __init__(self, reference: Reference, steps: int, dt: float) -> None:
         self.reference, self.steps, self.dt = reference, steps, dt
         self._k0 = self._size = 0
-        self._q = self._dq = self._ddq = np.empty((0, reference.n))
+        self._rows: list[Now] = []
 
     def at(self, k: int) -> Now | None:
         """Step ``k``'s time and reference, or None past the last step."""
@@ -110,11 +110,11 @@ class Ticks:
             if k >= self.steps:
                 return None
             self._k0, j = k, 0
-            ts = np.arange(k, min(self.steps, k + BLOCK)) * self.dt
-            sample = self.reference.sample(ts)
-            self._q, self._dq, self._ddq = (np.ascontiguousarray(a, dtype=float) for a in sample)
-            self._size = self._q.shape[0]
-        return k * self.dt, self._q[j], self._dq[j], self._ddq[j]
+            ts = np.arange(k, min(self.steps, k + BLOCK)) * self.dt  # k·dt, as floats do it
+            q, dq, ddq = (np.ascontiguousarray(a, dtype=float) for a in self.reference.sample(ts))
+            self._rows = list(zip(ts.tolist(), q, dq, ddq))  # the step's tuples, made at once
+            self._size = len(self._rows)
+        return self._rows[j]
 
 
 class PlantClock:

@@ -57,6 +57,8 @@ class Recorder:
         duration: Duration asked for [s].
         every: Keep every k-th sample only.
         measured: Whether to keep the measured state too (sensing not ideal).
+        clocked: Whether the times are the plant's, recorded per sample (else
+            t_k = k·dt, made by :meth:`result`).
 
     """
 
@@ -69,8 +71,10 @@ class Recorder:
         duration: float,
         every: int = 1,
         measured: bool = False,
+        clocked: bool = False,
     ) -> None:
         self.every = every
+        self.clocked = clocked
         self.n = len(joint_names)
         self.joint_names = list(joint_names)
         self.label = label
@@ -89,7 +93,7 @@ class Recorder:
         # Buffers are written through at allocation (np.zeros leaves the pages to the first
         # write): the run's memory is committed up front, and resident memory stays flat.
         self.data = _committed((6, *shape))
-        self.times = _committed((rows,))  # [s] of each sample
+        self.times = _committed((rows,))  # [s] of each sample (a clocked plant's)
         self.measured = _committed((2, *shape)) if measured else None  # q, q̇ the controller got
         self.latency = _committed((steps,), np.float32)  # [s] per controller step
         self.rows = rows
@@ -130,11 +134,13 @@ class Recorder:
         """The samples of the first ``steps_done`` controller steps."""
         count = -(-steps_done // self.every)
         q, dq, q_des, dq_des, tau, tau_cmd = (a[:count].copy() for a in self.data)
+        ticks = (np.arange(count) * self.every) * self.dt  # t_k = k·dt
+        t = self.times[:count].copy() if self.clocked else ticks
         return SimResult(
             controller=self.label,
             joint_names=list(self.joint_names),
             dt=self.dt * self.every,
-            t=self.times[:count].copy(),
+            t=t,
             q=q,
             dq=dq,
             q_des=q_des,
