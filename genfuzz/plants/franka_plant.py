@@ -44,6 +44,14 @@ BUDGET = 0.5e-3
 START_TOLERANCE = 0.02
 #: Peak joint speed of the move to the start [rad/s].
 MOVE_SPEED = 0.3
+#: How long the move may hold the goal after its profile, for the robot to settle [s]
+#: (then it starts where it is if that is within START_TOLERANCE of the goal).
+SETTLE_S = 2.0
+
+
+def _settled(error: np.ndarray, dq: np.ndarray) -> bool:
+    """At the goal (a quarter of the start tolerance) and at rest (0.02 rad/s) on every joint."""
+    return bool(np.all(np.abs(error) < 0.25 * START_TOLERANCE) and np.all(np.abs(dq) < 0.02))
 
 
 def _pylibfranka() -> Any:
@@ -104,6 +112,7 @@ class FrankaPlant(Plant):
         budget: Time a cycle of genfuzz may take [s], > 0 (counted, reported).
         move: Whether :meth:`reset` may move the robot to the start with a
             joint-position motion when it is not there (else it refuses).
+        move_speed: Peak joint speed of that motion [rad/s], > 0.
         realtime: libfranka's ``RealtimeConfig.kEnforce`` (a real-time
             kernel) if True, ``kIgnore`` (a simulator, a desktop) if False.
         interface: The pylibfranka module, or a stand-in of its API (tests).
@@ -142,6 +151,7 @@ class FrankaPlant(Plant):
         max_missed: int = MAX_MISSED,
         budget: float = BUDGET,
         move: bool = False,
+        move_speed: float = MOVE_SPEED,
         realtime: bool = False,
         interface: Any = None,
     ) -> None:
@@ -170,6 +180,7 @@ class FrankaPlant(Plant):
         self.max_missed = max_missed
         self.budget = _checks.positive("budget", budget)
         self.move = bool(move)
+        self.move_speed = _checks.positive("move_speed", move_speed)
         self.realtime = bool(realtime)
         effort = robot.effort_limit
         self._effort = np.where(np.isfinite(effort), effort, np.inf)
@@ -385,12 +396,13 @@ class FrankaPlant(Plant):
         }
 
     # ------------------------------------------------------------- the move
-    def move_to(self, q_goal: np.ndarray, speed: float = MOVE_SPEED) -> Any:
+    def move_to(self, q_goal: np.ndarray, speed: float | None = None) -> Any:
         """Move to ``q_goal`` [rad] with a smooth libfranka joint-position motion.
 
         A cosine profile in the robot's clock, every joint arriving together
         with zero velocity and acceleration at both ends, its peak speed
-        ``speed`` [rad/s] on the joint that moves furthest. Returns the state
+        ``speed`` [rad/s] (``move_speed`` if None) on the joint that moves
+        furthest. Returns the state
         at the end.
 
         Raises:
@@ -411,17 +423,20 @@ class FrankaPlant(Plant):
         self._connect()
         start = np.array(self._read_idle().q, dtype=float)
         delta = goal - start
+        speed = self.move_speed if speed is None else _checks.positive("speed", speed)
         duration = max(math.pi * float(np.max(np.abs(delta))) / (2.0 * speed), 0.5)
         try:
             control = self._robot.start_joint_position_control(franka.ControllerMode.JointImpedance)
             state, _ = control.readOnce()
             t = 0.0
-            while True:
+            while True:  # the profile, then the goal held until the robot is there and at rest
                 s = min(t / duration, 1.0)
                 command = franka.JointPositions(
                     (start + delta * 0.5 * (1.0 - math.cos(math.pi * s))).tolist()
                 )
-                if s >= 1.0:
+                q, dq = np.asarray(state.q, dtype=float), np.asarray(state.dq, dtype=float)
+                settled = s >= 1.0 and _settled(q - goal, dq)
+                if settled or t > duration + SETTLE_S:
                     command.motion_finished = True
                     control.writeOnce(command)
                     break
@@ -430,6 +445,14 @@ class FrankaPlant(Plant):
                 t += period.to_sec()
             del control
             state = self._read_idle()
+            q = np.asarray(state.q, dtype=float)
+            j = int(np.argmax(np.abs(q - goal)))
+            if not settled and abs(q[j] - goal[j]) > START_TOLERANCE:
+                raise PlantError(
+                    self.name,
+                    f"the move to the start did not settle within {SETTLE_S:g} s (joint "
+                    f"{self.joint_names[j]!r} {abs(q[j] - goal[j]):.3f} rad away)",
+                )
         except BaseException as exc:  # Ctrl-C, SIGTERM, a lost link: the motion is cancelled
             try:
                 self._robot.stop()
