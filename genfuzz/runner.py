@@ -442,9 +442,8 @@ def run_one(
             raise
         result = exc.result
     finally:
-        close = getattr(plant, "close", None)
-        if close is not None:
-            close()  # a robot's motion ends however the run does
+        if isinstance(plant, Plant):
+            plant.close()  # the loop closed it; again, for an exit before the loop
     result.wall_s = time.perf_counter() - start
     return result
 

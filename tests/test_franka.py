@@ -417,6 +417,20 @@ def test_a_short_run_tracks_within_the_rate_limit(fr3, server, tmp_path, capsys)
     _idle(fr3, server)
 
 
+def test_a_guard_stops_the_run_and_keeps_the_samples(fr3, server, tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    code = main(_args(f"{server},velocity_fraction=0.05", out, "--duration", "2"))
+    assert code == 1
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last.startswith("genfuzz: error: afismc-prior: plant stopped at t = "), last
+    assert f": franka {server}: joint 'fr3_joint" in last and "over 5% of its" in last, last
+    rows = (out / "afismc-prior.csv").read_text().splitlines()
+    assert 10 < len(rows) < 2001
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controllers"]["afismc-prior"]["plant"]["stopped"] in last
+    _idle(fr3, server)
+
+
 def test_without_a_server_the_error_is_one_line(fr3, capsys) -> None:
     pytest.importorskip("pylibfranka")
     host = _free_loopback()
@@ -503,3 +517,25 @@ def test_an_interrupt_ends_the_motion_and_writes_the_folder(
     assert summary["interrupted"]
     assert 1 < len((out / "afismc-prior.csv").read_text().splitlines()) < 60001
     _idle(fr3, server)
+
+
+def test_the_server_killed_mid_run_is_a_lost_link(fr3, tmp_path) -> None:
+    host = _free_loopback()
+    srv = _server(host)
+    out = tmp_path / "o"
+    run = _Cli(host, out)
+    try:
+        run.running()
+        _kill(srv)
+        returncode, last = run.finish()
+    finally:
+        _kill(srv)
+    assert returncode == 1, last
+    assert last.startswith("genfuzz: error: afismc-prior: plant stopped at t = "), last
+    assert last.endswith(f" s: franka {host}: the link was lost mid-run (UDP receive: Timeout)")
+    assert (out / "summary.json").is_file()
+    srv = _server(host)  # a new simulator there accepts a run
+    try:
+        _idle(fr3, host)
+    finally:
+        _kill(srv)
