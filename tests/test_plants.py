@@ -180,7 +180,7 @@ def test_a_plant_state_must_be_float_arrays(twolink) -> None:
 def test_unknown_plant_name(twolink) -> None:
     with pytest.raises(ConfigError) as info:
         make_plant("bullet", twolink)
-    assert str(info.value) == "unknown plant 'bullet'; plants: pinocchio, mujoco"
+    assert str(info.value) == "unknown plant 'bullet'; plants: pinocchio, mujoco, franka:HOST"
     assert PLANTS == ("pinocchio", "mujoco")
 
 
