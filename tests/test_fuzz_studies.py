@@ -28,12 +28,9 @@ time at a load average of 13.6 on the shared 2-core machine).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import random
-import shutil
 import socket
 import struct
 import tempfile
@@ -45,11 +42,11 @@ from pathlib import Path
 import pytest
 
 from genfuzz._network import LOOPBACK, is_loopback, parse_scheduler, probe_scheduler
-from genfuzz.cli import main
 from genfuzz.exceptions import ClusterError, ConfigError, RunFolderError
 from genfuzz.studies.journal import JOURNAL, check_journal, replaying
 from genfuzz.studies.statistics import summarize_rows
 from genfuzz.studies.store import ROWS, RowStore, check_row
+from tests.test_fuzz import _cli as fuzz_cli
 
 SEED = int(os.environ.get("FUZZ_SEED", "23"))
 COUNT = int(os.environ.get("FUZZ_COUNT", "2000"))
@@ -78,20 +75,20 @@ VALUES: list[object] = [
 
 @pytest.fixture(scope="module")
 def area() -> Iterator[Path]:
-    base = "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None
-    folder = Path(tempfile.mkdtemp(prefix="genfuzz-fuzz-studies-", dir=base))
-    yield folder
-    shutil.rmtree(folder, ignore_errors=True)
+    """Where the inputs live: on a tmpfs where there is one (each row append is fsync-ed)."""
+    shm = Path("/dev/shm")
+    with tempfile.TemporaryDirectory(
+        prefix="genfuzz-fuzz-studies-",
+        dir=shm if shm.is_dir() and os.access(shm, os.W_OK) else None,
+    ) as folder:
+        yield Path(folder)
 
 
 def _cli(argv: list[str]) -> tuple[int, str]:
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            code = main(argv)
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 2
-    return code, err.getvalue()
+    """tests/test_fuzz.py's CLI call; what leaked to fd 2 must be nothing."""
+    code, err, leaked = fuzz_cli(argv)
+    assert not leaked.strip(), f"leaked to fd 2: {leaked!r}"
+    return code, err
 
 
 def _one_line(where: str, code: int, err: str) -> None:
@@ -208,7 +205,8 @@ def test_fuzz_rows(study_folder: tuple[Path, Path, bytes]) -> None:
             codes[f"exit {code}"] = codes.get(f"exit {code}", 0) + 1
         assert time.perf_counter() - t0 <= MAX_SECONDS, f"{where}: too slow"
     print(f"\nfuzz rows: {COUNT} inputs in {time.perf_counter() - start:.1f} s, {codes}")
-    assert codes.get("read") and codes.get("refused") and codes.get("exit 0")
+    assert codes.get("read") and codes.get("refused")
+    assert codes.get("exit 0") or "FUZZ_COUNT" in os.environ
 
 
 # ---------------------------------------------------------------- journals

@@ -307,3 +307,12 @@ def test_the_papers_two_payloads_survive_sampling() -> None:
 def test_no_error_for_a_folder_of_ours_and_none_for_another(tmp_path: Path) -> None:
     with pytest.raises(OutputError):
         RowStore(TWOLINK)
+
+
+def test_a_memory_budget_beyond_the_machine_is_one_line(capsys) -> None:
+    with pytest.raises(SystemExit) as info:  # argparse: before anything runs
+        main(["run", "twolink", "--memory-budget", "1e300", "--out", "o"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("genfuzz: error: argument --memory-budget: '1e300' MiB is more than ")
+    assert err.endswith(" MiB)") and "\n" not in err

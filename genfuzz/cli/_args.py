@@ -7,6 +7,7 @@ Also the robot (``ROBOT``, ``--lock``, ``--joints``) and the study
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from dataclasses import replace
@@ -30,6 +31,22 @@ def positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not (value > 0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return value
+
+
+def memory_mib(text: str) -> float:
+    """A memory size [MiB]: a finite number > 0, at least a byte, at most this machine's memory."""
+    value = positive_float(text)
+    if value * 2**20 < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} MiB is less than a byte")
+    try:
+        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        total = 0.0
+    if total > 0 and value > total:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} MiB is more than this machine's memory ({total:.0f} MiB)"
+        )
     return value
 
 
@@ -180,7 +197,7 @@ def add_structure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--memory-budget",
-        type=positive_float,
+        type=memory_mib,
         default=None,
         metavar="MIB",
         help="largest consequent memory of one fuzzy controller [MiB] (default 1024)",
