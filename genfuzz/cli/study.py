@@ -216,7 +216,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from ..studies.tune import check_tune, run_tune
 
     check_scheduler(args.scheduler)
-    out = args.out or Path("genfuzz-out") / f"tune-{Path(args.robot).stem}-{args.controller}"
+    from ..report.folder import safe_folder_name
+
+    default = safe_folder_name(f"tune-{Path(args.robot).stem}-{args.controller}")
+    out = args.out or Path("genfuzz-out") / default
     check_tune(args.robot, args.controller, args.config, args.samples, args.seed)  # no cluster yet
     with sigterm_as_interrupt():
         executor = make_executor(args.scheduler, args.workers)
