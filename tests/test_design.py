@@ -295,3 +295,30 @@ def test_bounds_see_the_gravity_a_lift_carries(write_urdf) -> None:
     residual = np.abs(loaded.gravity(q) - nominal.gravity(q)) / np.diag(loaded.mass_matrix(q))
     g = AdaptiveFuzzyISMC.for_robot(robot, ref, 2 * np.pi, prior=True).gains
     assert np.all(g.bound_f[1:] > 1.5 * residual[1:])
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "xarm7"])
+def test_a_loop_it_was_not_told_of_does_not_shake_the_arm(name: str) -> None:
+    """Issue 20, D20: designed for the ideal loop, run in the real loop: ≤ 1.5× ctc's chatter.
+
+    Without the noise cap the ratio was 3.9 (UR5), 3.1 (Panda), 6.6 (xArm7) over
+    3 s. The loop only: with the typical drive too (which no design here is told of,
+    ideal or realistic alike) Panda and xArm7 read 1.66 and 2.95 (docs/design.md).
+    """
+    from dataclasses import replace
+
+    from genfuzz.controllers.registry import CONTROLLERS
+    from genfuzz.metrics import compute_metrics
+    from genfuzz.scenarios import default_scenario, scenario_variant
+    from genfuzz.sim import simulate_scenario
+
+    robot = load_robot(name)
+    told = default_scenario(robot, 3.0)  # exact q and q̇: what the controller is designed for
+    real = scenario_variant(robot, told, "realistic")
+    real = real.with_(uncertainty=replace(real.uncertainty, drive=None))  # the loop alone
+    chatter = {}
+    for controller in ("afismc-prior", "ctc"):
+        result = simulate_scenario(robot, CONTROLLERS[controller](robot, told), real)
+        assert not result.diverged
+        chatter[controller] = sum(compute_metrics(result, tail_s=1.0).chattering)
+    assert chatter["afismc-prior"] <= 1.5 * chatter["ctc"]

@@ -46,6 +46,7 @@ from ..config import ConfigRobot
 from ..controllers.registry import CONTROLLERS
 from ..exceptions import ConfigError, OutputError
 from ..report import atomic_open, write_json
+from ..scenarios import parse_scenarios
 from .executor import Executor
 from .journal import JOURNAL, check_journal, replaying
 from .spec import MonteCarloStudy, fingerprint, load_montecarlo, parse_montecarlo
@@ -133,8 +134,10 @@ class TuneReport:
     summary: str = ""
 
 
-def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCarloStudy:
-    """The study whose samples a tuning runs on, for ``robot``."""
+def tuning_study(
+    robot: str, config: str | Path | None, samples: int, scenario: str | None = None
+) -> MonteCarloStudy:
+    """The study whose samples a tuning runs on, for ``robot`` (in ``scenario`` if given)."""
     import tomllib
 
     if config is None:
@@ -142,11 +145,18 @@ def tuning_study(robot: str, config: str | Path | None, samples: int) -> MonteCa
     else:
         study = load_montecarlo(config)
     one_robot = replace(study.config, robots=(ConfigRobot(robot),))
+    if scenario is not None:  # the named scenario (issue 20: ``--scenario realistic``)
+        one_robot = replace(one_robot, scenarios=tuple(parse_scenarios([scenario])))
     return replace(study, config=one_robot, samples=samples)
 
 
 def check_tune(
-    robot: str, controller: str, config: str | Path | None, samples: int, seed: int = 0
+    robot: str,
+    controller: str,
+    config: str | Path | None,
+    samples: int,
+    seed: int = 0,
+    scenario: str | None = None,
 ) -> MonteCarloStudy:
     """The tuning study, with the controller, robot, gains and settings checked.
 
@@ -159,7 +169,7 @@ def check_tune(
     _check_tunable(controller)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise ConfigError("--seed", seed, "", message=f"--seed must be in [0, 2**32), got {seed}")
-    study = tuning_study(robot, config, samples)
+    study = tuning_study(robot, config, samples, scenario)
     plan_study(study, controllers=[controller], samples=[0])
     return study
 
@@ -254,6 +264,7 @@ def run_tune(
     config: str | Path | None = None,
     progress: TextIO | None = None,
     command: str = "",
+    scenario: str | None = None,
 ) -> TuneReport:
     """Tune ``controller`` on ``robot`` (see the module docstring).
 
@@ -271,12 +282,14 @@ def run_tune(
             :data:`DEFAULT_TUNING_STUDY` if None.
         progress: Stream for a line per trial.
         command: The command line, quoted in the report.
+        scenario: A named scenario (``realistic``) the samples run in, over the
+            study file's; None: the file's.
 
     """
     from .study import study_folder
 
     out = Path(out)
-    study = check_tune(robot, controller, config, samples, seed)
+    study = check_tune(robot, controller, config, samples, seed, scenario)
     with study_folder(out, TUNE_FILES, marker=JOURNAL):
         return _tune(
             study, robot, controller, out, executor, trials=trials, samples=samples,
