@@ -121,3 +121,23 @@ def test_the_runs_first_line_and_info_name_the_home(write_urdf, tmp_path, capsys
     assert capsys.readouterr().err.splitlines()[0] == f"note: chain: {line}"
     assert main(["info", str(robot.urdf)]) == 0
     assert f"\n  {line}\n" in capsys.readouterr().out
+
+
+def test_tiago_by_path_is_tracked_from_its_home() -> None:
+    """issue 20: ``genfuzz run .../tiago.urdf --joints 'arm_*' --duration 20`` at defaults.
+
+    At the zero configuration the reference needed 43.6 N·m on arm_2 (39 N·m
+    limit) and afismc-prior ended at 0.49 rad; from the searched home, 0.0062.
+    """
+    from genfuzz import simulate_scenario
+    from genfuzz.controllers.registry import CONTROLLERS, default_controllers_and_notes
+    from genfuzz.metrics import compute_metrics
+
+    robot = load_robot(TIAGO, joints=["arm_*"])
+    scenario = default_scenario(robot, 20.0)
+    assert effort_shortfall(robot, scenario) is None
+    names, notes = default_controllers_and_notes(robot)
+    assert "afismc" not in names and notes[0].startswith("afismc left out: ")  # the design's reason
+    result = simulate_scenario(robot, CONTROLLERS["afismc-prior"](robot, scenario), scenario)
+    tail = compute_metrics(result, 20.0 * scenario.tail_fraction).rms_error_tail
+    assert not result.diverged and max(tail) <= 0.01, tail
