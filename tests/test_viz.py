@@ -120,6 +120,8 @@ def test_cli_prints_the_mesh_warning_as_one_line(write_urdf, tmp_path, capsys) -
     argv = ["run", str(urdf), "--duration", "0.2", "--controller", "ctc", "--no-figures"]
     assert main([*argv, "--quiet", "--out", str(tmp_path / "o"), "--html", str(page)]) == 0
     assert capsys.readouterr().err == (
+        "note: meshless: home neutral (0, or mid-range): gravity and the 0.12 kg payload need "
+        "up to 0 % of the effort limit of joint 'j0' along the reference\n"  # tests/test_home.py
         "genfuzz: warning: mesh 'package://nowhere/meshes/l0.stl' of link 'l0' not found; "
         "drawn as a primitive\n"
     )

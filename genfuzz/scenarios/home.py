@@ -16,9 +16,9 @@ home is chosen by the rule of docs/design.md ("A home the arm can hold"):
   the middle of the limits; within the joint limits less a margin for the
   reference's amplitude; on a smooth p-mean of the shares);
 - where that load is above :data:`SAFE_SHARE`, the payload shrinks to the
-  largest mass (by 0.01 kg) whose best home holds; where the arm cannot hold
-  even itself, :func:`choose_home` says so and the default scenario refuses
-  (:class:`~genfuzz.exceptions.RobotError`).
+  largest mass (by 0.01 kg) that the best home of the arm alone holds; where
+  the arm cannot hold even itself, :func:`choose_home` says so and the
+  default scenario refuses (:class:`~genfuzz.exceptions.RobotError`).
 """
 
 from __future__ import annotations
@@ -37,8 +37,9 @@ SAFE_SHARE = 0.7
 GRID, LEVELS = 9, 5
 #: Change of any share below which a joint moves no load and leaves the search.
 SCREEN = 1e-3
-#: Most evaluations of the objective a start of the search may take.
-BUDGET = 1500
+#: Evaluations of the objective the whole search may take, times the joint
+#: count (an n-joint arm gets BUDGET / n: 2000 on 7 joints, 140 on 100).
+BUDGET = 14000
 #: Samples of one period of the reference in the search's objective.
 SEARCH_SAMPLES = 8
 #: Samples of the ramp and one period in the load that decides (:func:`load`).
@@ -134,7 +135,8 @@ def load(robot: Robot, home: np.ndarray, mass: float) -> np.ndarray:
 def choose_home(robot: Robot) -> Home:
     """The home of ``robot``'s default scenario (the module docstring's rule).
 
-    Deterministic; 0.3 s on a 7-joint arm (TIAGo's, which needs the search).
+    Deterministic; 0.2–0.4 s on a 7-joint arm (TIAGo's, which needs the
+    search); bounded on any robot by :data:`BUDGET`.
     """
     full = payload_mass(robot)
     carrying = loaded(robot, full)
@@ -144,21 +146,20 @@ def choose_home(robot: Robot) -> Home:
     first = _home(robot, neutral, "neutral", carrying, full, full)
     if first.holds:
         return first
-    best = _searched(robot, carrying, full, full, first.load)
+    budget = [BUDGET // robot.n]  # evaluations left, shared by every descent
+    best = _searched(robot, carrying, full, full, first.load, budget)
     if best.holds or full <= 0.0:
         return best
-    bare = _searched(robot, robot, 0.0, full, first.load)
+    bare = _searched(robot, robot, 0.0, full, first.load, budget)
     if not bare.holds:
         return bare
-    lo, hi = 0, int(round(100 * full))  # [0.01 kg]: lo holds, hi does not
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        trial = _searched(robot, loaded(robot, mid / 100.0), mid / 100.0, full, first.load)
-        if trial.holds:
-            lo, bare = mid, trial
-        else:
-            hi = mid
-    return bare
+    # G is linear in the payload's mass: at the bare home, the largest mass that holds.
+    unit = _gravity_along(robot, bare.q, loaded(robot, 1.0))
+    own = _gravity_along(robot, bare.q, robot)
+    masses = np.arange(int(round(100 * full)) + 1) / 100.0  # [kg], by 0.01 kg
+    shares = np.array([np.max(np.abs(own + m * (unit - own))) for m in masses])
+    mass = float(masses[np.flatnonzero(shares <= SAFE_SHARE)[-1]])
+    return _home(robot, bare.q, "searched", loaded(robot, mass), mass, full, first.load)
 
 
 def refusal(robot: Robot, home: Home) -> RobotError:
@@ -174,13 +175,16 @@ def refusal(robot: Robot, home: Home) -> RobotError:
 
 def _load(robot: Robot, home: np.ndarray, model: Robot) -> np.ndarray:
     """:func:`load` with ``model``, the robot already carrying the payload."""
+    return np.max(np.abs(_gravity_along(robot, home, model)), axis=0)
+
+
+def _gravity_along(robot: Robot, home: np.ndarray, model: Robot) -> np.ndarray:
+    """G/τ_max of ``model`` along the reference around ``home`` (:func:`load`), (samples, n)."""
     from .named import OMEGA, RAMP, arm_reference
 
     reference = arm_reference(robot, home=home)
-    peak = np.zeros(robot.n)
-    for t in np.linspace(0.0, RAMP + 2.0 * np.pi / OMEGA, CHECK_SAMPLES):
-        peak = np.maximum(peak, np.abs(model.gravity(reference(float(t)).q)))
-    return peak / robot.effort_limit
+    times = np.linspace(0.0, RAMP + 2.0 * np.pi / OMEGA, CHECK_SAMPLES)
+    return np.array([model.gravity(reference(float(t)).q) for t in times]) / robot.effort_limit
 
 
 def _home(
@@ -197,7 +201,9 @@ def _home(
     return Home(np.array(q, dtype=float), source, float(share[worst]), worst, mass, full, neutral)
 
 
-def _searched(robot: Robot, model: Robot, mass: float, full: float, neutral_load: float) -> Home:
+def _searched(
+    robot: Robot, model: Robot, mass: float, full: float, neutral_load: float, budget: list[int]
+) -> Home:
     """The least-load home a coarse-to-fine coordinate search finds within the box.
 
     ``model`` is the robot carrying ``mass`` [kg]. The box is the joint
@@ -208,7 +214,7 @@ def _searched(robot: Robot, model: Robot, mass: float, full: float, neutral_load
     across its window, two sweeps a level; the window halves at each of
     :data:`LEVELS` levels (level 0 spans the box, one sweep). A joint that
     moves no load (:data:`SCREEN`) leaves the search; at most
-    :data:`BUDGET` evaluations a start. Numpy only: no BLAS thread pool to
+    ``budget`` evaluations (what is left of :data:`BUDGET`). Numpy only: no BLAS thread pool to
     wait for on a loaded machine.
     """
     neutral = robot.neutral()
@@ -219,7 +225,7 @@ def _searched(robot: Robot, model: Robot, mass: float, full: float, neutral_load
     objective = _Objective(robot, model, neutral)
     best: Home | None = None
     for start in (np.clip(neutral, lo, hi), 0.5 * (lo + hi)):
-        x = _descend(objective, start, lo, hi)
+        x = _descend(objective, start, lo, hi, budget)
         home = _home(robot, x, "searched", model, mass, full, neutral_load)
         if best is None or home.load < best.load:
             best = home
@@ -230,26 +236,25 @@ def _searched(robot: Robot, model: Robot, mass: float, full: float, neutral_load
 
 
 def _descend(
-    objective: _Objective, start: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    objective: _Objective, start: np.ndarray, lo: np.ndarray, hi: np.ndarray, budget: list[int]
 ) -> np.ndarray:
     """Coordinate search from ``start`` in the box [lo, hi] (:func:`_searched`)."""
     x = start.copy()
     value = objective(x)
     movable = [int(i) for i in np.flatnonzero(hi > lo)]
     active = [i for i in movable if objective.moves_load(x, i, lo[i], hi[i])]
-    evaluations = 1
     for level in range(LEVELS):
         half = 0.5 * (hi - lo) / 2.0**level
         for _ in range(1 if level == 0 else 2):
             for i in list(active):
-                if evaluations + GRID > BUDGET:
+                if budget[0] < GRID:
                     return x
                 centre = 0.5 * (lo[i] + hi[i]) if level == 0 else x[i]
                 values = np.linspace(centre - half[i], centre + half[i], GRID)
                 values = np.clip(values, lo[i], hi[i])
                 trials = [np.concatenate((x[:i], [v], x[i + 1 :])) for v in values]
                 scores = [objective(t) for t in trials]
-                evaluations += GRID
+                budget[0] -= GRID
                 k = int(np.argmin(scores))
                 if scores[k] < value:
                     x, value = trials[k], scores[k]
