@@ -132,6 +132,24 @@ DEPTH = Limit(
     "levels",
     "nesting of tables, arrays and objects in a TOML or JSON file genfuzz reads",
 )
+#: Every network wait (a connection, a peer's answer, a scheduler's silence).
+NETWORK_TIMEOUT_S = Limit(
+    "GENFUZZ_NETWORK_TIMEOUT_S",
+    30,
+    "s",
+    "any network wait: connecting to a --scheduler, its handshake, its silence during a study",
+)
+#: Samples of one study.
+STUDY_SAMPLES = Limit(
+    "GENFUZZ_MAX_STUDY_SAMPLES",
+    1_000_000,
+    "samples",
+    "samples of one study (`samples`, `--samples`)",
+)
+#: Worker processes a study or tuning starts on this machine.
+WORKERS = Limit(
+    "GENFUZZ_MAX_WORKERS", 256, "workers", "worker processes of a local cluster (`--workers`)"
+)
 
 #: Every guard, in the order of docs/limits.md.
 LIMITS: tuple[Limit, ...] = (
@@ -151,7 +169,70 @@ LIMITS: tuple[Limit, ...] = (
     ROWS_MB,
     STATE_MB,
     DEPTH,
+    NETWORK_TIMEOUT_S,
+    STUDY_SAMPLES,
+    WORKERS,
 )
+
+
+#: Values a run records per sample and joint (q, q̇, q_d, q̇_d, τ, τ_cmd and
+#: telemetry), times two for the CSV's stacked copy.
+RUN_FLOATS_PER_JOINT = 2 * 12
+
+
+def check_run(steps: float, n: int, what: str) -> None:
+    """Refuse, before anything is allocated, a run of ``steps`` samples of ``n`` joints.
+
+    Args:
+        steps: Samples the run records (``duration / dt``).
+        n: Joints.
+        what: How the count came about, for the message (``duration 5 s / dt 0.001 s``).
+
+    Raises:
+        ConfigError: Over :data:`STEPS`, or the samples would take more than
+            :data:`RUN_MB`; one line with the size, the limit and its variable.
+
+    """
+    if steps > STEPS.value():
+        raise ConfigError(
+            "duration",
+            what,
+            "",
+            message=f"a run of {steps:.3g} steps ({what}) exceeds the {STEPS.hint()}",
+        )
+    check_memory(
+        f"a run of {steps:.3g} steps × {n} joints ({what})",
+        steps * (1 + n * RUN_FLOATS_PER_JOINT) * 8,
+        "duration",
+    )
+
+
+def check_memory(what: str, nbytes: float, name: str = "size", verb: str = "record") -> None:
+    """Refuse, before allocating, ``what`` if its ``nbytes`` exceed :data:`RUN_MB`.
+
+    Raises:
+        ConfigError: ``WHAT would VERB N MB, over the limit of … (set … to raise it)``.
+
+    """
+    megabytes = nbytes / 1e6
+    if not megabytes <= RUN_MB.value():
+        raise ConfigError(
+            name,
+            what,
+            "",
+            message=f"{what} would {verb} {megabytes:.4g} MB, over the {RUN_MB.hint()}",
+        )
+
+
+def check_count(limit: Limit, count: float, name: str, what: str) -> None:
+    """Refuse ``count`` over ``limit``: ``WHAT exceed(s) the limit of … (set ENV to raise it)``.
+
+    Raises:
+        ConfigError: ``count`` is over the limit (``name`` is the parameter).
+
+    """
+    if count > limit.value():
+        raise ConfigError(name, count, "", message=f"{what} the {limit.hint()}")
 
 
 def file_size_limit(limit: Limit) -> int:

@@ -74,14 +74,42 @@ def _slotine_li(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
     return SlotineLi.for_robot(robot, **gains)
 
 
+#: What the factories set from the robot and the scenario: never a gain.
+FACTORY_ARGUMENTS = (
+    "robot", "scenario", "reference", "duration", "prior", "loop", "sensing", "actuation", "dt",
+)  # fmt: skip
+
+
+def _gains_only(factory: ControllerFactory) -> ControllerFactory:
+    """``factory`` refusing, in one line, a gain named like one of its own arguments."""
+
+    def build(robot: Robot, scenario: Scenario, /, **gains: Any) -> Controller:
+        taken = [name for name in gains if name in FACTORY_ARGUMENTS]
+        if taken:
+            raise ConfigError(
+                "gain",
+                taken[0],
+                "",
+                message=f"unknown gain {taken[0]!r}: genfuzz sets it from the robot and "
+                "the scenario",
+            )
+        return factory(robot, scenario, **gains)
+
+    build.__doc__, build.__name__ = factory.__doc__, factory.__name__
+    return build
+
+
 #: Controllers by name, as ``--controller`` takes them (``all`` runs every one).
 CONTROLLERS: dict[str, ControllerFactory] = {
-    "afismc": _afismc,
-    "afismc-prior": _afismc_prior,
-    "ctc": _ctc,
-    "pdg": _pdg,
-    "smc": _smc,
-    "slotine-li": _slotine_li,
+    name: _gains_only(factory)
+    for name, factory in {
+        "afismc": _afismc,
+        "afismc-prior": _afismc_prior,
+        "ctc": _ctc,
+        "pdg": _pdg,
+        "smc": _smc,
+        "slotine-li": _slotine_li,
+    }.items()
 }
 
 #: Controllers of :data:`CONTROLLERS` whose learned state a run folder keeps.
@@ -97,15 +125,23 @@ def default_controllers(robot: Robot) -> tuple[str, ...]:
     return default_controllers_and_notes(robot)[0]
 
 
-def default_controllers_and_notes(robot: Robot) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def default_controllers_and_notes(
+    robot: Robot, scenarios: Sequence[Scenario] = ()
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """:func:`default_controllers`, and one line per controller they leave out, saying why.
 
     ``afismc`` is left out where it cannot hold the arm in sampled time
-    (:func:`~genfuzz.controllers.design.unmodelled_loop`).
+    (:func:`~genfuzz.controllers.design.unmodelled_loop`), or in the lag of
+    the loop of one of ``scenarios`` (:func:`~genfuzz.controllers.design.lagged_loop`).
     """
     if is_paper_arm(robot):
         return PAPER_CONTROLLERS, ()
     left_out = design.unmodelled_loop(robot)
+    for scenario in scenarios:
+        if left_out is None:
+            left_out = design.lagged_loop(
+                robot, scenario.reference, scenario.duration, scenario.loop_model()
+            )
     if left_out is not None:
         return tuple(name for name in DEFAULT_CONTROLLERS if name != "afismc"), (left_out,)
     return DEFAULT_CONTROLLERS, ()

@@ -20,9 +20,11 @@ import time as _time
 from typing import Any, NoReturn
 
 import numpy as np
+from numba import njit
 
 from .. import _checks
 from ..exceptions import ConfigError, FrankaNotFound, PlantError, PlantStop
+from ..loop import LoopModel
 from ..robot import Robot
 from .plant import Plant
 
@@ -42,6 +44,14 @@ BUDGET = 0.5e-3
 START_TOLERANCE = 0.02
 #: Peak joint speed of the move to the start [rad/s].
 MOVE_SPEED = 0.3
+#: How long the move may hold the goal after its profile, for the robot to settle [s]
+#: (then it starts where it is if that is within START_TOLERANCE of the goal).
+SETTLE_S = 2.0
+
+
+def _settled(error: np.ndarray, dq: np.ndarray) -> bool:
+    """At the goal (a quarter of the start tolerance) and at rest (0.02 rad/s) on every joint."""
+    return bool(np.all(np.abs(error) < 0.25 * START_TOLERANCE) and np.all(np.abs(dq) < 0.02))
 
 
 def _pylibfranka() -> Any:
@@ -102,6 +112,7 @@ class FrankaPlant(Plant):
         budget: Time a cycle of genfuzz may take [s], > 0 (counted, reported).
         move: Whether :meth:`reset` may move the robot to the start with a
             joint-position motion when it is not there (else it refuses).
+        move_speed: Peak joint speed of that motion [rad/s], > 0.
         realtime: libfranka's ``RealtimeConfig.kEnforce`` (a real-time
             kernel) if True, ``kIgnore`` (a simulator, a desktop) if False.
         interface: The pylibfranka module, or a stand-in of its API (tests).
@@ -113,6 +124,9 @@ class FrankaPlant(Plant):
     """
 
     clocked = True
+    #: The loop the robot brings: 1 kHz, the command applied over the next tick, q̇ as the
+    #: robot reports it (exact in franky-sim; a real FR3's is its own estimate).
+    loop = LoopModel.ideal(TICK)
     _compute: list[float]
     _periods: list[float]
     _sent: list[np.ndarray]
@@ -137,6 +151,7 @@ class FrankaPlant(Plant):
         max_missed: int = MAX_MISSED,
         budget: float = BUDGET,
         move: bool = False,
+        move_speed: float = MOVE_SPEED,
         realtime: bool = False,
         interface: Any = None,
     ) -> None:
@@ -165,6 +180,7 @@ class FrankaPlant(Plant):
         self.max_missed = max_missed
         self.budget = _checks.positive("budget", budget)
         self.move = bool(move)
+        self.move_speed = _checks.positive("move_speed", move_speed)
         self.realtime = bool(realtime)
         effort = robot.effort_limit
         self._effort = np.where(np.isfinite(effort), effort, np.inf)
@@ -180,6 +196,9 @@ class FrankaPlant(Plant):
         self._t = 0.0
         self._last = np.zeros(7)  # the last command sent [N·m]
         self._clear_figures()
+        zeros = np.zeros(7)  # the cycle's kernels compiled (or loaded) before connecting
+        _limit(zeros, self._effort, zeros, 1.0, np.zeros(7), np.empty(7))
+        _outside(zeros, zeros, self._lower, self._upper, self._vmax)
 
     # ------------------------------------------------------------- protocol
     @property
@@ -257,13 +276,10 @@ class FrankaPlant(Plant):
         franka = self._franka
         if self._robot is None:
             raise PlantError(self.name, "not connected: reset() first")
-        cmd = np.clip(tau, -self._effort, self._effort)
-        if np.any(cmd != tau):
-            self._clipped += 1
-        low, high = self._last - self._step, self._last + self._step
-        limited = np.clip(cmd, low, high)
-        if np.any(limited != cmd):
-            self._rate_limited += 1
+        limited = np.empty(7)
+        flags = _limit(tau, self._effort, self._last, self._step, self._max_rate, limited)
+        self._clipped += flags & 1
+        self._rate_limited += flags >> 1
         control = self._control
         if control is None:  # the motion starts with the first command
             try:
@@ -272,8 +288,6 @@ class FrankaPlant(Plant):
             except Exception as exc:  # noqa: BLE001 - pylibfranka's families, one line
                 self._lost(exc)
             self._t_read = _time.perf_counter()
-        rate = np.abs(limited - self._last) / TICK
-        np.maximum(self._max_rate, rate, out=self._max_rate)
         self._last = limited
         self._sent.append(limited)
         command = franka.Torques(limited.tolist())
@@ -295,7 +309,8 @@ class FrankaPlant(Plant):
         self._set_state(state)
         if self._run >= self.max_missed:
             self._stop(f"{self._run} consecutive ticks missed (max_missed = {self.max_missed})")
-        self._guard(state)
+        if _outside(self._q, self._dq, self._lower, self._upper, self._vmax):
+            self._guard()
 
     def close(self) -> None:
         """End the motion and disconnect; safe to call again, and after any failure.
@@ -381,12 +396,13 @@ class FrankaPlant(Plant):
         }
 
     # ------------------------------------------------------------- the move
-    def move_to(self, q_goal: np.ndarray, speed: float = MOVE_SPEED) -> Any:
+    def move_to(self, q_goal: np.ndarray, speed: float | None = None) -> Any:
         """Move to ``q_goal`` [rad] with a smooth libfranka joint-position motion.
 
         A cosine profile in the robot's clock, every joint arriving together
         with zero velocity and acceleration at both ends, its peak speed
-        ``speed`` [rad/s] on the joint that moves furthest. Returns the state
+        ``speed`` [rad/s] (``move_speed`` if None) on the joint that moves
+        furthest. Returns the state
         at the end.
 
         Raises:
@@ -407,17 +423,20 @@ class FrankaPlant(Plant):
         self._connect()
         start = np.array(self._read_idle().q, dtype=float)
         delta = goal - start
+        speed = self.move_speed if speed is None else _checks.positive("speed", speed)
         duration = max(math.pi * float(np.max(np.abs(delta))) / (2.0 * speed), 0.5)
         try:
             control = self._robot.start_joint_position_control(franka.ControllerMode.JointImpedance)
             state, _ = control.readOnce()
             t = 0.0
-            while True:
+            while True:  # the profile, then the goal held until the robot is there and at rest
                 s = min(t / duration, 1.0)
                 command = franka.JointPositions(
                     (start + delta * 0.5 * (1.0 - math.cos(math.pi * s))).tolist()
                 )
-                if s >= 1.0:
+                q, dq = np.asarray(state.q, dtype=float), np.asarray(state.dq, dtype=float)
+                settled = s >= 1.0 and _settled(q - goal, dq)
+                if settled or t > duration + SETTLE_S:
                     command.motion_finished = True
                     control.writeOnce(command)
                     break
@@ -426,6 +445,14 @@ class FrankaPlant(Plant):
                 t += period.to_sec()
             del control
             state = self._read_idle()
+            q = np.asarray(state.q, dtype=float)
+            j = int(np.argmax(np.abs(q - goal)))
+            if not settled and abs(q[j] - goal[j]) > START_TOLERANCE:
+                raise PlantError(
+                    self.name,
+                    f"the move to the start did not settle within {SETTLE_S:g} s (joint "
+                    f"{self.joint_names[j]!r} {abs(q[j] - goal[j]):.3f} rad away)",
+                )
         except BaseException as exc:  # Ctrl-C, SIGTERM, a lost link: the motion is cancelled
             try:
                 self._robot.stop()
@@ -468,7 +495,8 @@ class FrankaPlant(Plant):
         self._q = np.array(state.q, dtype=float)
         self._dq = np.array(state.dq, dtype=float)
 
-    def _guard(self, state: Any) -> None:
+    def _guard(self) -> None:
+        """Stop, saying which joint is outside the guards and why."""
         q, dq = self._q, self._dq
         low = np.flatnonzero(q < self._lower)
         high = np.flatnonzero(q > self._upper)
@@ -491,9 +519,6 @@ class FrankaPlant(Plant):
                 f"{self.velocity_fraction:.0%} of its {self._vmax[j] / self.velocity_fraction:g}"
                 " rad/s limit"
             )
-        errors = _errors(state)
-        if errors:
-            self._stop(f"the robot is in an error state ({errors})")
 
     def _stop(self, why: str) -> NoReturn:
         self._stopped = why
@@ -537,6 +562,52 @@ class FrankaPlant(Plant):
         self._stopped = None
         self._t_read = 0.0
         self._dead = False
+
+
+@njit(cache=True)
+def _limit(
+    tau: np.ndarray,
+    effort: np.ndarray,
+    last: np.ndarray,
+    step: float,
+    max_rate: np.ndarray,
+    out: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    """τ clipped to ±effort, then to last ± step, into ``out``; the rates into ``max_rate``.
+
+    Returns 1 if the effort limit acted, + 2 if the rate limit did.
+    """
+    flags = 0
+    for i in range(tau.shape[0]):
+        u = tau[i]
+        if u > effort[i]:
+            u = effort[i]
+            flags |= 1
+        elif u < -effort[i]:
+            u = -effort[i]
+            flags |= 1
+        if u > last[i] + step:
+            u = last[i] + step
+            flags |= 2
+        elif u < last[i] - step:
+            u = last[i] - step
+            flags |= 2
+        out[i] = u
+        rate = abs(u - last[i]) / TICK
+        if rate > max_rate[i]:
+            max_rate[i] = rate
+    return flags
+
+
+@njit(cache=True)
+def _outside(
+    q: np.ndarray, dq: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray
+) -> bool:  # pragma: no cover - compiled
+    """Whether a joint is outside [lower, upper] or faster than vmax."""
+    for i in range(q.shape[0]):
+        if q[i] < lower[i] or q[i] > upper[i] or abs(dq[i]) > vmax[i]:
+            return True
+    return False
 
 
 def _reason(exc: BaseException) -> str:
