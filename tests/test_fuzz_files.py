@@ -14,8 +14,9 @@ it holds:
 with its gains for ``run --gains``; ``AdaptiveFuzzyISMC.load`` for state files), then a
 seeded sample of 5 of each runs end to end in fresh ``python -m genfuzz`` processes under
 ``RLIMIT_AS`` and a 20 s timeout. ``FUZZ_SEED`` / ``FUZZ_COUNT`` reproduce or widen it, as
-in tests/test_fuzz.py. Measured on the shared 2-core machine: see the closing lines each
-kind prints (``pytest -s``).
+in tests/test_fuzz.py. Measured on the shared 2-core machine (load 10, 2026-12-21): study
+8 s + 15 s end to end, gains 11 s + 9 s, state 7 s + 16 s; 69 s in all, inside the two
+minutes (``pytest -s tests/test_fuzz_files.py`` prints each kind's line).
 """
 
 from __future__ import annotations
@@ -24,11 +25,7 @@ import io
 import json
 import os
 import random
-import resource
 import shutil
-import signal
-import subprocess
-import sys
 import tempfile
 import time
 import zipfile
@@ -45,7 +42,7 @@ from genfuzz.report.folder import state_file
 from genfuzz.studies.gains import load_gains
 from genfuzz.studies.spec import load_montecarlo
 from tests.conftest import ROOT, TWOLINK
-from tests.test_fuzz import _toml_value
+from tests.test_fuzz import _end_to_end, _toml_value
 
 SEED = int(os.environ.get("FUZZ_SEED", "23"))
 COUNT = int(os.environ.get("FUZZ_COUNT", "2000"))
@@ -276,65 +273,6 @@ def _in_process(
     return random.Random(SEED).sample(inputs, END_TO_END), outcomes
 
 
-def _end_to_end(
-    area: Path,
-    kind: str,
-    sample: list[bytes],
-    argv: Callable[[Path], list[str]],
-    **env_vars: str,
-) -> None:
-    """The sample in fresh processes (two at a time), each under RLIMIT_AS and 20 s."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", **env_vars}
-
-    def limit() -> None:
-        _, hard = resource.getrlimit(resource.RLIMIT_AS)
-        cap = 8 * 2**30 if hard == resource.RLIM_INFINITY else min(8 * 2**30, hard)
-        resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
-        os.setsid()
-
-    jobs = []
-    for index, data in enumerate(sample):
-        folder = area / f"{kind}-e2e-{index}"
-        folder.mkdir()
-        jobs.append((index, [sys.executable, "-m", "genfuzz", *argv(_place(folder, data))]))
-    running: list[tuple[int, list[str], subprocess.Popen[bytes], float]] = []
-    while jobs or running:
-        while jobs and len(running) < 2:
-            index, cmd = jobs.pop(0)
-            proc = subprocess.Popen(
-                cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=limit
-            )
-            running.append((index, cmd, proc, time.perf_counter()))
-        index, cmd, proc, start = running.pop(0)
-        where = f"{kind} e2e #{index} (FUZZ_SEED={SEED})"
-        try:
-            _, stderr = proc.communicate(
-                timeout=max(0.1, start + MAX_SECONDS - time.perf_counter())
-            )
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-            pytest.fail(f"{where}: over {MAX_SECONDS} s: {cmd}")
-        err = stderr.decode("utf-8", "replace")
-        assert proc.returncode in (0, 1, 2), f"{where}: exit {proc.returncode}: {err}"
-        assert "Traceback" not in err, f"{where}: {err}"
-        if proc.returncode:
-            assert err.splitlines()[-1].startswith("genfuzz: error: "), f"{where}: {err!r}"
-        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-        assert usage.ru_maxrss * 1024 <= MAX_BYTES, f"{where}: {usage.ru_maxrss} kB"
-
-
-def _place(folder: Path, data: bytes) -> Path:
-    """Where an end-to-end input lives: a state goes into a run folder of its own."""
-    if folder.name.startswith("state"):
-        path = state_file(folder / "warm", "afismc")
-        path.parent.mkdir()
-    else:
-        path = folder / "input.toml"
-    path.write_bytes(data)
-    return path
-
-
 def _report(kind: str, outcomes: dict[str, int], start: float, middle: float) -> None:
     print(
         f"\nfuzz {kind}: {COUNT} inputs in-process in {middle - start:.1f} s, {outcomes}; "
@@ -344,20 +282,23 @@ def _report(kind: str, outcomes: dict[str, int], start: float, middle: float) ->
     assert len(outcomes) >= 2  # both accepted and refused inputs
 
 
-def test_fuzz_study_files(area) -> None:
+def test_fuzz_study_files(area, monkeypatch) -> None:
     folder = area / "study"
     folder.mkdir()
     start = time.perf_counter()
     sample, outcomes = _in_process("study", mutate_study, folder / "study.toml", load_montecarlo)
     middle = time.perf_counter()
 
-    def argv(path: Path) -> list[str]:
-        out = path.parent / "out"
+    def argv(path: Path, out: Path, e2e: bool = True) -> list[str]:
+        # Not `out`: a study folder's manifest claims the files it will write (its folder
+        # rule, docs/studies.md), so "complete or absent" is not its contract.
+        out = out.with_name("study-out")
         return ["study", str(path), "--out", str(out), "--scheduler", "serial", "--samples", "1",
                 "--controller", "ctc", "--no-figures", "--quiet"]  # fmt: skip
 
     # The step guard bounds each sample's time (an 8 s UR5 sample is 8 000 steps).
-    _end_to_end(area, "study", sample, argv, GENFUZZ_MAX_STEPS="1000")
+    monkeypatch.setenv("GENFUZZ_MAX_STEPS", "1000")
+    _end_to_end(area, "study", sample, "study.toml", argv)
     _report("study", outcomes, start, middle)
 
 
@@ -376,11 +317,11 @@ def test_fuzz_gains_files(area) -> None:
     sample, outcomes = _in_process("gains", mutate_gains, folder / "gains.toml", use)
     middle = time.perf_counter()
 
-    def argv(path: Path) -> list[str]:
+    def argv(path: Path, out: Path, e2e: bool = True) -> list[str]:
         return ["run", str(TWOLINK), "--controller", "afismc", "--gains", str(path),
-                "--out", str(path.parent / "out"), *RUN]  # fmt: skip
+                "--out", str(out), *RUN]  # fmt: skip
 
-    _end_to_end(area, "gains", sample, argv)
+    _end_to_end(area, "gains", sample, "gains.toml", argv)
     _report("gains", outcomes, start, middle)
 
 
@@ -399,10 +340,9 @@ def test_fuzz_state_files(area, learned) -> None:
     sample, outcomes = _in_process("state", make, folder / "ctrl.state.npz", use)
     middle = time.perf_counter()
 
-    def argv(path: Path) -> list[str]:
-        out = path.parent.parent / "out"
+    def argv(path: Path, out: Path, e2e: bool = True) -> list[str]:  # path: FOLDER/afismc.state.npz
         return ["run", str(TWOLINK), "--controller", "afismc", "--warm-start", str(path.parent),
                 "--out", str(out), *RUN]  # fmt: skip
 
-    _end_to_end(area, "state", sample, argv)
+    _end_to_end(area, "state", sample, state_file("", "afismc").name, argv)
     _report("state", outcomes, start, middle)
