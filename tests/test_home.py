@@ -64,6 +64,8 @@ def test_a_named_home_is_kept_and_a_neutral_one_that_holds() -> None:
     home = choose_home(tiago)
     assert tiago.home_named and home.source == "named"
     np.testing.assert_array_equal(home.q, tiago.home)
+    assert not home.holds and not home.refused  # 0.93 of arm_3's limit, kept as it is
+    np.testing.assert_array_equal(default_scenario(tiago).q0, tiago.home)
     ur5 = load_robot(ROBOTS / "ur_description" / "urdf" / "ur5_robot.urdf")
     home = choose_home(ur5)
     assert home.source == "neutral" and home.holds

@@ -82,6 +82,15 @@ class Home:
         """Whether the load is within :data:`SAFE_SHARE`."""
         return self.load <= SAFE_SHARE
 
+    @property
+    def refused(self) -> bool:
+        """Whether the default scenario refuses it: a chosen home that does not hold.
+
+        A named home is kept whatever its load (the catalogue's TIAGo needs
+        0.93 of arm_3's limit and tracks).
+        """
+        return self.source != "named" and not self.holds
+
     def describe(self, robot: Robot) -> str:
         """One line: which home, and the share of the limits it needs."""
         if self.source == "searched":

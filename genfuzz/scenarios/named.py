@@ -153,7 +153,7 @@ def arm_scenario(
     mass = None
     if reference is None:
         home = choose_home(robot)
-        if not home.holds:
+        if home.refused:
             raise refusal(robot, home)
         mass = home.payload_mass
     uncertainty = Uncertainty(
