@@ -25,11 +25,9 @@ import io
 import json
 import os
 import random
-import shutil
-import tempfile
 import time
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +41,7 @@ from genfuzz.studies.gains import load_gains
 from genfuzz.studies.spec import load_montecarlo
 from tests.conftest import ROOT, TWOLINK
 from tests.test_fuzz import _end_to_end, _toml_value
+from tests.test_fuzz import area as area  # the fixture: a tmpfs folder when there is one
 
 SEED = int(os.environ.get("FUZZ_SEED", "23"))
 COUNT = int(os.environ.get("FUZZ_COUNT", "2000"))
@@ -222,14 +221,6 @@ def mutate_state(rng: random.Random, good: bytes) -> bytes:
 
 
 # -- the runs --------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def area() -> Iterator[Path]:
-    base = "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None
-    folder = Path(tempfile.mkdtemp(prefix="genfuzz-fuzz-files-", dir=base))
-    yield folder
-    shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture(scope="module")
