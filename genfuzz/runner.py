@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import limits
+from ._files import inside
 from ._process import die_with_parent
 from .controllers import Controller
 from .controllers.registry import ADAPTIVE, CONTROLLERS, parse_controllers
@@ -131,6 +132,8 @@ def run(
         factories = {name: partial(CONTROLLERS[name], robot, scenario) for name in names}
         adaptive = [name for name in names if name in ADAPTIVE]
     out = Path(out)
+    for name in factories:  # a name given by the caller becomes file names: keep them in `out`
+        inside(out, f"{name}.csv")
     robot_plant = franka_options(plant) is not None
     names_ = run_file_names(list(factories), figures, adaptive, cycles=robot_plant)
     check_output_folder(out, names=names_)

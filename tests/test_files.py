@@ -182,3 +182,16 @@ def test_make_arm_refuses_a_fifo(tmp_path) -> None:
         "genfuzz replaces only files\n"
     )
     assert fifo.is_fifo()
+
+
+def test_a_run_keeps_controller_names_inside_its_folder(tmp_path) -> None:
+    from genfuzz import load_robot, paper_controller, paper_scenario
+    from genfuzz.runner import run
+
+    with pytest.raises(OutputError) as info:
+        run(load_robot("twolink"), paper_scenario(), {"../x": paper_controller()}, tmp_path / "o")
+    assert (
+        str(info.value)
+        == f"{tmp_path / 'o' / '../x.csv'}: is not a plain file name inside its folder"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
