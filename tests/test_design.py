@@ -190,6 +190,17 @@ def test_surface_places_the_sliding_loop() -> None:
     assert poles == pytest.approx([-p * (1 + 1j), -p + 0j, -p * (1 - 1j)])
 
 
+def test_surface_raises_a_light_joint_s_layer_with_a_noisy_velocity() -> None:
+    """D22: q̇'s noise reaches τ through √M_ii K_i; a light joint may have K up to 4p."""
+    from genfuzz.scenarios import REALISTIC_SENSING
+
+    dt, kappa, inertia = 1e-3, np.full(3, 0.4), np.array([1.0, 0.25, 1e-4])
+    noisy = design.surface(kappa, REALISTIC_SENSING.velocity_bandwidth(dt), dt, True, inertia)
+    assert noisy.kappa == pytest.approx([0.008, 0.016, 0.032])  # p dt × (1, 2, capped at 4)
+    exact = design.surface(kappa, np.inf, dt, True, inertia)
+    assert np.all(exact.kappa == kappa)  # the exact loop is untouched
+
+
 def test_for_robot_takes_the_loop_it_will_see() -> None:
     from genfuzz.scenarios import REALISTIC_SENSING
     from genfuzz.sensing import loop_model
@@ -201,9 +212,11 @@ def test_for_robot_takes_the_loop_it_will_see() -> None:
     noisy = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, prior=True, loop=realistic)
     assert np.all(exact.gains.c == 16.0) and np.all(exact.gains.phi_sampling == 0.4)
     assert np.all(noisy.gains.c == 16.0) and np.all(noisy.gains.k == 128.0)
-    assert np.all(noisy.gains.phi_sampling == pytest.approx(0.008))
+    kappa = np.asarray(noisy.gains.phi_sampling)
+    assert kappa[1] == pytest.approx(0.008)  # the heaviest joint (shoulder lift): p dt
+    assert np.all(kappa >= 0.008 - 1e-15) and np.all(kappa <= 0.032 + 1e-15)  # light: ≤ 4p (D22)
     bare = AdaptiveFuzzyISMC.for_robot(robot, ref, 10.0, loop=realistic)
-    assert np.all(bare.gains.phi_sampling <= 0.008 + 1e-15)  # the lower of D15 and D16
+    assert np.all(bare.gains.phi_sampling <= 0.032 + 1e-15)  # the lower of D15 and D16, D22
 
 
 def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:

@@ -205,7 +205,17 @@ class Surface(NamedTuple):
     kappa: np.ndarray  #: κ_i: the layer's gain (ρ + η)/Φ stays at most κ_i/dt, shape (n,)
 
 
-def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool) -> Surface:
+#: With a noisy q̇, a light joint's layer gain may be up to this multiple of p (D22).
+LIGHT_JOINT_GAIN = 4.0
+
+
+def surface(
+    kappa: np.ndarray,
+    velocity_bandwidth: float,
+    dt: float,
+    prior: bool,
+    inertia: np.ndarray | None = None,
+) -> Surface:
     r"""The sliding loop of each joint (docs/deviations.md D16).
 
     Inside the boundary layer, with M̂ ≈ M, the error obeys
@@ -229,6 +239,9 @@ def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool
             (:attr:`genfuzz.loop.LoopModel.velocity_bandwidth`; inf: exact).
         dt: Controller period [s].
         prior: Whether M̂ starts at the nominal model (afismc-prior).
+        inertia: Per joint largest M_ii [kg·m²], shape (n,): with a noisy q̇ a
+            light joint's layer gain is p √(max M_jj / M_ii), at most
+            :data:`LIGHT_JOINT_GAIN` p (D22); None: p on every joint.
 
     """
     kappa = np.asarray(kappa, dtype=float)
@@ -239,7 +252,11 @@ def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool
     p = np.full(kappa.shape, POLE)
     if noisy:
         p = np.minimum(p, velocity_bandwidth / NOISY_BANDWIDTH_RATIO)
-        kappa = np.minimum(kappa, p * dt)
+        light = np.ones(kappa.shape)
+        if inertia is not None:  # q̇'s noise reaches τ through √M_ii K_i (D22)
+            d = np.asarray(inertia, dtype=float)
+            light = np.clip(np.sqrt(np.max(d) / np.maximum(d, 1e-300)), 1.0, LIGHT_JOINT_GAIN)
+        kappa = np.minimum(kappa, p * dt * light)
     return Surface(c=2.0 * p, k=2.0 * p * p, kappa=kappa)
 
 
@@ -281,7 +298,7 @@ def gains_for(
     layer_inertia = np.zeros(robot.n)
     if not prior:
         kappa, layer_inertia = sampled_layer(m_min, coupling)
-    sliding = surface(kappa, velocity_bandwidth, dt, prior)
+    sliding = surface(kappa, velocity_bandwidth, dt, prior, np.diag(m_max))
     # The ring guard wherever q̇ is exact (D18; with the prior too since D19):
     # with an estimated q̇, κ ≤ p dt and s alternates with the estimate's
     # quantisation, not with the layer.
