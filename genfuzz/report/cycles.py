@@ -2,7 +2,7 @@
 
 Written beside a run on a robot (:class:`~genfuzz.plants.FrankaPlant`) as
 ``cycles_<name>.csv`` (one row per cycle) and ``cycles_<name>.png``; the
-summary figures are in ``summary.json`` (the plant's report).
+summary figures are in ``summary.json`` (the plant's report, ``controllers.<name>.plant``).
 """
 
 from __future__ import annotations
