@@ -43,7 +43,8 @@ uncertainty), each default as documented here and in docs/design.md:
 - **A noisy velocity** (:func:`surface`, docs/deviations.md D16): when
   q̇ is estimated or noisy, the sliding loop is placed instead at poles −p,
   −p(1 ± j) with p = min(8 /s, ω_v / 10): c = 2p, k = 2p², layer gain at
-  most p (κ = p dt). Its velocity gain c + p = 3p = 24 /s is that of the
+  most p (κ = p dt; up to 4p on a light joint, :data:`LIGHT_JOINT_GAIN`, D22).
+  Its velocity gain c + p = 3p = 24 /s is that of the
   computed-torque baseline (k_v = 20) that sees the same noise.
 """
 
