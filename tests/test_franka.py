@@ -10,11 +10,11 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -346,19 +346,22 @@ def _server(host: str) -> subprocess.Popen[bytes]:
         import pylibfranka  # noqa: F401
     except ImportError:
         pytest.skip("pylibfranka is not installed (wheels: CPython 3.10-3.12, x86_64 Linux)")
-    exe = shutil.which("franky-sim")
-    if exe is None:
+    try:
+        import franky_sim  # noqa: F401
+    except ImportError:
         pytest.skip("franky-sim is not installed")
-    proc = subprocess.Popen(
-        [exe, "-s", "mujoco", "--hostname", host],
+    log = tempfile.TemporaryFile()  # its warnings: a pipe nobody reads would fill and block it
+    proc = subprocess.Popen(  # franky-sim's command, from this interpreter (a venv's too)
+        [sys.executable, "-m", "franky_sim.run_server", "-s", "mujoco", "--hostname", host],
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
+        stderr=log,
         start_new_session=True,
     )
     deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            pytest.fail(f"franky-sim exited: {proc.stderr.read().decode()[-500:]}")  # type: ignore[union-attr]
+            log.seek(0)
+            pytest.fail(f"franky-sim exited: {log.read().decode(errors='replace')[-500:]}")
         try:
             socket.create_connection((host, 1337), timeout=0.2).close()
             return proc
@@ -395,9 +398,14 @@ def _idle(robot: Any, host: str) -> None:
         plant.close()
 
 
+#: A quick move to the start; a loaded machine's stalls do not stop the run (the stop
+#: after missed ticks is tested on the stand-in).
+_OPTIONS = "move_speed=1,max_missed=1000"
+
+
 def _args(host: str, out: Path, *extra: str) -> list[str]:
     return [
-        "run", str(FR3), "--joints", JOINTS, "--plant", f"franka:{host},move_speed=1", "--yes",
+        "run", str(FR3), "--joints", JOINTS, "--plant", f"franka:{host},{_OPTIONS}", "--yes",
         "--controller", "afismc-prior", "--out", str(out), "--quiet", "--no-figures", *extra,
     ]  # fmt: skip
 
