@@ -29,7 +29,7 @@ from .studies.executor import Executor, SerialExecutor
 Row = dict[str, Any]
 
 #: Columns of the Markdown table: key, header, digits (None: integer). Units
-#: in braces are filled from the rows' joints (:func:`_unit_names`).
+#: in braces are filled from the rows' joints (``_unit_names``).
 TABLE_COLUMNS: tuple[tuple[str, str, int | None], ...] = (
     ("tail_rms_error", "tail RMS e [{e}]", 4),
     ("vs_ctc", "÷ ctc", 2),

@@ -313,7 +313,7 @@ def sampled_layer(m_min: np.ndarray, coupling: np.ndarray) -> tuple[np.ndarray, 
     """κ_i of the sampled boundary layer without the prior, and its inertia b_i (D15).
 
     The layer's loop gain is κ (M⁻¹M̂)_ii. Online, κ_i ≤ b_i / m̂_ii with
-    b_i = :data:`KAPPA_BOX` min M_ii: what M̂ has learned, not the top of its
+    b_i = ``KAPPA_BOX`` min M_ii: what M̂ has learned, not the top of its
     box, bounds the layer's torque (the box allows m̂_ii 5–270 times min M_ii
     on the catalogue's shoulders: κ was 0.003–0.015 there, and the pan joints
     of the SO-ARMs missed 0.03 rad). Statically κ_i ≤ min(:data:`KAPPA_LEARNING`,

@@ -52,7 +52,7 @@ class PDGravity(Controller):
 
     @classmethod
     def for_robot(cls, robot: Robot, **gains: Any) -> PDGravity:
-        """Robot-scaled gains (:data:`PDG_OMEGA2`, :data:`PDG_DAMPING`), ``gains`` overriding."""
+        """Robot-scaled gains (``PDG_OMEGA2``, ``PDG_DAMPING``), ``gains`` overriding."""
         _checks.known_gains(gains, cls.GAINS)
         inertia = np.diag(robot.mass_matrix(robot.neutral()))  # (n,) [kg·m²]
         kp = gains.get("kp", PDG_OMEGA2 * inertia)

@@ -14,7 +14,7 @@ from .controller import Controller, TrackingError
 #: Defaults of :meth:`SlotineLi.for_robot`: λ = 5 s⁻¹, K_D = 20 M̄_ii, γ = 3.
 SL_LAMBDA, SL_DAMPING, SL_GAMMA = 5.0, 20.0, 3.0
 
-#: |g| of the torque scale τ̄ = m_total g L of :func:`adaptation_gain` [m/s²].
+#: |g| of the torque scale τ̄ = m_total g L of ``adaptation_gain`` [m/s²].
 _G_SCALE = 9.81
 
 
@@ -48,7 +48,7 @@ class SlotineLi(Controller):
     dynamics and the ½ sᵀṀs term of V̇ uncancelled.) π has 10 entries per
     body, [m, mc, I] in the joint frame (:meth:`Robot.dynamic_parameters`);
     π̂(0) is the nominal URDF's. The adaptation gain is diagonal,
-    Γ = (γ / τ̄) diag(σ²) (:func:`adaptation_gain`), σ the size of each
+    Γ = (γ / τ̄) diag(σ²) (``adaptation_gain``), σ the size of each
     parameter (body mass m_b for m, m_b L for mc, m_b L² for I, L the arm's
     extent) and τ̄ = m_total g L a torque scale: in the relative parameters
     p = π / σ the law reads ṗ = −γ (Y σ / τ̄)ᵀ s, so γ [1/rad] means the same

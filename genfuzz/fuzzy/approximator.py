@@ -221,7 +221,7 @@ class FuzzyApproximator:
             system.table.reset()
 
     def kernel_state(self) -> tuple:  # type: ignore[type-arg]
-        """The packed arrays of ``_kernels`` (fields :data:`_kernels.PACK_FIELDS`)."""
+        """The packed arrays of ``_kernels`` (fields ``_kernels.PACK_FIELDS``)."""
         return self._pack
 
     def kernel_arrays(self) -> tuple:  # type: ignore[type-arg]

@@ -115,7 +115,7 @@ def arm_scenario(
 
     The default sinusoids are scaled down, and the scenario's ``notes`` say
     so, where the arm's effort limits cannot follow them with the payload
-    (:data:`EFFORT_USE` of the limit at most); where even holding home
+    (``EFFORT_USE`` of the limit at most); where even holding home
     exceeds the limits, :func:`effort_shortfall` names the joint.
     """
     uncertainty = Uncertainty(

@@ -10,14 +10,13 @@
 - :mod:`.study`: plan, compute what is missing, report;
 - :mod:`.statistics`, :mod:`.figures`, :mod:`.report`: the answer;
 - :mod:`.gains`, :mod:`.tune`: gains files, and optuna tuning over samples;
-- :mod:`.cli`: ``genfuzz study`` and ``genfuzz tune``.
+- ``genfuzz study`` and ``genfuzz tune`` are :mod:`genfuzz.cli`'s ``study`` module.
 
 Submodules are imported on use (``from genfuzz.studies.study import run_study``),
 so that :mod:`genfuzz.compare` can use :mod:`.executor` alone.
 """
 
 __all__ = [
-    "cli",
     "distributions",
     "executor",
     "figures",

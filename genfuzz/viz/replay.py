@@ -48,7 +48,7 @@ def replay_commands(
         robot: The robot the results were computed on.
         results: One result per controller, all of ``robot``.
         fps: Animation frames per simulated second (lowered to keep at most
-            :data:`MAX_FRAMES` frames per controller).
+            ``MAX_FRAMES`` frames per controller).
         drawing: A prepared drawing of ``robot`` (built if None).
         play: Whether the animation starts playing when loaded.
 
