@@ -1,4 +1,5 @@
 """A controller of your own on genfuzz's ``step`` protocol.
+========================================================
 
 Subclass :class:`genfuzz.Controller` and implement ``compute``: the base
 checks the inputs and hands you the tracking error e = q − q_d, its

@@ -1,4 +1,5 @@
 """A plant of your own in genfuzz's closed loop: here, an arm with elastic joints.
+===============================================================================
 
 Subclass :class:`genfuzz.Plant` (``reset``, ``advance`` and the true state
 ``q``, ``dq``, ``t``) and give it to ``simulate(..., plant=...)``: the loop,

@@ -1,4 +1,5 @@
 """One arm out of a bigger robot: TALOS's left arm, the rest held at home.
+=======================================================================
 
 ``joints=`` keeps the joints matching shell-style patterns and locks every
 other one at the robot's home (TALOS: its "half_sitting" pose), so the

@@ -1,4 +1,5 @@
 """Section 5 of Ho, Wong & Rad (2007) through the Python API.
+==========================================================
 
 The two-link arm tracks q_d1 = sin t, q_d2 = 0.8 cos t under the
 pick-and-place payload, with the paper's fuzzy controller and computed torque.

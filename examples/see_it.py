@@ -1,4 +1,5 @@
 """Watch an arm in the browser while it learns, then keep a replay of it.
+======================================================================
 
 Runs the fuzzy controller and computed torque on a robot (by name or URDF)
 and writes a self-contained HTML replay of both, side by side. With
