@@ -5,9 +5,8 @@ robotic manipulators", for an arm of any joint count described by a URDF,
 with Pinocchio's rigid-body dynamics as the plant.
 """
 
-__version__ = "0.1.0"  # the one place the version is written (pyproject reads it)
-
-from ._process import numba_cache_dir as _numba_cache_dir  # noqa: E402
+from ._process import numba_cache_dir as _numba_cache_dir
+from ._version import __version__
 
 _numba_cache_dir()  # before anything imports numba
 
@@ -23,6 +22,7 @@ from .controllers import (  # noqa: E402
     TrackingError,
     Universes,
 )
+from .drive import Drive  # noqa: E402
 from .exceptions import (  # noqa: E402
     ClusterError,
     ConfigError,
@@ -30,6 +30,7 @@ from .exceptions import (  # noqa: E402
     DimensionError,
     DivergenceError,
     FileProblem,
+    FrankaNotFound,
     GenfuzzError,
     InterruptedRun,
     MemoryBudgetError,
@@ -37,6 +38,7 @@ from .exceptions import (  # noqa: E402
     MuJoCoNotFound,
     OutputError,
     PlantError,
+    PlantStop,
     ReferenceFileError,
     RobotError,
     RunFolderError,
@@ -46,6 +48,7 @@ from .exceptions import (  # noqa: E402
     VizError,
     VizWarning,
 )
+from .loop import LoopModel  # noqa: E402
 from .metrics import Metrics, compute_metrics  # noqa: E402
 from .paper import (  # noqa: E402
     PAPER_GAINS,
@@ -59,7 +62,7 @@ from .result import SimResult  # noqa: E402
 from .robot import JointInfo, Robot  # noqa: E402
 from .robots import available_robots, load_robot  # noqa: E402
 from .scenarios import Scenario, paper_reference, paper_scenario  # noqa: E402
-from .sensing import Actuation, Sensing  # noqa: E402
+from .sensing import Actuation, Sensing, loop_model  # noqa: E402
 from .sim import simulate, simulate_scenario  # noqa: E402
 from .uncertainty import Disturbance, Friction, Payload, Uncertainty, pick_and_place  # noqa: E402
 
@@ -76,11 +79,14 @@ __all__ = [
     "DimensionError",
     "Disturbance",
     "DivergenceError",
+    "Drive",
     "FileProblem",
+    "FrankaNotFound",
     "Friction",
     "GenfuzzError",
     "InterruptedRun",
     "JointInfo",
+    "LoopModel",
     "MemoryBudgetError",
     "MeshcatNotFound",
     "Metrics",
@@ -94,6 +100,7 @@ __all__ = [
     "PinocchioPlant",
     "Plant",
     "PlantError",
+    "PlantStop",
     "Reference",
     "ReferenceFileError",
     "ReferenceSample",
@@ -119,6 +126,7 @@ __all__ = [
     "available_robots",
     "compute_metrics",
     "load_robot",
+    "loop_model",
     "paper_computed_torque",
     "paper_controller",
     "paper_reference",

@@ -32,14 +32,14 @@ ControllerFactory = Callable[..., Controller]
 def _afismc(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
     # The paper's gains are for its loop: exact q and q̇ (an estimated q̇: D16).
     if is_paper_scenario(robot, scenario) and scenario.sensing.ideal:
-        return paper_controller(**gains)
+        ctrl = paper_controller(**gains)
+        ctrl.joint_names, ctrl.robot_name = list(robot.joint_names), robot.name  # its identity
+        return ctrl
     return AdaptiveFuzzyISMC.for_robot(
         robot,
         scenario.reference,
         scenario.duration,
-        sensing=scenario.sensing,
-        actuation=scenario.actuation,
-        dt=scenario.dt,
+        loop=scenario.loop_model(),
         **gains,
     )
 
@@ -50,9 +50,7 @@ def _afismc_prior(robot: Robot, scenario: Scenario, **gains: Any) -> Controller:
         scenario.reference,
         scenario.duration,
         prior=True,
-        sensing=scenario.sensing,
-        actuation=scenario.actuation,
-        dt=scenario.dt,
+        loop=scenario.loop_model(),
         **gains,
     )
 
