@@ -77,6 +77,9 @@ class Drive:
     def per_joint(self, n: int) -> Drive:
         """The same drive with every field an (n,) array.
 
+        Args:
+            n: Number of joints.
+
         Raises:
             DimensionError: A field gives a number of values other than 1 or n.
 
@@ -90,7 +93,12 @@ class Drive:
         return Drive(**values)
 
     def torque(self, dq: np.ndarray) -> np.ndarray:
-        """Friction torque B q̇ + F_c sgn(q̇) [N·m or N], shape of ``dq``."""
+        """Friction torque B q̇ + F_c sgn(q̇) [N·m or N], shape of ``dq``.
+
+        Args:
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+
+        """
         return self.damping * dq + self.coulomb * np.sign(dq)
 
     def __add__(self, other: Drive) -> Drive:

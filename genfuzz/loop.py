@@ -55,7 +55,12 @@ class LoopModel:
 
     @classmethod
     def ideal(cls, dt: float = 1e-3) -> LoopModel:
-        """The exact sampled loop: q and q̇ exact, τ applied over the next period."""
+        """The exact sampled loop: q and q̇ exact, τ applied over the next period.
+
+        Args:
+            dt: Controller period [s].
+
+        """
         return cls(dt=dt)
 
     @property

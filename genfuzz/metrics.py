@@ -67,6 +67,12 @@ def compute_metrics(
 
     For a run that stopped early the tail is still measured against the
     asked-for duration, so it may hold few or no samples (then NaN).
+
+    Args:
+        result: The recorded run.
+        tail_s: Length of the tail [s], > 0.
+        tolerance: Settling band [rad or m], > 0: a joint has settled once |e| stays within it.
+
     """
     tail_s = _checks.positive("tail_s", tail_s)
     tolerance = _checks.positive("tolerance", tolerance)

@@ -72,5 +72,10 @@ def paper_controller(
 
 
 def paper_computed_torque(robot: Robot) -> ComputedTorque:
-    """The baseline of Section 5: computed torque, k_p = 50, k_v = 20, nominal model."""
+    """The baseline of Section 5: computed torque, k_p = 50, k_v = 20, nominal model.
+
+    Args:
+        robot: The nominal model the controller computes with.
+
+    """
     return ComputedTorque(robot, PAPER_KP, PAPER_KV)

@@ -39,7 +39,12 @@ class Reference(abc.ABC):
 
     @abc.abstractmethod
     def __call__(self, t: float) -> ReferenceSample:
-        """Desired position, velocity and acceleration at time ``t`` [s]."""
+        """Desired position, velocity and acceleration at time ``t`` [s].
+
+        Args:
+            t: Time [s].
+
+        """
 
     def sample(self, ts: np.ndarray) -> ReferenceSample:
         """The reference at each time of ``ts`` [s], shape (K,): arrays of shape (K, n).
@@ -48,6 +53,10 @@ class Reference(abc.ABC):
         numbers); :func:`genfuzz.simulate` reads the reference this way, a block
         of steps at a time. This default calls :meth:`__call__` per time; the
         references of genfuzz evaluate the whole block at once.
+
+        Args:
+            ts: Times [s], shape (K,).
+
         """
         samples = [self(float(t)) for t in np.asarray(ts, dtype=float)]
         n = self.n
@@ -58,7 +67,13 @@ class Reference(abc.ABC):
         )
 
     def bounds(self, duration: float, samples: int = 2001) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper q_d over [0, duration], each of shape (n,), by sampling."""
+        """Lower and upper q_d over [0, duration], each of shape (n,), by sampling.
+
+        Args:
+            duration: End of the interval [s].
+            samples: Number of sampled times, evenly spaced.
+
+        """
         ts = np.linspace(0.0, duration, samples)
         qs = np.array([self(float(t)).q for t in ts])
         return qs.min(axis=0), qs.max(axis=0)
@@ -66,7 +81,13 @@ class Reference(abc.ABC):
     def velocity_bounds(
         self, duration: float, samples: int = 2001
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper q̇_d over [0, duration], each of shape (n,), by sampling."""
+        """Lower and upper q̇_d over [0, duration], each of shape (n,), by sampling.
+
+        Args:
+            duration: End of the interval [s].
+            samples: Number of sampled times, evenly spaced.
+
+        """
         ts = np.linspace(0.0, duration, samples)
         dqs = np.array([self(float(t)).dq for t in ts])
         return dqs.min(axis=0), dqs.max(axis=0)
@@ -144,6 +165,10 @@ class Sinusoid(Reference):
 
         Element by element the same operations as :meth:`__call__` (the ramp's
         polynomials in Python floats, as there), so the same numbers.
+
+        Args:
+            ts: Times [s], shape (K,).
+
         """
         ts = np.asarray(ts, dtype=float)
         w = np.asarray(self.omega)
@@ -225,7 +250,12 @@ class CsvReference(Reference):
         )
 
     def sample(self, ts: np.ndarray) -> ReferenceSample:
-        """:meth:`__call__` at every time of ``ts``, (K, n) arrays (the spline on all at once)."""
+        """:meth:`__call__` at every time of ``ts``, (K, n) arrays (the spline on all at once).
+
+        Args:
+            ts: Times [s], shape (K,).
+
+        """
         ts = np.asarray(ts, dtype=float)
         q = np.empty((ts.size, self._n))
         dq, ddq = np.zeros_like(q), np.zeros_like(q)

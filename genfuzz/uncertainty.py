@@ -52,7 +52,12 @@ class Payload:
         object.__setattr__(self, "point", _checks.vector("payload point", self.point, 3))
 
     def mass(self, t: float) -> float:
-        """Added mass at time ``t`` [kg]."""
+        """Added mass at time ``t`` [kg].
+
+        Args:
+            t: Time [s].
+
+        """
         return float(np.interp(t, self.times, self.masses))
 
 
@@ -78,7 +83,12 @@ class Friction:
         )
 
     def torque(self, dq: np.ndarray) -> np.ndarray:
-        """Friction torque [N·m], shape (n,)."""
+        """Friction torque [N·m], shape (n,).
+
+        Args:
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+
+        """
         return self.viscous * dq + self.coulomb * np.sign(dq)
 
 
@@ -107,7 +117,12 @@ class Disturbance:
         object.__setattr__(self, "phase", _checks.vector("phase", np.atleast_1d(self.phase)))
 
     def torque(self, t: float) -> np.ndarray:
-        """τ_d(t) [N·m], shape (n,) (or broadcastable)."""
+        """τ_d(t) [N·m], shape (n,) (or broadcastable).
+
+        Args:
+            t: Time [s].
+
+        """
         return self.amplitude * np.sin(self.omega * t + self.phase)
 
 
@@ -135,7 +150,13 @@ class Uncertainty:
             raise ConfigError("uncertainty drive", self.drive, "must be a genfuzz.Drive")
 
     def joint_torque(self, t: float, dq: np.ndarray) -> np.ndarray | None:
-        """D(t, q̇) = friction + disturbance [N·m], shape (n,), or None if zero."""
+        """D(t, q̇) = friction + disturbance [N·m], shape (n,), or None if zero.
+
+        Args:
+            t: Time [s].
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+
+        """
         d: np.ndarray | None = None
         if self.friction is not None:
             d = self.friction.torque(dq)
@@ -158,6 +179,13 @@ def pick_and_place(
     stays; joint 2's goes 1 → 0.6 kg between 20 s and 22 s and stays (so both
     changes are in force over the tail 40–60 s). Masses are added at the
     twolink tips: (1, 0, 0) in joint 1's frame, (0.8, 0, 0) in joint 2's.
+
+    Args:
+        joint1: Joint (velocity index or name) of the first payload.
+        joint2: Joint of the second payload.
+        point1: Where the first rides, in joint1's frame [m], shape (3,).
+        point2: Where the second rides, in joint2's frame [m], shape (3,).
+
     """
     return (
         Payload(joint1, times=(0.0, 10.0, 12.0), masses=(0.0, 0.0, 1.2), point=point1),

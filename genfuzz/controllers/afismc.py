@@ -318,7 +318,12 @@ class AdaptiveFuzzyISMC(Controller):
             self.s = s.copy()
 
     def set_universes(self, universes: Universes) -> None:
-        """Rebuild F̂ and M̂ (same structure and bounds, zero) over other universes."""
+        """Rebuild F̂ and M̂ (same structure and bounds, zero) over other universes.
+
+        Args:
+            universes: The new universes of discourse, for the same joints and sets.
+
+        """
         if universes.n != self.n or universes.sets != self.universes.sets:
             raise ConfigError("universes", universes.n, f"must cover {self.n} joints")
         g, u = self.gains, universes
@@ -356,6 +361,10 @@ class AdaptiveFuzzyISMC(Controller):
         """Write what this controller has learned (θ_f, θ_m, ρ, ∫e) to ``path``.
 
         The format is documented in docs/state.md (:mod:`genfuzz.controllers.state`).
+
+        Args:
+            path: The state file to write (``.npz``).
+
         """
         from . import state
 
@@ -363,6 +372,9 @@ class AdaptiveFuzzyISMC(Controller):
 
     def load(self, path: str | Path) -> None:
         """Start from the learned state in ``path`` (written by :meth:`save`).
+
+        Args:
+            path: A state file written by :meth:`save`.
 
         Raises:
             StateFileError: Corrupt, or learned on another robot, structure,
@@ -385,6 +397,14 @@ class AdaptiveFuzzyISMC(Controller):
 
         With ``fast`` the compiled kernel (``controllers/_kernels.py``), else
         :meth:`compute_reference`; both compute the same numbers.
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            ddq_des: Desired accelerations [rad/s² or m/s²], shape (n,).
+            err: The tracking error e = q − q_d, its derivative and integral.
+            dt: Controller period [s].
+
         """
         if not self.fast:
             return self.compute_reference(q, dq, ddq_des, err, dt)
@@ -406,7 +426,16 @@ class AdaptiveFuzzyISMC(Controller):
     def compute_reference(
         self, q: np.ndarray, dq: np.ndarray, ddq_des: np.ndarray, err: TrackingError, dt: float
     ) -> np.ndarray:
-        """The law in plain numpy, through the :class:`FuzzyApproximator` API (the reference)."""
+        """The law in plain numpy, through the :class:`FuzzyApproximator` API (the reference).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            ddq_des: Desired accelerations [rad/s² or m/s²], shape (n,).
+            err: The tracking error e = q − q_d, its derivative and integral.
+            dt: Controller period [s].
+
+        """
         self._norms_current = False  # telemetry reads the approximators' own norms
         g, n = self.gains, self.n
         x = np.concatenate((q, dq))
@@ -491,7 +520,12 @@ class AdaptiveFuzzyISMC(Controller):
         }
 
     def telemetry_row(self, out: np.ndarray) -> None:
-        """:meth:`telemetry` flattened into ``out`` (shape (2n + n + n²,)), with no dict."""
+        """:meth:`telemetry` flattened into ``out`` (shape (2n + n + n²,)), with no dict.
+
+        Args:
+            out: Where to write, shape (2n + n + n²,).
+
+        """
         n = self.n
         out[:n] = self.s
         out[n : 2 * n] = self.rho

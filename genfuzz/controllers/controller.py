@@ -31,7 +31,19 @@ class StepController(Protocol):
         dq_des: np.ndarray,
         ddq_des: np.ndarray,
         dt: float,
-    ) -> np.ndarray: ...
+    ) -> np.ndarray:
+        """The torques to hold until the next step [N·m], shape (n,).
+
+        Args:
+            q: Measured positions, shape (n,) (all per-joint arrays too).
+            dq: Measured velocities.
+            q_des: The reference's positions.
+            dq_des: The reference's velocities.
+            ddq_des: The reference's accelerations.
+            dt: Time until the next step [s].
+
+        """
+        ...
 
     def reset(self) -> None: ...
 
@@ -226,6 +238,9 @@ class Controller(abc.ABC):
         The loop's recorder calls this every recorded step, with the layout of
         the first :meth:`telemetry`; a controller whose signals are arrays at
         hand overrides it to skip building the dict.
+
+        Args:
+            out: Where to write: as long as the first :meth:`telemetry`'s values raveled.
 
         Raises:
             DimensionError: The telemetry no longer fills ``out`` (it changed shape).

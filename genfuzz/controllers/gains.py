@@ -109,7 +109,12 @@ class AFISMCGains:
         _checks.choice("m_law", self.m_law, M_LAWS)
 
     def for_joints(self, n: int) -> AFISMCGains:
-        """These gains with per-joint entries of shape (n,) and M̂'s of shape (n, n)."""
+        """These gains with per-joint entries of shape (n,) and M̂'s of shape (n, n).
+
+        Args:
+            n: Number of joints.
+
+        """
         per_joint: dict[str, Any] = {
             name: _checks.vector(name, getattr(self, name), n)
             for name in (
@@ -191,7 +196,15 @@ class Universes:
 
     @classmethod
     def symmetric(cls, n: int, q: Any, dq: Any, sets: int = 3) -> Universes:
-        """Universes [−q_i, q_i] and [−dq_i, dq_i]."""
+        """Universes [−q_i, q_i] and [−dq_i, dq_i].
+
+        Args:
+            n: Number of joints.
+            q: Half-widths q_i [rad or m], scalar or shape (n,), > 0.
+            dq: Half-widths dq_i [rad/s or m/s], scalar or shape (n,), > 0.
+            sets: Fuzzy sets per input.
+
+        """
         qh = _checks.positive_vector("q half-width", q, n)
         dqh = _checks.positive_vector("dq half-width", dq, n)
         return cls(-qh, qh, -dqh, dqh, sets)

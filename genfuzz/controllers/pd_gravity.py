@@ -52,7 +52,13 @@ class PDGravity(Controller):
 
     @classmethod
     def for_robot(cls, robot: Robot, **gains: Any) -> PDGravity:
-        """Robot-scaled gains (``PDG_OMEGA2``, ``PDG_DAMPING``), ``gains`` overriding."""
+        """Robot-scaled gains (``PDG_OMEGA2``, ``PDG_DAMPING``), ``gains`` overriding.
+
+        Args:
+            robot: The arm (its nominal model).
+            **gains: Gains by name (those of ``GAINS``), overriding these.
+
+        """
         _checks.known_gains(gains, cls.GAINS)
         inertia = np.diag(robot.mass_matrix(robot.neutral()))  # (n,) [kg·m²]
         kp = gains.get("kp", PDG_OMEGA2 * inertia)

@@ -61,7 +61,13 @@ class SlidingMode(Controller):
 
     @classmethod
     def for_robot(cls, robot: Robot, **gains: Any) -> SlidingMode:
-        """The defaults (already in the robot's units: accelerations), ``gains`` overriding."""
+        """The defaults (already in the robot's units: accelerations), ``gains`` overriding.
+
+        Args:
+            robot: The arm (its nominal model).
+            **gains: Gains by name (those of ``GAINS``), overriding these.
+
+        """
         _checks.known_gains(gains, cls.GAINS)
         return cls(robot, **gains)
 

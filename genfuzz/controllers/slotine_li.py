@@ -87,7 +87,13 @@ class SlotineLi(Controller):
 
     @classmethod
     def for_robot(cls, robot: Robot, **gains: Any) -> SlotineLi:
-        """Λ = 5 s⁻¹, K_D = 20 M̄_ii (M̄ at the neutral pose), γ = 3; ``gains`` overriding."""
+        """Λ = 5 s⁻¹, K_D = 20 M̄_ii (M̄ at the neutral pose), γ = 3; ``gains`` overriding.
+
+        Args:
+            robot: The arm (its nominal model).
+            **gains: Gains by name (those of ``GAINS``), overriding these.
+
+        """
         _checks.known_gains(gains, cls.GAINS)
         inertia = np.diag(robot.mass_matrix(robot.neutral()))  # (n,) [kg·m²]
         return cls(
@@ -106,7 +112,15 @@ class SlotineLi(Controller):
     def regressor(
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
     ) -> np.ndarray:
-        """Y with Y π = M(q) q̈_r + C(q, q̇) q̇_r + G(q), shape (n, p)."""
+        """Y with Y π = M(q) q̈_r + C(q, q̇) q̇_r + G(q), shape (n, p).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            dq_r: Reference velocities q̇_r [rad/s or m/s], shape (n,).
+            ddq_r: Reference accelerations q̈_r [rad/s² or m/s²], shape (n,).
+
+        """
         r = self.robot
         return r.torque_regressor(q, self._zero, ddq_r) + 0.25 * (
             r.torque_regressor(q, dq + dq_r, self._zero)

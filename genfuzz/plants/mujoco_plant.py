@@ -192,7 +192,13 @@ class MuJoCoPlant(Plant):
         self._t = 0.0
 
     def reset(self, q0: np.ndarray, dq0: np.ndarray) -> None:
-        """Back to t = 0 at ``q0`` [rad], ``dq0`` [rad/s], shapes (n,)."""
+        """Back to t = 0 at ``q0`` [rad], ``dq0`` [rad/s], shapes (n,).
+
+        Args:
+            q0: Initial positions [rad or m], shape (n,).
+            dq0: Initial velocities [rad/s or m/s], shape (n,).
+
+        """
         mj, d = self._mj, self.data
         mj.mj_resetData(self.model, d)
         d.qpos[self._qadr] = _checks.vector("q0", q0, self.n)
@@ -217,7 +223,13 @@ class MuJoCoPlant(Plant):
         return self._t
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
-        """``substeps`` MuJoCo steps over ``dt`` [s] with ``tau`` [N·m] (n,) on the joints."""
+        """``substeps`` MuJoCo steps over ``dt`` [s] with ``tau`` [N·m] (n,) on the joints.
+
+        Args:
+            tau: Joint torques [N·m or N], shape (n,).
+            dt: Time step [s], > 0.
+
+        """
         model, d, step = self.model, self.data, self._mj.mj_step
         h = dt / self.substeps
         if model.opt.timestep != h:

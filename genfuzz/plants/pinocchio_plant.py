@@ -111,7 +111,13 @@ class PinocchioPlant(Plant):
 
     # ----------------------------------------------------------- protocol
     def reset(self, q0: np.ndarray, dq0: np.ndarray) -> None:
-        """Back to t = 0 at ``q0`` [rad], ``dq0`` [rad/s], shapes (n,)."""
+        """Back to t = 0 at ``q0`` [rad], ``dq0`` [rad/s], shapes (n,).
+
+        Args:
+            q0: Initial positions [rad or m], shape (n,).
+            dq0: Initial velocities [rad/s or m/s], shape (n,).
+
+        """
         W = self._W
         W[_kernels.Q] = _checks.vector("q0", q0, self.n)
         W[_kernels.V] = _checks.vector("dq0", dq0, self.n)
@@ -140,7 +146,13 @@ class PinocchioPlant(Plant):
         return self._t
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
-        """``substeps`` steps of the integrator over ``dt`` [s], ``tau`` [N·m] (n,) held."""
+        """``substeps`` steps of the integrator over ``dt`` [s], ``tau`` [N·m] (n,) held.
+
+        Args:
+            tau: Joint torques [N·m or N], shape (n,).
+            dt: Time step [s], > 0.
+
+        """
         self._advance(tau, dt, None)
 
     def _advance(self, tau: np.ndarray, dt: float, runaway: np.ndarray | None) -> int:
@@ -187,7 +199,15 @@ class PinocchioPlant(Plant):
 
     # ------------------------------------------------------------ helpers
     def acceleration(self, t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """q̈ of the true plant at ``t`` [s] under ``tau`` [N·m]: ABA(q, q̇, τ − D), (n,)."""
+        """q̈ of the true plant at ``t`` [s] under ``tau`` [N·m]: ABA(q, q̇, τ − D), (n,).
+
+        Args:
+            t: Time [s] (the payload's and the disturbance's).
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            tau: Applied joint torques [N·m or N], shape (n,).
+
+        """
         W = np.zeros_like(self._W)
         W[_kernels.VISCOUS :] = self._W[_kernels.VISCOUS :]
         tau, dq = np.asarray(tau, dtype=float), np.asarray(dq, dtype=float)
@@ -195,7 +215,12 @@ class PinocchioPlant(Plant):
         return self.robot.forward_dynamics(q, dq, u)
 
     def set_time(self, t: float) -> None:
-        """Apply the payload masses of time ``t`` [s] to the model."""
+        """Apply the payload masses of time ``t`` [s] to the model.
+
+        Args:
+            t: Time [s].
+
+        """
         if not self._payloads:
             self._steady = (-np.inf, np.inf)
             return
@@ -212,7 +237,12 @@ class PinocchioPlant(Plant):
         self._applied = masses
 
     def payload_masses(self, t: float) -> np.ndarray:
-        """Added payload mass of each payload at ``t`` [kg], shape (payloads,)."""
+        """Added payload mass of each payload at ``t`` [kg], shape (payloads,).
+
+        Args:
+            t: Time [s].
+
+        """
         return np.array([p.mass(t) for _, _, p in self._payloads])
 
 

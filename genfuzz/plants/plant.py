@@ -27,11 +27,23 @@ class Plant(abc.ABC):
 
     @abc.abstractmethod
     def reset(self, q0: np.ndarray, dq0: np.ndarray) -> None:
-        """Back to t = 0 at positions ``q0`` [rad or m] and velocities ``dq0``, shapes (n,)."""
+        """Back to t = 0 at positions ``q0`` [rad or m] and velocities ``dq0``, shapes (n,).
+
+        Args:
+            q0: Initial positions [rad or m], shape (n,).
+            dq0: Initial velocities [rad/s or m/s], shape (n,).
+
+        """
 
     @abc.abstractmethod
     def advance(self, tau: np.ndarray, dt: float) -> None:
-        """Integrate over ``dt`` [s] with the joint torques ``tau`` [N·m], shape (n,), held."""
+        """Integrate over ``dt`` [s] with the joint torques ``tau`` [N·m], shape (n,), held.
+
+        Args:
+            tau: Joint torques [N·m or N], shape (n,).
+            dt: Time step [s], > 0.
+
+        """
 
     @property
     @abc.abstractmethod

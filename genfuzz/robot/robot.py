@@ -34,6 +34,7 @@ class Robot:
         mimic: Joints that follow a controlled joint, by name (not counted in
             ``n``; Pinocchio moves them with their leader).
         package_dirs: Folders where ``package://`` mesh URIs resolve.
+        urdf_text: The URDF's text, if it was read from a file or a string.
         home: Home configuration [rad or m], shape (n,): the catalogue's
             named one, else :meth:`neutral`.
         home_named: Whether ``home`` was named (:meth:`from_urdf`'s ``home``,
@@ -228,7 +229,12 @@ class Robot:
         return float(np.linalg.norm(self.model.gravity.linear))
 
     def set_gravity(self, g: float) -> None:
-        """Set gravity to ``g`` [m/s²] along −z (the paper uses 9.8)."""
+        """Set gravity to ``g`` [m/s²] along −z (the paper uses 9.8).
+
+        Args:
+            g: Gravity's magnitude [m/s²], >= 0.
+
+        """
         g = _checks.nonnegative("gravity", g)
         self.model.gravity.linear = np.array([0.0, 0.0, -g])
 
@@ -237,6 +243,10 @@ class Robot:
 
         The one place a scenario's gravity is applied: None, or the robot's own
         gravity, returns the robot itself.
+
+        Args:
+            g: Gravity's magnitude [m/s²], or None for the robot's own.
+
         """
         if g is None or self.gravity_magnitude == g:
             return self
@@ -276,7 +286,12 @@ class Robot:
 
     # --------------------------------------------------------------- dynamics
     def configuration(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio configuration (nq,) of genfuzz coordinates ``q`` (n,)."""
+        """Pinocchio configuration (nq,) of genfuzz coordinates ``q`` (n,).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+
+        """
         if not self._continuous:
             return q
         out = np.empty(self.model.nq)
@@ -286,7 +301,12 @@ class Robot:
         return out
 
     def coordinates(self, q_pin: np.ndarray) -> np.ndarray:
-        """Genfuzz coordinates (n,) of a Pinocchio configuration (nq,)."""
+        """Genfuzz coordinates (n,) of a Pinocchio configuration (nq,).
+
+        Args:
+            q_pin: Pinocchio configuration, shape (nq,).
+
+        """
         if not self._continuous:
             return np.array(q_pin, dtype=float)
         out = np.empty(self.n)
@@ -303,6 +323,10 @@ class Robot:
 
         With mimic joints, column by column by RNEA: Pinocchio 4.1's CRBA
         couples the joints after a mimic joint wrongly (tests/test_robot.py).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+
         """
         if self._mimic_model:
             return _mass_matrix_by_rnea(self, q)
@@ -310,15 +334,33 @@ class Robot:
         return np.triu(m) + np.triu(m, 1).T
 
     def bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """C(q, q̇) q̇ + G(q) by RNEA [N·m], shape (n,)."""
+        """C(q, q̇) q̇ + G(q) by RNEA [N·m], shape (n,).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+
+        """
         return pin.nonLinearEffects(self.model, self.data, self.configuration(q), dq).copy()
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
-        """G(q) [N·m], shape (n,)."""
+        """G(q) [N·m], shape (n,).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+
+        """
         return pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q)).copy()
 
     def inverse_dynamics(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        """τ = M(q) q̈ + C(q, q̇) q̇ + G(q) by RNEA [N·m], shape (n,)."""
+        """τ = M(q) q̈ + C(q, q̇) q̇ + G(q) by RNEA [N·m], shape (n,).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            ddq: Joint accelerations [rad/s² or m/s²], shape (n,).
+
+        """
         return pin.rnea(self.model, self.data, self.configuration(q), dq, ddq).copy()
 
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -326,6 +368,12 @@ class Robot:
 
         With mimic joints (which Pinocchio 4.1's ABA does not support), by
         :meth:`mass_matrix`, RNEA and a Cholesky solve.
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            tau: Joint torques [N·m or N], shape (n,).
+
         """
         if self._mimic_model:
             return _solve_dynamics(self, q, dq, tau)
@@ -333,7 +381,7 @@ class Robot:
 
     @property
     def dynamics_solver(self) -> Callable[..., np.ndarray]:
-        """``pin.aba``, or :func:`solve_dynamics_pin` (same arguments) with mimic joints.
+        """``pin.aba``, or ``solve_dynamics_pin`` (same arguments) with mimic joints.
 
         For a plant that calls the forward dynamics on Pinocchio
         configurations itself: ``robot.dynamics_solver(model, data, q_pin, v, tau)``.
@@ -341,7 +389,13 @@ class Robot:
         return solve_dynamics_pin if self._mimic_model else pin.aba
 
     def drift(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """F(q, q̇) = −M⁻¹(C q̇ + G), the unforced acceleration, shape (n,); (11)."""
+        """F(q, q̇) = −M⁻¹(C q̇ + G), the unforced acceleration, shape (n,); (11).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+
+        """
         return self.forward_dynamics(q, dq, np.zeros(self.n))
 
     def torque_regressor(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
@@ -352,6 +406,11 @@ class Robot:
         With mimic joints (which Pinocchio 4.1's regressor does not support),
         Jᵀ Y_u(q_u, J q̇, J q̈) of the model with the mimic joints as joints of
         their own (q_u = J q + offsets): the same bodies, in the same order.
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            ddq: Joint accelerations [rad/s² or m/s²], shape (n,).
 
         Raises:
             RobotError: The robot has mimic joints and was not loaded by
@@ -389,6 +448,9 @@ class Robot:
         The frame attached to joint ``joint`` (velocity order; the last if
         None) farthest from it (e.g. a UR's ``tool0``, the Panda's hand TCP);
         the body's centre of mass if no frame is attached.
+
+        Args:
+            joint: Velocity index of the joint, 0 … n − 1; None for the last.
 
         Raises:
             ConfigError: ``joint`` is not in 0 … n − 1.
@@ -436,6 +498,12 @@ class Robot:
 
         ``joint`` is the velocity index (0-based). A negative mass removes mass
         from the body, as long as the body keeps a positive total.
+
+        Args:
+            joint: Velocity index (0-based) of the joint whose body takes the mass.
+            mass: Mass [kg]; negative removes mass, the body keeping a positive total.
+            point: Where, in the joint's frame [m], shape (3,).
+
         """
         index = self.joints[joint].index
         inertia = self.model.inertias[index]
@@ -480,5 +548,5 @@ def _mass_matrix_by_rnea(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 
 def _solve_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """q̈ = M⁻¹(τ − C q̇ − G) by :func:`solve_dynamics_pin` [rad/s² or m/s²], shape (n,)."""
+    """q̈ = M⁻¹(τ − C q̇ − G) by ``solve_dynamics_pin`` [rad/s² or m/s²], shape (n,)."""
     return solve_dynamics_pin(robot.model, robot.data, robot.configuration(q), dq, tau)

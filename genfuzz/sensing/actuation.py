@@ -49,7 +49,13 @@ class Actuation:
         return self.delay == 0 and self.time_constant == 0.0 and self.rate_limit is None
 
     def actuator(self, n: int, dt: float) -> Actuator:
-        """A fresh :class:`Actuator` for ``n`` joints sampled every ``dt`` [s]."""
+        """A fresh :class:`Actuator` for ``n`` joints sampled every ``dt`` [s].
+
+        Args:
+            n: Number of joints.
+            dt: Controller period [s].
+
+        """
         return Actuator(self, n, dt)
 
     def describe(self) -> str:

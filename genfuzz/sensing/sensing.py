@@ -113,7 +113,12 @@ class Sensing:
         return 2.0 * np.pi * self.cutoff_hz
 
     def quantum(self, robot: Robot) -> np.ndarray:
-        """Quantisation step δ per joint [rad or m], shape (n,) (0: none)."""
+        """Quantisation step δ per joint [rad or m], shape (n,) (0: none).
+
+        Args:
+            robot: The arm whose joint kinds decide rotary or linear resolution.
+
+        """
         rotary = self.counts_per_rev and 2.0 * np.pi / self.counts_per_rev
         linear = self.linear_resolution or 0.0
         return np.array(
@@ -121,7 +126,13 @@ class Sensing:
         )
 
     def sensor(self, robot: Robot, dt: float) -> Sensor:
-        """A fresh :class:`Sensor` for ``robot`` sampled every ``dt`` [s], seeded."""
+        """A fresh :class:`Sensor` for ``robot`` sampled every ``dt`` [s], seeded.
+
+        Args:
+            robot: The arm measured.
+            dt: Controller period [s].
+
+        """
         return Sensor(self, robot, dt)
 
     def describe(self) -> str:
