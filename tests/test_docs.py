@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import html
 import importlib.util
+import inspect
 import os
 import re
 import subprocess
@@ -80,11 +81,44 @@ def test_afismc_entry_documents_each_parameter(site: Path) -> None:
     method = page[page.index('id="genfuzz.AdaptiveFuzzyISMC.for_robot"') :]
     method = method[: method.index("</dd>")]
     params = re.findall(r"<strong>(\w+)</strong>", method)
-    import inspect
+    expected = list(inspect.signature(genfuzz.AdaptiveFuzzyISMC.for_robot).parameters)
+    assert len(expected) > 10 and params[: len(expected)] == expected
+    assert "Return type" in method
 
-    expected = list(inspect.signature(genfuzz.AdaptiveFuzzyISMC.for_robot).parameters)[1:]
-    assert params[: len(expected)] == expected
-    assert "Return type" in method or "Returns" in method
+
+def _docs_ext():
+    spec = importlib.util.spec_from_file_location(
+        "genfuzz_docs", ROOT / "docs" / "_ext" / "genfuzz_docs.py"
+    )
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_an_undocumented_parameter_is_a_build_warning() -> None:
+    pytest.importorskip("sphinx")
+    ext = _docs_ext()
+    lines = [":param robot: The arm.", ":param reference: What to track."]
+    missing = ext.undocumented("function", "genfuzz.simulate", genfuzz.simulate, lines)
+    assert "controller" in missing and "duration" in missing and "robot" not in missing
+    assert ext.undocumented("class", "genfuzz.Friction", genfuzz.Friction, []) == [
+        "viscous",
+        "coulomb",
+    ]
+    # documented as a dataclass's attributes
+    assert ext.undocumented(
+        "class", "genfuzz.Friction", genfuzz.Friction, [".. attribute:: viscous", ":ivar coulomb:"]
+    ) == []
+    # only genfuzz.__all__'s names are held to it
+    assert ext.undocumented("function", "genfuzz.bench.run", genfuzz.simulate, []) == []
+
+
+def test_bars_are_absolute_values_not_substitutions() -> None:
+    pytest.importorskip("sphinx")
+    lines = ["max |e| over ``|x|``", ".. math::", "", "   |s| < Φ", "after |τ|"]
+    _docs_ext().escape_bars(lines)
+    assert lines == ["max \\|e\\| over ``|x|``", ".. math::", "", "   |s| < Φ", "after \\|τ\\|"]
 
 
 def _options(parser: argparse.ArgumentParser, prog: str) -> list[tuple[str, str]]:

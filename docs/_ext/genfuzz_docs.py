@@ -9,6 +9,9 @@
   them (``genfuzz.Robot``). A reference that does not resolve is retried on
   the documented public name of the same object, then on ``genfuzz.<name>``;
   what still does not resolve stays a nitpicky warning (a build error).
+- **Every parameter documented.** A callable of ``genfuzz.__all__`` whose
+  docstring leaves out one of its parameters is a warning (a build error
+  with ``-W``): :func:`undocumented`.
 - **The gallery.** Each example runs for :data:`GALLERY_DURATION` simulated
   seconds (:func:`example_argv`), writes into a temporary folder, and the PNG
   files it writes there are shown (:func:`saved_png_scraper`).
@@ -31,7 +34,10 @@ from docutils import nodes
 from sphinx.application import Sphinx
 from sphinx.errors import ExtensionError, PycodeError
 from sphinx.pycode import ModuleAnalyzer
+from sphinx.util import logging
 from sphinx.util.fileutil import copy_asset
+
+_LOG = logging.getLogger(__name__)
 
 MATHJAX_SCRIPT = "tex-svg-full.js"  # every TeX package inside, SVG output: no font files
 MATHJAX_PARTS = (MATHJAX_SCRIPT, "ui", "a11y")  # the menu and the assistive MathML it loads
@@ -192,9 +198,54 @@ def _value_doc(name: str, obj: Any) -> list[str] | None:
     return None
 
 
+_DOCUMENTED = re.compile(r"(?::param (?:[^:]*\s)?|\.\. attribute:: |:ivar (?:[^:]*\s)?)(\w+)")
+
+
+def undocumented(what: str, name: str, obj: Any, lines: list[str]) -> list[str]:
+    """The parameters of a ``genfuzz.__all__`` callable that its docstring leaves out.
+
+    Functions, methods and classes (the constructor's parameters, documented
+    as ``Args:`` or, for a dataclass, as ``Attributes:``) under a name of
+    ``genfuzz.__all__``; ``self``, ``cls``, ``*args`` and ``**kwargs`` are
+    not counted, nor the exceptions' constructors. ``lines`` is the docstring
+    after napoleon.
+    """
+    import genfuzz
+
+    parts = name.split(".")
+    if what not in ("function", "method", "class") or parts[:1] != ["genfuzz"]:
+        return []
+    if len(parts) < 2 or parts[1] not in genfuzz.__all__:
+        return []
+    if inspect.isclass(obj) and issubclass(obj, BaseException):
+        return []
+    try:
+        signature = inspect.signature(obj)
+    except (TypeError, ValueError):
+        return []
+    variadic = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
+    params = [
+        p.name
+        for p in signature.parameters.values()
+        if p.name not in ("self", "cls") and p.kind not in variadic
+    ]
+    documented = {m.group(1) for line in lines for m in [_DOCUMENTED.match(line.strip())] if m}
+    return [p for p in params if p not in documented]
+
+
 def _process_docstring(
     app: Sphinx, what: str, name: str, obj: Any, options: Any, lines: list[str]
 ) -> None:
+    missing = undocumented(what, name, obj, lines)
+    if missing:
+        _LOG.warning(
+            "%s: parameter(s) %s not documented (Args:)",
+            name,
+            ", ".join(missing),
+            type="genfuzz",
+            subtype="param",
+            location=name,
+        )
     if what == "data" and lines and inspect.getdoc(type(obj)) == "\n".join(lines).strip():
         # A re-exported value (genfuzz.scenarios.REALISTIC_SENSING) would show its
         # class's docstring, attributes and all: show its own doc comment instead.
