@@ -35,11 +35,10 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
-    "sphinx.ext.viewcode",
     "myst_parser",
     "sphinx_gallery.gen_gallery",
     "sphinxarg.ext",
-    "genfuzz_docs",  # docs/_ext: offline MathJax, public names of re-exports, the CLI reference
+    "genfuzz_docs",  # docs/_ext: offline MathJax, public names, the parameter check, the gallery
 ]
 
 root_doc = "index"

@@ -122,11 +122,19 @@ def _public_name(app: Sphinx, target: str) -> str | None:
     """
     objects = app.env.get_domain("py").objects  # type: ignore[attr-defined]
     if target.startswith("genfuzz."):
-        obj = _resolve(target)
-        if obj is None:
-            return None
-        short = target.rsplit(".", 1)[-1]
-        same = [n for n in objects if n.rsplit(".", 1)[-1] == short and _resolve(n) is obj]
+        parent, short = target.rsplit(".", 1)
+        owner = _resolve(parent)
+        if inspect.isclass(owner):  # a member (a field's value names nothing): by its class
+            same = [
+                n
+                for n in objects
+                if n.endswith(f".{short}") and _resolve(n[: -len(short) - 1]) is owner
+            ]
+        else:
+            obj = _resolve(target)
+            if obj is None:
+                return None
+            same = [n for n in objects if n.rsplit(".", 1)[-1] == short and _resolve(n) is obj]
         return min(same, key=len) if same else None
     if f"genfuzz.{target}" in objects:
         return f"genfuzz.{target}"
@@ -230,6 +238,12 @@ def undocumented(what: str, name: str, obj: Any, lines: list[str]) -> list[str]:
         if p.name not in ("self", "cls") and p.kind not in variadic
     ]
     documented = {m.group(1) for line in lines for m in [_DOCUMENTED.match(line.strip())] if m}
+    if inspect.isclass(obj):  # fields with their own docstring (a NamedTuple's, a dataclass's)
+        try:
+            docs = ModuleAnalyzer.for_module(obj.__module__).find_attr_docs()
+        except PycodeError:
+            docs = {}
+        documented |= {attr for (owner, attr) in docs if owner == obj.__qualname__}
     return [p for p in params if p not in documented]
 
 

@@ -14,7 +14,7 @@ The format (docs/state.md) is a NumPy ``.npz`` archive, read without pickle:
   ``m_size`` the metadata gives, and their values), ``rho`` (n,), ``ie``
   (n,) (∫e), ``s`` (n,).
 
-Reading goes through the reading gate (:mod:`genfuzz._files`), checks the
+Reading goes through the reading gate (``genfuzz._files``), checks the
 sizes the zip declares before decompressing anything, each ``.npy`` header
 against its data, then the format, the version and the checksum (a corrupt
 or edited file). Loading checks that the file's controller, joint count,
@@ -146,7 +146,7 @@ def save(ctrl: Learner, path: str | Path) -> Path:
     """Write the learned state of ``ctrl`` to ``path`` (``.npz``), atomically.
 
     Only a regular file (or nothing) is replaced, and a failure leaves no
-    temporary file (:func:`genfuzz._files.atomic_open`).
+    temporary file (``genfuzz._files.atomic_open``).
 
     Returns:
         The path written.

@@ -213,7 +213,7 @@ class FrankaPlant(Plant):
     def reset(self, q0: np.ndarray, dq0: np.ndarray) -> None:
         """Connect, check the robot, and bring it to ``q0`` (it cannot be set: it is moved).
 
-        Within :data:`START_TOLERANCE` of ``q0`` the run starts where the robot
+        Within ``START_TOLERANCE`` of ``q0`` the run starts where the robot
         is; further, with ``move``, a smooth joint-position motion takes it
         there first, and without ``move`` this refuses. ``dq0`` does not
         apply: the robot starts at rest (the controller sees its velocity).

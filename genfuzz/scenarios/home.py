@@ -7,7 +7,7 @@ home is chosen by the rule of docs/design.md ("A home the arm can hold"):
 - the **load** of a home is the worst joint's share of its effort limit that
   gravity and the default payload (its mass at its site, picked up and held)
   need along the default reference around that home (sinusoids of the
-  amplitudes :func:`~genfuzz.scenarios.named.arm_amplitude` gives there, the
+  amplitudes ``arm_amplitude`` gives there, the
   ramp included);
 - the neutral configuration is the home if its load is at most
   :data:`SAFE_SHARE`;
