@@ -176,7 +176,7 @@ class Controller(abc.ABC):
             dt: Time until the next step [s], > 0.
 
         Raises:
-            ConfigError: dt is not a number in (0, :data:`MAX_DT`] (a bool is not),
+            ConfigError: dt is not a number in (0, ``MAX_DT``] (a bool is not),
                 or an input is not finite, real and numeric.
             DimensionError: An array does not have shape (n,).
 
