@@ -75,7 +75,7 @@ autodoc_default_options = {
 }
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
-autodoc_typehints_description_target = "documented_params"
+autodoc_typehints_description_target = "all"  # the return type too, documented or not
 autodoc_preserve_defaults = True
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
@@ -112,6 +112,7 @@ html_theme = "furo"
 html_title = f"genfuzz {release}"
 html_static_path: list[str] = []
 html_show_sourcelink = False
+smartquotes = False  # a CLI's "--flag" stays two hyphens
 
 # The module template documents a name where genfuzz's root exports it.
 from genfuzz_docs import WITH_ALL  # noqa: E402

@@ -65,10 +65,6 @@ def test_deviations_cite_tests_that_exist() -> None:
     assert missing == []
 
 
-def _text(path: Path) -> str:
-    return html.unescape(re.sub(r"<[^>]+>", "", path.read_text(encoding="utf-8")))
-
-
 def test_every_public_name_has_its_entry(site: Path) -> None:
     for name in genfuzz.__all__:
         page = site / "api" / "generated" / f"genfuzz.{name}.html"
@@ -80,7 +76,7 @@ def test_afismc_entry_documents_each_parameter(site: Path) -> None:
     page = (site / "api" / "generated" / "genfuzz.AdaptiveFuzzyISMC.html").read_text()
     method = page[page.index('id="genfuzz.AdaptiveFuzzyISMC.for_robot"') :]
     method = method[: method.index("</dd>")]
-    params = re.findall(r"<strong>(\w+)</strong>", method)
+    params = re.findall(r"<strong>\**(\w+)</strong>", method)
     expected = list(inspect.signature(genfuzz.AdaptiveFuzzyISMC.for_robot).parameters)
     assert len(expected) > 10 and params[: len(expected)] == expected
     assert "Return type" in method
@@ -128,6 +124,8 @@ def _options(parser: argparse.ArgumentParser, prog: str) -> list[tuple[str, str]
         if isinstance(action, argparse._SubParsersAction):
             for name, sub in action.choices.items():
                 out += _options(sub, f"{prog} {name}")
+        elif isinstance(action, argparse._HelpAction):
+            continue  # -h, --help: every command has it; the page does not repeat it
         elif action.option_strings and action.help != argparse.SUPPRESS:
             out += [(prog, o) for o in action.option_strings]
         elif action.dest != argparse.SUPPRESS and action.help != argparse.SUPPRESS:
@@ -138,16 +136,23 @@ def _options(parser: argparse.ArgumentParser, prog: str) -> list[tuple[str, str]
 def test_cli_reference_lists_every_command_and_option(site: Path) -> None:
     from genfuzz.cli import build_parser
 
-    page = _text(site / "cli.html")
+    page = (site / "cli.html").read_text(encoding="utf-8")
     options = _options(build_parser(), "genfuzz")
-    assert len(options) > 100
-    sections = page.split("genfuzz ")
+    assert len(options) > 50
+    commands = sorted({c for c, _ in options}, key=lambda c: page.find(f'id="{_id(c)}"'))
+    starts = [page.index(f'<section id="{_id(c)}"') for c in commands]
+    sections = {
+        c: html.unescape(re.sub(r"<[^>]+>", "", page[a:b]))
+        for c, a, b in zip(commands, starts, [*starts[1:], len(page)])
+    }
+    assert sorted(sections) == sorted({c for c, _ in options})
     for command, option in options:
-        words = command.split()[1:]
-        # the subcommand's section holds its options
-        assert any(
-            s.startswith(" ".join(words)) and option in s for s in sections
-        ) or (not words and option in page), (command, option)
+        assert option in sections[command], (command, option)
+
+
+def _id(command: str) -> str:
+    """The id of a command's section on the CLI page ("genfuzz run" → genfuzz-run)."""
+    return "genfuzz-named-arguments" if command == "genfuzz" else command.replace(" ", "-")
 
 
 def test_gallery_shows_every_example(site: Path) -> None:
@@ -204,7 +209,7 @@ def test_index_renders_offline(browser, site: Path, tmp_path) -> None:
 @pytest.mark.browser
 def test_afismc_page_renders(browser, site: Path, tmp_path) -> None:
     _open(browser, site / "api" / "generated" / "genfuzz.AdaptiveFuzzyISMC.html")
-    assert browser.evaluate("document.title").startswith("AdaptiveFuzzyISMC")
+    assert browser.evaluate("document.title").startswith("genfuzz.AdaptiveFuzzyISMC")
     signature = browser.evaluate(
         "document.getElementById('genfuzz.AdaptiveFuzzyISMC.for_robot').textContent"
     )
