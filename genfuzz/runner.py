@@ -26,7 +26,7 @@ from . import limits
 from ._process import die_with_parent
 from .controllers import Controller
 from .controllers.registry import ADAPTIVE, CONTROLLERS, parse_controllers
-from .exceptions import ConfigError, DivergenceError, InterruptedRun, StateFileError
+from .exceptions import ConfigError, DivergenceError, InterruptedRun, PlantStop, StateFileError
 from .metrics import step_latency
 from .plants import FrankaPlant, Plant, franka_options, make_plant
 from .report import (
@@ -60,7 +60,7 @@ class RunReport:
         results: One result per controller, in run order.
         summary: What ``summary.json`` holds.
         files: Paths written.
-        errors: Messages of controllers that diverged.
+        errors: Messages of controllers that diverged, or whose plant stopped the run.
         interrupted: Whether Ctrl-C or SIGTERM stopped the run (what was simulated is
             written).
         warnings: One line per controller whose step ever took longer than the
@@ -229,7 +229,8 @@ def _run_locked(
             sent = figures_["tau_sent"][: result.tau.shape[0]]
             result.tau[: sent.shape[0]] = sent  # τ is what the robot got (effort and rate limits)
             cycles.append((name, figures_))
-        if result.diverged:
+        stopped = not result.diverged and not interrupted and result.stopped_at is not None
+        if result.diverged or stopped:  # stopped: the plant stopped the run (PlantStop)
             errors.append(f"{name}: {result.message}")
         lat = step_latency(result, scenario.dt)
         if lat is not None and lat.over_period and latency_warnings():
@@ -241,11 +242,12 @@ def _run_locked(
         if hasattr(controller, "save"):
             learned[name] = state_files.dumps(controller)  # type: ignore[arg-type]
         results.append(result)
-        if workers is not None and staging is not None:
+        # Not beside a robot's loop: no worker's reply may wake a thread of this process.
+        if workers is not None and staging is not None and not isinstance(engine, FrankaPlant):
             draw = figures and bool(results[0].t.size)
             early += _write_early(workers, staging, result, draw, robot.units)
         del controller
-        if interrupted:
+        if interrupted or stopped:  # a stopped plant (a robot in error) runs no more
             break
     summary = build_summary(robot, scenario, results, interrupted=interrupted, plant=plant)
     report = RunReport(
@@ -407,14 +409,16 @@ def run_one(
     observer: Observer | None = None,
     plant: str | Plant = "pinocchio",
 ) -> SimResult:
-    """One closed-loop run of ``scenario`` on ``plant``; a divergence is kept in the result.
+    """One closed-loop run of ``scenario`` on ``plant``; a divergence or a plant's stop is kept.
 
     A ready ``plant`` is closed at the end (a robot's motion ends, however the
     run does); a clocked one (a robot) runs after :func:`warm_up`.
 
     ``robot`` should carry the scenario's gravity (:meth:`Robot.with_gravity`) when
     ``controller`` uses its model. ``wall_s`` is the run's wall-clock time
-    [s]; if it diverged, ``diverged`` is set and ``message`` says where.
+    [s]; if it diverged, ``diverged`` is set and ``message`` says where; if the
+    plant stopped it (:class:`~genfuzz.exceptions.PlantStop`), ``stopped_at``
+    and ``message`` say when and why.
 
     Raises:
         InterruptedRun: Ctrl-C; its ``result`` holds what was simulated.
@@ -433,8 +437,9 @@ def run_one(
             observer=observer,
             name=name,
         )
-    except DivergenceError as exc:
-        assert exc.result is not None
+    except (DivergenceError, PlantStop) as exc:
+        if exc.result is None:  # a PlantStop before the loop ran (from the plant's reset)
+            raise
         result = exc.result
     finally:
         close = getattr(plant, "close", None)

@@ -96,10 +96,4 @@ def check_compare_size(jobs: int) -> None:
     """Refuse a comparison of more runs than :data:`genfuzz.limits.COMPARE_JOBS`."""
     from .. import limits
 
-    if jobs > limits.COMPARE_JOBS.value():
-        raise ConfigError(
-            "compare",
-            jobs,
-            "",
-            message=f"a comparison of {jobs} runs exceeds the {limits.COMPARE_JOBS.hint()}",
-        )
+    limits.check_count(limits.COMPARE_JOBS, jobs, "compare", f"a comparison of {jobs} runs exceeds")
