@@ -5,7 +5,7 @@ their bounds, no NaN, ρ flat over the last 30 minutes (the last half of a
 shorter run), resident memory flat, the error over the run. Exits 1 if a
 check fails.
 
-    python benchmarks/soak.py [--hours 1.0] [--scenario realistic] \
+    python benchmarks/soak.py [--hours 1.0] [--scenario realistic]
         [--out benchmarks/results/soak.json]
 
 ``--scenario realistic`` runs it as a real arm's loop would see it: the
