@@ -182,8 +182,8 @@ def typical_drive(robot: Robot) -> Drive:
     √τ_max (0.195 and 0.074 kg·m²: 0.0209 and 0.0214 √τ_max), and so does
     its Coulomb friction (1.137 N·m on the large drives, 0.25–0.76 on the
     small: 0.12 √τ_max at their median); the viscous term is the large
-    drives' 0.21 N·m·s/rad at the same scaling (:data:`TYPICAL_ARMATURE`,
-    :data:`TYPICAL_DAMPING`, :data:`TYPICAL_COULOMB`, docs/design.md). A
+    drives' 0.21 N·m·s/rad at the same scaling (``TYPICAL_ARMATURE``,
+    ``TYPICAL_DAMPING``, ``TYPICAL_COULOMB``, docs/design.md). A
     joint whose effort limit is unspecified (inf or 0) gets none.
 
     Args:

@@ -15,8 +15,8 @@ follows its leader (Pinocchio's ``JointModelMimic``) and is no coordinate of
 its own (docs/design.md, "One arm out of a bigger robot").
 
 The package, by concern: :mod:`.robot` (:class:`Robot`, the Pinocchio
-wrapper), :mod:`.joints` (joint kinds, units, :class:`JointInfo`),
-:mod:`.selection` (globs, locks, :func:`select_joints`) and :mod:`.mimic`
+wrapper), ``joints`` (joint kinds, units, :class:`JointInfo`),
+``selection`` (globs, locks, :func:`select_joints`) and ``mimic``
 (``<mimic>`` relations and the RNEA-based mass matrix).
 """
 

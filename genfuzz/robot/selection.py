@@ -57,14 +57,14 @@ def select_joints(
     multiplier · value + offset.
 
     Args:
-        text: URDF text, already checked (:func:`genfuzz.urdf.read_urdf`).
+        text: URDF text, already checked (``genfuzz.urdf.read_urdf``).
         source: The file, for messages.
         lock: Joint name → position [rad or m].
         joints: Shell-style patterns of the joints to keep (a string is split
             at commas); all if None.
         home: Joint name → position [rad or m] for locked joints ``lock``
             does not give a value.
-        root: ``text`` parsed (:func:`genfuzz.urdf.read_checked_urdf`); parsed
+        root: ``text`` parsed (``genfuzz.urdf.read_checked_urdf``); parsed
             and checked here if None.
 
     Returns:

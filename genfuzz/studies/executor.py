@@ -150,7 +150,7 @@ class DaskExecutor(Executor):
         retries: Times a job that raised is run again before its error counts.
         timeout: Seconds any wait on the scheduler may last (connecting, its
             handshake, its silence while jobs run);
-            :func:`genfuzz._network.network_timeout` if None.
+            ``genfuzz._network.network_timeout`` if None.
 
     Only plain data travels: the function is pickled by reference (its module
     must be importable on the workers, i.e. genfuzz installed there) and the
@@ -341,7 +341,7 @@ def check_scheduler(scheduler: str) -> None:
 
     Raises:
         ConfigError: An unknown value or a malformed address
-            (:func:`genfuzz._network.parse_scheduler`).
+            (``genfuzz._network.parse_scheduler``).
 
     """
     if scheduler in SCHEDULERS:

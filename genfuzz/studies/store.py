@@ -101,8 +101,8 @@ _MOVE_ROWS = "move the file away to recompute"
 def read_jsonl(path: Path, what: str, move: str) -> tuple[list[tuple[int, Any]], int, int]:
     """The lines of a JSON-lines file genfuzz appends to, through the input gate.
 
-    Each line is parsed by :func:`genfuzz._files.loads_json` (no ``NaN``, nesting
-    within ``GENFUZZ_MAX_DEPTH``). Unlike :func:`genfuzz._files.read_jsonl`, a
+    Each line is parsed by ``genfuzz._files.loads_json`` (no ``NaN``, nesting
+    within ``GENFUZZ_MAX_DEPTH``). Unlike ``genfuzz._files.read_jsonl``, a
     bad line is not skipped: only a last line cut short (no newline after it)
     is, anything else is refused, so that nothing is recomputed or lost
     silently.

@@ -173,7 +173,7 @@ def figure_stems(plan: Plan) -> dict[str, str]:
 def check_study_folder(out: Path, names: Sequence[str] = (ROWS,), marker: str = ROWS) -> None:
     """Refuse, before any work, a folder this study (or tuning) cannot or must not write.
 
-    The folder rule of every command (:func:`genfuzz.report.folder.check_output_folder`):
+    The folder rule of every command (``genfuzz.report.folder.check_output_folder``):
     a file, a symbolic link, a folder of the user's files (no manifest and no
     ``marker``), a user's file of one of ``names``, or a folder another
     genfuzz process is writing (its lock) is refused. A folder of an earlier
