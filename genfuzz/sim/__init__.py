@@ -13,11 +13,11 @@ period (zero-order hold). Sensing and actuation default to ideal, and are
 then skipped. A clocked plant keeps the time (its own clock); every plant is
 closed on every exit.
 
-The package: :mod:`.api` (:func:`simulate`, :func:`simulate_scenario`: the
-arguments checked, the parts made), :mod:`.closed_loop` (the step's order,
-once), :mod:`.parts` (the clock, the saturation, the guard, and
-:class:`Part`, what watches the samples), :mod:`.recorder` (the sample
-storage) and :mod:`._kernels` (the compiled record and state check).
+The package: ``api`` (:func:`simulate`, :func:`simulate_scenario`: the
+arguments checked, the parts made), ``closed_loop`` (the step's order,
+once), ``parts`` (the clock, the saturation, the guard, and
+:class:`Part`, what watches the samples), ``recorder`` (the sample
+storage) and ``_kernels`` (the compiled record and state check).
 """
 
 from __future__ import annotations
