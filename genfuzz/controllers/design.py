@@ -43,7 +43,8 @@ uncertainty), each default as documented here and in docs/design.md:
 - **A noisy velocity** (:func:`surface`, docs/deviations.md D16): when
   q̇ is estimated or noisy, the sliding loop is placed instead at poles −p,
   −p(1 ± j) with p = min(8 /s, ω_v / 10): c = 2p, k = 2p², layer gain at
-  most p (κ = p dt). Its velocity gain c + p = 3p = 24 /s is that of the
+  most p (κ = p dt; up to 4p on a light joint, :data:`LIGHT_JOINT_GAIN`, D22).
+  Its velocity gain c + p = 3p = 24 /s is that of the
   computed-torque baseline (k_v = 20) that sees the same noise.
 """
 
@@ -205,7 +206,17 @@ class Surface(NamedTuple):
     kappa: np.ndarray  #: κ_i: the layer's gain (ρ + η)/Φ stays at most κ_i/dt, shape (n,)
 
 
-def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool) -> Surface:
+#: With a noisy q̇, a light joint's layer gain may be up to this multiple of p (D22).
+LIGHT_JOINT_GAIN = 4.0
+
+
+def surface(
+    kappa: np.ndarray,
+    velocity_bandwidth: float,
+    dt: float,
+    prior: bool,
+    inertia: np.ndarray | None = None,
+) -> Surface:
     r"""The sliding loop of each joint (docs/deviations.md D16).
 
     Inside the boundary layer, with M̂ ≈ M, the error obeys
@@ -229,6 +240,9 @@ def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool
             (:attr:`genfuzz.loop.LoopModel.velocity_bandwidth`; inf: exact).
         dt: Controller period [s].
         prior: Whether M̂ starts at the nominal model (afismc-prior).
+        inertia: Per joint largest M_ii [kg·m²], shape (n,): with a noisy q̇ a
+            light joint's layer gain is p √(max M_jj / M_ii), at most
+            :data:`LIGHT_JOINT_GAIN` p (D22); None: p on every joint.
 
     """
     kappa = np.asarray(kappa, dtype=float)
@@ -239,7 +253,11 @@ def surface(kappa: np.ndarray, velocity_bandwidth: float, dt: float, prior: bool
     p = np.full(kappa.shape, POLE)
     if noisy:
         p = np.minimum(p, velocity_bandwidth / NOISY_BANDWIDTH_RATIO)
-        kappa = np.minimum(kappa, p * dt)
+        light = np.ones(kappa.shape)
+        if inertia is not None:  # q̇'s noise reaches τ through √M_ii K_i (D22)
+            d = np.asarray(inertia, dtype=float)
+            light = np.clip(np.sqrt(np.max(d) / np.maximum(d, 1e-300)), 1.0, LIGHT_JOINT_GAIN)
+        kappa = np.minimum(kappa, p * dt * light)
     return Surface(c=2.0 * p, k=2.0 * p * p, kappa=kappa)
 
 
@@ -281,7 +299,7 @@ def gains_for(
     layer_inertia = np.zeros(robot.n)
     if not prior:
         kappa, layer_inertia = sampled_layer(m_min, coupling)
-    sliding = surface(kappa, velocity_bandwidth, dt, prior)
+    sliding = surface(kappa, velocity_bandwidth, dt, prior, np.diag(m_max))
     # The ring guard wherever q̇ is exact (D18; with the prior too since D19):
     # with an estimated q̇, κ ≤ p dt and s alternates with the estimate's
     # quantisation, not with the layer.
