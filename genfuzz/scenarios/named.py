@@ -141,7 +141,7 @@ def arm_scenario(
     chooses (the first of the ``notes`` names it), with the payload it may
     have shrunk. They are scaled down, and the ``notes`` say so, where the
     arm's effort limits cannot follow them with the payload
-    (:data:`EFFORT_USE` of the limit at most); where even holding home
+    (``EFFORT_USE`` of the limit at most); where even holding home
     exceeds the limits, :func:`effort_shortfall` names the joint.
 
     Raises:
