@@ -151,3 +151,17 @@ coulomb = 0.2
     assert d is not None and np.allclose(d.damping, 0.6)
     with pytest.raises(ConfigError, match=r"study\.drive\.damping: must be >= 0, can be -1$"):
         parse_montecarlo(tomllib.loads(text.replace("coulomb = 0.2", "damping = -1.0")))
+
+
+def test_afismc_prior_s_nominal_model_has_the_stated_drive() -> None:
+    from genfuzz.controllers.design import FRICTION_SLIP, NominalModel
+
+    drive = Drive(armature=ARMATURE, damping=0.21, coulomb=[1.1, 1.1, 1.1, 0.8, 0.4, 0.25])
+    robot = load_robot("ur5", drive=drive)
+    nominal = NominalModel(robot)
+    q, dq = robot.home, np.array([0.5, -0.02, 0.0, 0.003, -1.0, 0.2])
+    friction = 0.21 * dq + np.array(drive.coulomb) * np.tanh(dq / FRICTION_SLIP)
+    assert np.allclose(nominal.drift(q, dq), robot.forward_dynamics(q, dq, -friction))
+    assert np.allclose(nominal.mass_matrix(q), load_robot("ur5").mass_matrix(q) + np.diag(ARMATURE))
+    bare = NominalModel(load_robot("ur5"))  # nothing stated: F₀ = −M⁻¹(C q̇ + G) as before
+    assert np.allclose(bare.drift(q, dq), load_robot("ur5").drift(q, dq))
