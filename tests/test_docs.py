@@ -106,6 +106,11 @@ def test_an_undocumented_parameter_is_a_build_warning() -> None:
     assert ext.undocumented(
         "class", "genfuzz.Friction", genfuzz.Friction, [".. attribute:: viscous", ":ivar coulomb:"]
     ) == []
+    # a method may take another's documentation, if the parameters are the same
+    method = genfuzz.AdaptiveFuzzyISMC.compute_reference
+    name = "genfuzz.AdaptiveFuzzyISMC.compute_reference"
+    assert ext.undocumented("method", name, method, ["Its arguments are :meth:`compute`'s."]) == []
+    assert "err" in ext.undocumented("method", name, method, ["Its arguments are :meth:`load`'s."])
     # only genfuzz.__all__'s names are held to it
     assert ext.undocumented("function", "genfuzz.bench.run", genfuzz.simulate, []) == []
 

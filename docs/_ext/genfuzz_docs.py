@@ -206,6 +206,7 @@ def _value_doc(name: str, obj: Any) -> list[str] | None:
     return None
 
 
+_SAME_ARGUMENTS = re.compile(r"Its arguments are :meth:`~?(?:[\w.]+\.)?(\w+)`'s")
 _DOCUMENTED = re.compile(r"(?::param (?:[^:]*\s)?|\.\. attribute:: |:ivar (?:[^:]*\s)?)(\w+)")
 
 
@@ -215,7 +216,9 @@ def undocumented(what: str, name: str, obj: Any, lines: list[str]) -> list[str]:
     Functions, methods and classes (the constructor's parameters, documented
     as ``Args:`` or, for a dataclass, as ``Attributes:``) under a name of
     ``genfuzz.__all__``; ``self``, ``cls``, ``*args`` and ``**kwargs`` are
-    not counted, nor the exceptions' constructors. ``lines`` is the docstring
+    not counted, nor the exceptions' constructors. A method whose docstring
+    says "Its arguments are :meth:`other`'s." shares the documentation of a
+    method of its class with the same parameters. ``lines`` is the docstring
     after napoleon.
     """
     import genfuzz
@@ -238,6 +241,13 @@ def undocumented(what: str, name: str, obj: Any, lines: list[str]) -> list[str]:
         if p.name not in ("self", "cls") and p.kind not in variadic
     ]
     documented = {m.group(1) for line in lines for m in [_DOCUMENTED.match(line.strip())] if m}
+    same = _SAME_ARGUMENTS.search(" ".join(lines))
+    owner = _resolve(name.rsplit(".", 1)[0]) if same else None
+    if same and inspect.isclass(owner) and hasattr(owner, same.group(1)):
+        # "Its arguments are :meth:`compute`'s.": the same names, documented there
+        other = inspect.signature(getattr(owner, same.group(1)))
+        if list(other.parameters) == list(signature.parameters):
+            documented |= set(other.parameters)
     if inspect.isclass(obj):  # fields with their own docstring (a NamedTuple's, a dataclass's)
         try:
             docs = ModuleAnalyzer.for_module(obj.__module__).find_attr_docs()

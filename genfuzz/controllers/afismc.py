@@ -433,13 +433,7 @@ class AdaptiveFuzzyISMC(Controller):
     ) -> np.ndarray:
         """The law in plain numpy, through the :class:`FuzzyApproximator` API (the reference).
 
-        Args:
-            q: Joint positions [rad or m], shape (n,).
-            dq: Joint velocities [rad/s or m/s], shape (n,).
-            ddq_des: Desired accelerations [rad/s² or m/s²], shape (n,).
-            err: The tracking error e = q − q_d, its derivative and integral.
-            dt: Controller period [s].
-
+        Its arguments are :meth:`compute`'s.
         """
         self._norms_current = False  # telemetry reads the approximators' own norms
         g, n = self.gains, self.n
