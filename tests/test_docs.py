@@ -75,7 +75,7 @@ def test_every_public_name_has_its_entry(site: Path) -> None:
 def test_afismc_entry_documents_each_parameter(site: Path) -> None:
     page = (site / "api" / "generated" / "genfuzz.AdaptiveFuzzyISMC.html").read_text()
     method = page[page.index('id="genfuzz.AdaptiveFuzzyISMC.for_robot"') :]
-    method = method[: method.index("</dd>")]
+    method = method[: method.index('<dt class="sig', 1)]  # up to the next member
     params = re.findall(r"<strong>\**(\w+)</strong>", method)
     expected = list(inspect.signature(genfuzz.AdaptiveFuzzyISMC.for_robot).parameters)
     assert len(expected) > 10 and params[: len(expected)] == expected
