@@ -50,6 +50,16 @@ def site(tmp_path_factory) -> Path:
     return out / "html"
 
 
+def test_docs_hold_no_generated_json() -> None:
+    """Benchmark and comparison output lives in benchmarks/results/, not docs/."""
+    built = ("_build", "examples", "generated")  # what a site build writes into docs/
+    found = [
+        p for p in (ROOT / "docs").rglob("*.json") if not set(p.parts) & set(built)
+    ]
+    assert found == []
+    assert (ROOT / "benchmarks" / "results" / "bench-main.json").is_file()
+
+
 def test_deviations_cite_tests_that_exist() -> None:
     """Each test docs/deviations.md names as holding a deviation is there."""
     text = (ROOT / "docs" / "deviations.md").read_text(encoding="utf-8")
