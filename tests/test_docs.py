@@ -50,6 +50,16 @@ def site(tmp_path_factory) -> Path:
     return out / "html"
 
 
+def test_docs_hold_no_generated_json() -> None:
+    """Benchmark and comparison output lives in benchmarks/results/, not docs/."""
+    built = ("_build", "examples", "generated")  # what a site build writes into docs/
+    found = [
+        p for p in (ROOT / "docs").rglob("*.json") if not set(p.parts) & set(built)
+    ]
+    assert found == []
+    assert (ROOT / "benchmarks" / "results" / "bench-main.json").is_file()
+
+
 def test_deviations_cite_tests_that_exist() -> None:
     """Each test docs/deviations.md names as holding a deviation is there."""
     text = (ROOT / "docs" / "deviations.md").read_text(encoding="utf-8")
@@ -75,7 +85,7 @@ def test_every_public_name_has_its_entry(site: Path) -> None:
 def test_afismc_entry_documents_each_parameter(site: Path) -> None:
     page = (site / "api" / "generated" / "genfuzz.AdaptiveFuzzyISMC.html").read_text()
     method = page[page.index('id="genfuzz.AdaptiveFuzzyISMC.for_robot"') :]
-    method = method[: method.index("</dd>")]
+    method = method[: method.index('<dt class="sig', 1)]  # up to the next member
     params = re.findall(r"<strong>\**(\w+)</strong>", method)
     expected = list(inspect.signature(genfuzz.AdaptiveFuzzyISMC.for_robot).parameters)
     assert len(expected) > 10 and params[: len(expected)] == expected
@@ -106,6 +116,11 @@ def test_an_undocumented_parameter_is_a_build_warning() -> None:
     assert ext.undocumented(
         "class", "genfuzz.Friction", genfuzz.Friction, [".. attribute:: viscous", ":ivar coulomb:"]
     ) == []
+    # a method may take another's documentation, if the parameters are the same
+    method = genfuzz.AdaptiveFuzzyISMC.compute_reference
+    name = "genfuzz.AdaptiveFuzzyISMC.compute_reference"
+    assert ext.undocumented("method", name, method, ["Its arguments are :meth:`compute`'s."]) == []
+    assert "err" in ext.undocumented("method", name, method, ["Its arguments are :meth:`load`'s."])
     # only genfuzz.__all__'s names are held to it
     assert ext.undocumented("function", "genfuzz.bench.run", genfuzz.simulate, []) == []
 
