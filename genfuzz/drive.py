@@ -80,6 +80,9 @@ class Drive:
     def per_joint(self, n: int) -> Drive:
         """The same drive with every field an (n,) array.
 
+        Args:
+            n: Number of joints.
+
         Raises:
             DimensionError: A field gives a number of values other than 1 or n.
 
@@ -93,8 +96,30 @@ class Drive:
         return Drive(**values)
 
     def torque(self, dq: np.ndarray) -> np.ndarray:
-        """Friction torque B q̇ + F_c sgn(q̇) [N·m or N], shape of ``dq``."""
+        """Friction torque B q̇ + F_c sgn(q̇) [N·m or N], shape of ``dq``.
+
+        Args:
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+
+        """
         return self.damping * dq + self.coulomb * np.sign(dq)
+
+    def model_torque(self, dq: np.ndarray, slip: float) -> np.ndarray:
+        r"""The friction a model compensates: B q̇ + F_c tanh(q̇ / v_s) [N·m or N].
+
+        .. math::
+
+            \hat D(\dot q) = B \dot q + F_c \tanh(\dot q / v_s)
+
+        The sign is smoothed over the slip velocity v_s, so that a measured
+        q̇ near zero does not switch the whole F_c at every sample.
+
+        Args:
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            slip: v_s [rad/s or m/s], > 0.
+
+        """
+        return self.damping * dq + self.coulomb * np.tanh(dq / slip)
 
     def __add__(self, other: Drive) -> Drive:
         """Fieldwise sum (a stated drive plus what the plant has beyond it)."""
@@ -174,8 +199,8 @@ def typical_drive(robot: Robot) -> Drive:
     √τ_max (0.195 and 0.074 kg·m²: 0.0209 and 0.0214 √τ_max), and so does
     its Coulomb friction (1.137 N·m on the large drives, 0.25–0.76 on the
     small: 0.12 √τ_max at their median); the viscous term is the large
-    drives' 0.21 N·m·s/rad at the same scaling (:data:`TYPICAL_ARMATURE`,
-    :data:`TYPICAL_DAMPING`, :data:`TYPICAL_COULOMB`, docs/design.md). A
+    drives' 0.21 N·m·s/rad at the same scaling (``TYPICAL_ARMATURE``,
+    ``TYPICAL_DAMPING``, ``TYPICAL_COULOMB``, docs/design.md). A
     joint whose effort limit is unspecified (inf or 0) gets none.
 
     Args:

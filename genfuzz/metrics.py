@@ -69,6 +69,12 @@ def compute_metrics(
     asked-for duration, so it may hold few or no samples (then NaN). Samples
     unevenly spaced (a clocked plant that missed ticks) weigh the effort, the
     chattering and the torque rate by their recorded times.
+
+    Args:
+        result: The recorded run.
+        tail_s: Length of the tail [s], > 0.
+        tolerance: Settling band [rad or m], > 0: a joint has settled once |e| stays within it.
+
     """
     tail_s = _checks.positive("tail_s", tail_s)
     tolerance = _checks.positive("tolerance", tolerance)

@@ -14,7 +14,7 @@ from .controller import Controller, TrackingError
 #: Defaults of :meth:`SlotineLi.for_robot`: λ = 5 s⁻¹, K_D = 20 M̄_ii, γ = 3.
 SL_LAMBDA, SL_DAMPING, SL_GAMMA = 5.0, 20.0, 3.0
 
-#: |g| of the torque scale τ̄ = m_total g L of :func:`adaptation_gain` [m/s²].
+#: |g| of the torque scale τ̄ = m_total g L of ``adaptation_gain`` [m/s²].
 _G_SCALE = 9.81
 
 
@@ -48,7 +48,7 @@ class SlotineLi(Controller):
     dynamics and the ½ sᵀṀs term of V̇ uncancelled.) π has 10 entries per
     body, [m, mc, I] in the joint frame (:meth:`Robot.dynamic_parameters`);
     π̂(0) is the nominal URDF's. The adaptation gain is diagonal,
-    Γ = (γ / τ̄) diag(σ²) (:func:`adaptation_gain`), σ the size of each
+    Γ = (γ / τ̄) diag(σ²) (``adaptation_gain``), σ the size of each
     parameter (body mass m_b for m, m_b L for mc, m_b L² for I, L the arm's
     extent) and τ̄ = m_total g L a torque scale: in the relative parameters
     p = π / σ the law reads ṗ = −γ (Y σ / τ̄)ᵀ s, so γ [1/rad] means the same
@@ -87,7 +87,13 @@ class SlotineLi(Controller):
 
     @classmethod
     def for_robot(cls, robot: Robot, **gains: Any) -> SlotineLi:
-        """Λ = 5 s⁻¹, K_D = 20 M̄_ii (M̄ at the neutral pose), γ = 3; ``gains`` overriding."""
+        """Λ = 5 s⁻¹, K_D = 20 M̄_ii (M̄ at the neutral pose), γ = 3; ``gains`` overriding.
+
+        Args:
+            robot: The arm (its nominal model).
+            **gains: Gains by name (those of ``GAINS``), overriding these.
+
+        """
         _checks.known_gains(gains, cls.GAINS)
         inertia = np.diag(robot.mass_matrix(robot.neutral()))  # (n,) [kg·m²]
         return cls(
@@ -106,7 +112,15 @@ class SlotineLi(Controller):
     def regressor(
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
     ) -> np.ndarray:
-        """Y with Y π = M(q) q̈_r + C(q, q̇) q̇_r + G(q), shape (n, p)."""
+        """Y with Y π = M(q) q̈_r + C(q, q̇) q̇_r + G(q), shape (n, p).
+
+        Args:
+            q: Joint positions [rad or m], shape (n,).
+            dq: Joint velocities [rad/s or m/s], shape (n,).
+            dq_r: Reference velocities q̇_r [rad/s or m/s], shape (n,).
+            ddq_r: Reference accelerations q̈_r [rad/s² or m/s²], shape (n,).
+
+        """
         r = self.robot
         return r.torque_regressor(q, self._zero, ddq_r) + 0.25 * (
             r.torque_regressor(q, dq + dq_r, self._zero)
