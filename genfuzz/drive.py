@@ -28,7 +28,7 @@ Both plants apply the sum of the two the same way: Pinocchio's
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -133,13 +133,6 @@ class Drive:
             return "none"
         return ", ".join(f"{f} {_fmt(getattr(self, f))}" for f in DRIVE_FIELDS)
 
-    def as_dict(self) -> dict[str, float | list[float]]:
-        """The TOML / JSON form: each field a number or a list of numbers."""
-        out: dict[str, float | list[float]] = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            out[f.name] = float(value) if np.ndim(value) == 0 else [float(v) for v in value]
-        return out
 
 
 def _fmt(value: Any) -> str:

@@ -228,7 +228,7 @@ def _run_locked(
             result = exc.result
             interrupted = True
         if isinstance(engine, FrankaPlant):
-            figures_: dict[str, Any] = {**engine.cycles(), "report": engine.report()}
+            figures_: dict[str, Any] = {**engine.cycles(), "report": result.plant_report}
             sent = figures_["tau_sent"][: result.tau.shape[0]]
             result.tau[: sent.shape[0]] = sent  # τ is what the robot got (effort and rate limits)
             cycles.append((name, figures_))
