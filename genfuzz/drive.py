@@ -104,23 +104,6 @@ class Drive:
         """
         return self.damping * dq + self.coulomb * np.sign(dq)
 
-    def model_torque(self, dq: np.ndarray, slip: float) -> np.ndarray:
-        r"""The friction a model compensates: B q̇ + F_c tanh(q̇ / v_s) [N·m or N].
-
-        .. math::
-
-            \hat D(\dot q) = B \dot q + F_c \tanh(\dot q / v_s)
-
-        The sign is smoothed over the slip velocity v_s, so that a measured
-        q̇ near zero does not switch the whole F_c at every sample.
-
-        Args:
-            dq: Joint velocities [rad/s or m/s], shape (n,).
-            slip: v_s [rad/s or m/s], > 0.
-
-        """
-        return self.damping * dq + self.coulomb * np.tanh(dq / slip)
-
     def __add__(self, other: Drive) -> Drive:
         """Fieldwise sum (a stated drive plus what the plant has beyond it)."""
         if not isinstance(other, Drive):

@@ -363,6 +363,22 @@ def test_noise_cap_lowers_the_layer_where_dq_is_not_q_s_derivative(fast: bool) -
     assert np.all(np.isinf(noisy.noise_cap))
 
 
+@pytest.mark.parametrize("fast", [True, False])
+def test_noise_cap_takes_a_semi_implicit_engine_s_exact_dq(fast: bool) -> None:
+    """D25: q_k = q_k−1 + dt q̇_k (MuJoCo's implicitfast, franky-sim) is an exact q̇, not noise."""
+    gains = paper_controller().gains.replace(phi_sampling=0.4, ring_decay=0.05, projection="rule")
+    ctrl = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
+    z = np.zeros(2)
+    dt = 1e-3
+    q, dq = np.zeros(2), np.zeros(2)
+    for k in range(400):
+        ddq = np.array([8.0 * np.sin(30.0 * k * dt), -5.0])  # |q̈| up to 8 rad/s²: ε_trap ≫ 1e-3
+        dq = dq + dt * ddq
+        q = q + dt * dq  # semi-implicit Euler: the new velocity moves q
+        ctrl.step(q, dq, z, z, z, dt)
+    assert np.all(np.isinf(ctrl.noise_cap))
+
+
 def test_step_allocations_do_not_grow_with_the_rule_count() -> None:
     """Issue 14: after warm-up, 1 000 steps allocate the same, however many rules exist."""
     import tracemalloc

@@ -153,15 +153,38 @@ coulomb = 0.2
         parse_montecarlo(tomllib.loads(text.replace("coulomb = 0.2", "damping = -1.0")))
 
 
-def test_afismc_prior_s_nominal_model_has_the_stated_drive() -> None:
-    from genfuzz.controllers.design import FRICTION_SLIP, NominalModel
+def test_afismc_prior_s_nominal_model_has_the_stated_armature() -> None:
+    from genfuzz.controllers.design import NominalModel
 
     drive = Drive(armature=ARMATURE, damping=0.21, coulomb=[1.1, 1.1, 1.1, 0.8, 0.4, 0.25])
     robot = load_robot("ur5", drive=drive)
     nominal = NominalModel(robot)
     q, dq = robot.home, np.array([0.5, -0.02, 0.0, 0.003, -1.0, 0.2])
-    friction = 0.21 * dq + np.array(drive.coulomb) * np.tanh(dq / FRICTION_SLIP)
-    assert np.allclose(nominal.drift(q, dq), robot.forward_dynamics(q, dq, -friction))
+    # the friction is fed forward by every controller instead (D25)
+    assert np.allclose(nominal.drift(q, dq), robot.drift(q, dq))
     assert np.allclose(nominal.mass_matrix(q), load_robot("ur5").mass_matrix(q) + np.diag(ARMATURE))
-    bare = NominalModel(load_robot("ur5"))  # nothing stated: F₀ = −M⁻¹(C q̇ + G) as before
-    assert np.allclose(bare.drift(q, dq), load_robot("ur5").drift(q, dq))
+
+
+@pytest.mark.parametrize("name", ["afismc", "afismc-prior", "ctc", "pdg", "smc", "slotine-li"])
+def test_every_controller_feeds_the_stated_friction_forward(name: str) -> None:
+    """D25: τ = τ_law + B q̇_d + F_c tanh(q̇_d / v_s), the same for every controller."""
+    from genfuzz.controllers.controller import FRICTION_SLIP
+    from genfuzz.controllers.registry import CONTROLLERS
+    from genfuzz.scenarios import arm_scenario
+
+    drive = Drive(armature=ARMATURE, damping=0.21, coulomb=[1.1, 1.1, 1.1, 0.8, 0.4, 0.25])
+    robot = load_robot("ur5", drive=drive)
+    scenario = arm_scenario(robot, 1.0)
+    with_drive = CONTROLLERS[name](robot, scenario)
+    bare = CONTROLLERS[name](robot, scenario)
+    bare.set_friction(None)
+    assert with_drive.friction is not None and bare.friction is None
+    assert np.allclose(with_drive.friction.coulomb, drive.coulomb)
+    q, dq = robot.home + 0.01, np.array([0.5, -0.02, 0.0, 0.003, -1.0, 0.2])
+    dq_des = np.array([0.4, 0.005, -0.3, 0.0, -0.9, 0.01])
+    z = np.zeros(6)
+    tau = with_drive.step(q, dq, robot.home, dq_des, z, 1e-3)
+    expected = 0.21 * dq_des + np.array(drive.coulomb) * np.tanh(dq_des / FRICTION_SLIP)
+    assert tau - bare.step(q, dq, robot.home, dq_des, z, 1e-3) == pytest.approx(expected)
+    nothing = CONTROLLERS[name](load_robot("ur5"), scenario)  # nothing stated: nothing fed
+    assert nothing.friction is None

@@ -425,6 +425,34 @@ def test_a_short_run_tracks_within_the_rate_limit(fr3, server, tmp_path, capsys)
     _idle(fr3, server)
 
 
+#: franky-sim's drive (its fr3.xml), as a study file states it.
+_DRIVE = """
+[robot.drive]
+armature = [0.195, 0.195, 0.195, 0.195, 0.074, 0.074, 0.074]
+damping = 0.21
+coulomb = [1.137, 1.137, 1.137, 1.137, 0.763, 0.44, 0.248]
+"""
+
+
+def _drive_config(path: Path) -> Path:
+    path.write_text(f'[robot]\nsource = "{FR3}"\njoints = ["{JOINTS}"]\n{_DRIVE}')
+    return path
+
+
+def test_afismc_tracks_with_the_drive_stated(fr3, server, tmp_path) -> None:
+    """Issue 21: afismc ≤ 0.03 rad on every joint with franky-sim's drive stated (D25)."""
+    out = tmp_path / "o"
+    args = [a for a in _args(server, out) if a not in (str(FR3), "--joints", JOINTS)]
+    args[args.index("afismc-prior")] = "afismc"
+    config = _drive_config(tmp_path / "fr3.toml")
+    assert main([*args, "--config", str(config), "--duration", "5"]) == 0
+    metrics = json.loads((out / "summary.json").read_text())["controllers"]["afismc"]
+    assert not metrics["diverged"]
+    assert max(metrics["rms_error_tail"]) < 0.03, metrics["rms_error_tail"]  # 20 s: 0.0015
+    assert max(metrics["plant"]["max_torque_rate"]) <= 1000.0
+    _idle(fr3, server)
+
+
 def test_a_guard_stops_the_run_and_keeps_the_samples(fr3, server, tmp_path, capsys) -> None:
     out = tmp_path / "o"
     code = main(_args(f"{server},velocity_fraction=0.05", out, "--duration", "2"))

@@ -197,8 +197,12 @@ def layer_noise(
     With exact samples of q and q̇ under a torque held over the step (the
     loop the design was told of), q̈ is nearly constant within a step and
     the trapezoid ε_i = (q_k − q_k−1)/dt − (q̇_k + q̇_k−1)/2 is O(dt² q⃛): the
-    q̇ seen is the derivative of the q seen, ringing or not. An estimated or
-    noisy q̇ (encoder counts through a filter) breaks it by the quantum over
+    q̇ seen is the derivative of the q seen, ringing or not. An engine that
+    integrates semi-implicitly (q_k = q_k−1 + dt q̇_k: MuJoCo's Euler and
+    implicitfast, franky-sim) makes the trapezoid ε_i = (q̇_k − q̇_k−1)/2,
+    O(dt q̈), and its backward ε_i = (q_k − q_k−1)/dt − q̇_k zero: the
+    smaller of the two is ε_i (D25). An estimated or
+    noisy q̇ (encoder counts through a filter) breaks both by the quantum over
     dt. ν_i averages over :data:`RING_STEPS` steps whether |ε_i| exceeds
     :data:`NOISE_AMPLITUDE` ``width``; while ν_i > :data:`NOISE_SHARE` the
     cap drops by the factor 1 − ``decay`` per step, from κ down to ``floor``
@@ -212,8 +216,9 @@ def layer_noise(
     ring[RING_Q, i] = qi
     ring[RING_DQ, i] = dqi
     if last_q == last_q:  # not the first step (NaN)
-        eps = (qi - last_q) / dt - 0.5 * (dqi + last_dq)
-        hit = 1.0 if abs(eps) > NOISE_AMPLITUDE * width else 0.0
+        rate = (qi - last_q) / dt
+        eps = min(abs(rate - 0.5 * (dqi + last_dq)), abs(rate - dqi))  # trapezoid, backward
+        hit = 1.0 if eps > NOISE_AMPLITUDE * width else 0.0
         ring[RING_N, i] += (hit - ring[RING_N, i]) / RING_STEPS
         if ring[RING_N, i] > NOISE_SHARE:
             cap = max(min(cap, kappa) * (1.0 - decay), floor)

@@ -516,8 +516,9 @@ class AdaptiveFuzzyISMC(Controller):
         ring[_kernels.RING_DQ] = dq
         if np.all(np.isnan(last_q)):  # the first step
             return np.minimum(kappa, ring[_kernels.RING_CAP])
-        eps = (q - last_q) / dt - 0.5 * (dq + last_dq)
-        hit = (np.abs(eps) > _kernels.NOISE_AMPLITUDE * width).astype(float)
+        rate = (q - last_q) / dt  # trapezoid or backward (semi-implicit engines, D25)
+        eps = np.minimum(np.abs(rate - 0.5 * (dq + last_dq)), np.abs(rate - dq))
+        hit = (eps > _kernels.NOISE_AMPLITUDE * width).astype(float)
         ring[_kernels.RING_N] += (hit - ring[_kernels.RING_N]) / _kernels.RING_STEPS
         floor = 0.5 * self._c * dt  # the layer's gain K ≤ p = c/2 (D16)
         cap = ring[_kernels.RING_CAP]

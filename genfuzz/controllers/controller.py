@@ -9,6 +9,7 @@ import numba as nb
 import numpy as np
 
 from .. import _checks
+from ..drive import Drive
 from ..exceptions import ConfigError, DimensionError
 
 
@@ -63,6 +64,11 @@ class TrackingError(NamedTuple):
 
 _F64 = np.dtype(np.float64)
 
+#: Slip velocity v_s [rad/s or m/s] of the stated friction's feed-forward,
+#: B q̇_d + F_c tanh(q̇_d / v_s) (:meth:`Controller.set_friction`, docs/deviations.md D25):
+#: the sign smoothed over 0.01 rad/s of the reference's velocity.
+FRICTION_SLIP = 0.01
+
 #: Longest step [s] a controller takes: a control period, not a leap (at 1e308 s
 #: the integrators ∫e and θ overflow to NaN and stay there).
 MAX_DT = 1.0
@@ -110,6 +116,21 @@ def _integrate(  # pragma: no cover
         ie[i] += e[i] * (dt * gate[i])
 
 
+@nb.njit(cache=True, nogil=True)
+def _friction(  # pragma: no cover - compiled
+    tau: np.ndarray,
+    v: np.ndarray,
+    damping: np.ndarray,
+    coulomb: np.ndarray,
+    slip: float,
+) -> np.ndarray:
+    """τ + B v + F_c tanh(v / v_s), a new (n,) array: numpy's expression, element by element."""
+    out = np.empty(tau.shape[0])
+    for i in range(tau.shape[0]):
+        out[i] = tau[i] + (damping[i] * v[i] + coulomb[i] * np.tanh(v[i] / slip))
+    return out
+
+
 def flatten_telemetry(telemetry: dict[str, np.ndarray], out: np.ndarray) -> None:
     """Each value of ``telemetry`` raveled, in order, into ``out``.
 
@@ -140,6 +161,7 @@ class Controller(abc.ABC):
     """
 
     name: str = "controller"
+    _friction: tuple[np.ndarray, np.ndarray] | None = None  # (B, F_c) fed forward, (n,) each
 
     def __init__(self, n: int) -> None:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
@@ -152,6 +174,7 @@ class Controller(abc.ABC):
         _integrate(z.copy(), z, 1e-3, z)
         self._shape = (self.n,)
         self._shape3 = (3, self.n)
+        self._friction = None
         self._ones = np.ones(self.n)  # the gate of ∫e when no subclass holds it
         #: 1 where ∫e integrates this step, 0 where a subclass holds it (anti-windup).
         self._ie_gate: np.ndarray | None = None
@@ -211,9 +234,55 @@ class Controller(abc.ABC):
                 if not np.isfinite(value).all():
                     raise ConfigError(name, value, "must be finite")
         tau = self.compute(q, dq, ddq_des, TrackingError(e, de, ie), float(dt))
+        friction = self._friction
+        if friction is not None:  # the stated drive's friction, fed forward (D25)
+            tau = _friction(tau, dq_des, *friction, FRICTION_SLIP)
         gate = self._ie_gate
         _integrate(self._ie, e, dt, self._ones if gate is None else gate)  # ∫e += e dt (gated)
         return tau
+
+    def set_friction(self, drive: Drive | None) -> None:
+        r"""Feed the friction of a stated drive forward on every command (D25).
+
+        .. math::
+
+            \tau = \tau_{law} + B \dot q_d + F_c \tanh(\dot q_d / v_s)
+
+        added by :meth:`step` after :meth:`compute`, at the reference's
+        velocity q̇_d (a feed-forward: no loop through the measured q̇) with
+        :data:`FRICTION_SLIP` v_s. A drive's friction the user states is
+        known, and every controller compensates it this one way: the
+        registry gives each the robot's :attr:`~genfuzz.robot.Robot.drive`
+        (a controller built directly gets it from this call). What nobody
+        states (a plant's own drive) is left to the law.
+
+        Args:
+            drive: The stated drive (its ``damping`` and ``coulomb``); None, or
+                one without friction, for none.
+
+        Raises:
+            ConfigError: The drive's values do not fit the controller's joints.
+
+        """
+        if drive is None:
+            self._friction = None
+            return
+        drive = drive.per_joint(self.n)
+        damping = np.asarray(drive.damping, dtype=float)
+        coulomb = np.asarray(drive.coulomb, dtype=float)
+        if not (np.any(damping) or np.any(coulomb)):
+            self._friction = None
+            return
+        self._friction = (damping, coulomb)
+        z = np.zeros(self.n)
+        _friction(z, z, damping, coulomb, FRICTION_SLIP)  # compiled now, not on a step
+
+    @property
+    def friction(self) -> Drive | None:
+        """The friction fed forward (:meth:`set_friction`), or None."""
+        if self._friction is None:
+            return None
+        return Drive(damping=self._friction[0].copy(), coulomb=self._friction[1].copy())
 
     @abc.abstractmethod
     def compute(

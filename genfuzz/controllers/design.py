@@ -519,25 +519,18 @@ def joint_parents(robot: Robot) -> tuple[int, ...]:
     return tuple(parents)
 
 
-#: Slip velocity v_s [rad/s] of a stated drive's Coulomb friction in the nominal model:
-#: F_c tanh(q̇ / v_s). Measured on franky-sim's FR3 (joint 7: F_c = 0.248 N·m, its error
-#: peaking at each reversal of the reference): afismc-prior's worst joint 0.028 rad without the
-#: friction in F₀, 0.0007 with it at v_s = 0.01 rad/s.
-FRICTION_SLIP = 0.01
-
-
 class NominalModel:
     r"""The nominal model of ``afismc-prior``, evaluated online (docs/deviations.md D11).
 
     .. math::
 
-        F_0(q, \dot q) = -M_0^{-1}\left(C_0\dot q + G_0 + B\dot q
-            + F_c \tanh(\dot q / v_s)\right)
+        F_0(q, \dot q) = -M_0^{-1}\left(C_0\dot q + G_0\right)
 
     by ABA and M₀(q) by CRBA on a private copy of the nominal URDF model,
-    with the drive the robot states (:meth:`genfuzz.robot.Robot.with_drive`):
-    its armature in M₀, its viscous B and Coulomb F_c friction in F₀
-    (:data:`FRICTION_SLIP` smooths the sign). What the fuzzy systems then correct.
+    with the armature of the drive the robot states in M₀
+    (:meth:`genfuzz.robot.Robot.with_drive`); its friction is fed forward
+    by every controller alike (:meth:`~genfuzz.controllers.Controller.set_friction`,
+    D25). What the fuzzy systems then correct.
 
     Args:
         robot: The nominal model (copied, never modified).
@@ -547,14 +540,10 @@ class NominalModel:
     def __init__(self, robot: Robot) -> None:
         self.robot = robot.copy()
         self.n = robot.n
-        drive = robot.drive
-        self._friction = drive if np.any(drive.damping) or np.any(drive.coulomb) else None
 
     def drift(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """F₀(q, q̇) [rad/s²], shape (n,)."""
-        if self._friction is None:
-            return self.robot.drift(q, dq)
-        return self.robot.forward_dynamics(q, dq, -self._friction.model_torque(dq, FRICTION_SLIP))
+        return self.robot.drift(q, dq)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M₀(q) [kg·m²], shape (n, n)."""

@@ -93,7 +93,9 @@ def _gains_only(factory: ControllerFactory) -> ControllerFactory:
                 message=f"unknown gain {taken[0]!r}: genfuzz sets it from the robot and "
                 "the scenario",
             )
-        return factory(robot, scenario, **gains)
+        controller = factory(robot, scenario, **gains)
+        controller.set_friction(robot.drive)  # a stated drive's friction, fed forward (D25)
+        return controller
 
     build.__doc__, build.__name__ = factory.__doc__, factory.__name__
     return build
