@@ -34,6 +34,14 @@ class ConfigError(GenfuzzError, ValueError):
         super().__init__(message or f"{name} {reason}, got {_short(value)}")
 
 
+class InfeasibleReferenceError(ConfigError):
+    """The reference needs more torque than the effort limits give: refused before the run.
+
+    The message names the joint, the torque it needs and its limit
+    (:func:`genfuzz.scenarios.check_feasible`).
+    """
+
+
 class DimensionError(GenfuzzError, ValueError):
     """An array does not have the shape the call needs.
 

@@ -48,7 +48,7 @@ from .report.folder import (
 from .report.summary import Summary, build_summary
 from .result import SimResult
 from .robot import Robot
-from .scenarios import Scenario
+from .scenarios import Scenario, check_feasible
 from .sim import Observer, Progress, simulate_scenario
 
 
@@ -121,8 +121,8 @@ def run(
             an adaptive controller (checked before any run).
 
     """
+    check_run(robot, scenario)
     robot = robot.with_gravity(scenario.gravity)
-    check_run_size(robot.n, scenario)
     factories: dict[str, Callable[[], Controller]]
     if isinstance(controllers, Mapping):
         factories = {name: partial(_given, c) for name, c in controllers.items()}
@@ -305,6 +305,21 @@ def _run_locked(
         names = sorted(p.name for p in staging.iterdir())
     report.files = [out / name for name in names]
     return report
+
+
+def check_run(robot: Robot, scenario: Scenario) -> None:
+    """The gate every run passes before anything is allocated or simulated.
+
+    Its size (:func:`check_run_size`) and whether the effort limits can track
+    its reference (:func:`genfuzz.scenarios.check_feasible`).
+
+    Raises:
+        ConfigError: The run is too long for the guards.
+        InfeasibleReferenceError: The reference needs more than the effort limits.
+
+    """
+    check_run_size(robot.n, scenario)
+    check_feasible(robot, scenario)
 
 
 def check_run_size(n: int, scenario: Scenario) -> None:

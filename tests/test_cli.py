@@ -264,6 +264,26 @@ def test_csv_reference_with_wrong_joint_count(tmp_path, capsys) -> None:
     )
 
 
+def test_a_reference_beyond_the_effort_limits_is_refused_before_the_run(tmp_path, capsys) -> None:
+    import numpy as np
+
+    t = np.linspace(0, 2, 201)  # 3 rad at 10 rad/s: ~300 rad/s² needs far more than 200 N·m
+    rows = "\n".join(f"{a},{3.0 * np.sin(10 * a)},{0.2 * np.cos(a)}" for a in t)
+    ref = tmp_path / "ref.csv"
+    ref.write_text("t,joint1,joint2\n" + rows + "\n")
+    out = tmp_path / "o"
+    argv = ["run", str(TWOLINK), "--reference", str(ref), "--out", str(out), "--quiet"]
+    code = run_cli(argv)
+    err = capsys.readouterr().err.splitlines()
+    assert code == 2 and len(err) == 1
+    assert err[0].startswith("genfuzz: error: twolink: the reference needs up to ")
+    assert err[0].endswith(
+        "on joint 'joint1' (limit 200 N·m): it cannot be tracked within the effort limits; "
+        'choose another home or reference (or set torque_limit = "none" to run it unsaturated)'
+    )
+    assert not out.exists()  # refused before anything was written
+
+
 def test_run_scenarios_and_config(tmp_path, capsys) -> None:
     study = tmp_path / "study.toml"
     study.write_text(f'robot = "{TWOLINK}"\nduration = 0.3\n[controllers.pdg]\nkp = 100\n')

@@ -51,7 +51,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..config import ConfigRobot
     from ..controllers.registry import CONTROLLERS, parse_controllers
     from ..report.folder import check_output_folder, output_lock, record_written
-    from ..runner import check_run_size
+    from ..runner import check_run
     from ..studies.executor import LocalProcessExecutor, SerialExecutor
 
     study = load_study_arg(args)
@@ -69,7 +69,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ConfigError("--jobs", args.jobs, "must be >= 1")
     for spec, name in dict.fromkeys((j.robot, j.scenario) for j in jobs):
         robot = _robot(spec)  # loaded once by check_jobs
-        check_run_size(robot.n, study.scenario(robot, name))  # before any worker allocates
+        check_run(robot, study.scenario(robot, name))  # before any worker allocates
     check_output_folder(args.out, marker="compare.json")
     executor = SerialExecutor() if args.jobs == 1 else LocalProcessExecutor(args.jobs)
     display = None if args.quiet else JobProgress(sys.stderr, len(jobs))

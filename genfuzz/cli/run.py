@@ -316,20 +316,16 @@ def _viewer(args: argparse.Namespace, robot: Robot) -> LiveViewer | None:
 
 
 def _announce(robot: Robot, scenario: Scenario, first: bool, notes: tuple[str, ...]) -> None:
-    """Refuse a run too long; print what was adapted to the arm and what it cannot do.
+    """Print what was adapted to the arm, then refuse a run it cannot do (the run's gate).
 
     The scenario's notes come first (the default scenario's first names the
     home), then, before the first scenario, ``notes`` (the controllers').
     """
-    from ..runner import check_run_size
-    from ..scenarios import effort_shortfall
+    from ..runner import check_run
 
-    check_run_size(robot.n, scenario)
     for line in scenario.notes + (notes if first else ()):
         print(f"note: {robot.name}: {line}", file=sys.stderr)
-    shortfall = effort_shortfall(robot, scenario)
-    if shortfall is not None:
-        print(f"genfuzz: warning: {shortfall}", file=sys.stderr)
+    check_run(robot, scenario)
     if first:
         for joint in robot.joints:
             if joint.effort == float("inf") and scenario.torque_limit == "urdf":

@@ -58,7 +58,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, InfeasibleReferenceError
 from ..reference import Reference, Sinusoid
 from ..robot import Robot
 from ..sensing import Actuation, Sensing
@@ -327,6 +327,31 @@ def effort_shortfall(robot: Robot, scenario: Scenario, samples: int = 400) -> st
         f"{robot.joint_names[worst]!r} (limit {robot.effort_limit[worst]:.3g} {unit}): it cannot "
         "be tracked within the effort limits; choose another home or reference"
     )
+
+
+def check_feasible(robot: Robot, scenario: Scenario) -> None:
+    """Refuse, before the run, a reference the effort limits cannot track.
+
+    The one gate of the rule "genfuzz never runs a reference it already knows
+    it cannot track" (docs/design.md, "A home the arm can hold"): the nominal
+    inverse dynamics along the reference, the scenario's payloads at their
+    largest, against the URDF effort limits (:func:`effort_shortfall`).
+    A scenario that does not saturate at the URDF's limits (``torque_limit``
+    ``"none"`` or numbers) is not checked.
+
+    Raises:
+        InfeasibleReferenceError: One line naming the joint, the torque needed
+            and its limit.
+
+    """
+    shortfall = effort_shortfall(robot, scenario)
+    if shortfall is not None:
+        raise InfeasibleReferenceError(
+            "reference",
+            scenario.name,
+            "",
+            message=f"{shortfall} (or set torque_limit = \"none\" to run it unsaturated)",
+        )
 
 
 def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
