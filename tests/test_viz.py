@@ -347,7 +347,9 @@ def test_live_page_on_loopback(browser, tmp_path) -> None:
 
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "genfuzz", "run", str(TWOLINK), "--duration", "3", "--viz"]
+        # 4 s per controller at real time: the page (slow under swiftshader on a
+        # loaded machine) must see the arm move before the run ends.
+        [sys.executable, "-m", "genfuzz", "run", str(TWOLINK), "--duration", "4", "--viz"]
         + ["--quiet", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -375,11 +377,13 @@ def test_live_page_on_loopback(browser, tmp_path) -> None:
             ".object.matrix.elements)"
         )
         _visible_robot(browser, url, robot_node, tmp_path, "live")
-        time.sleep(0.5)
-        after = browser.evaluate(
-            "JSON.stringify(viewer.scene_tree.find(['meshcat','genfuzz','live','robot','link2'])"
-            ".object.matrix.elements)"
-        )
+        after, deadline = before, time.monotonic() + 10.0
+        while after == before and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            after = browser.evaluate(
+                "JSON.stringify(viewer.scene_tree.find(['meshcat','genfuzz','live','robot',"
+                "'link2']).object.matrix.elements)"
+            )
         assert before != after, "the live robot does not move"
         assert remote_requests(browser.requests) == []
         stdout, stderr = proc.communicate(timeout=60)
