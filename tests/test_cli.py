@@ -397,7 +397,8 @@ def test_unknown_plant_is_a_usage_error(capsys) -> None:
     assert run_cli(["run", str(TWOLINK), "--plant", "bullet"]) == 2
     assert capsys.readouterr().err == (
         "genfuzz: error: argument --plant: invalid choice: 'bullet' "
-        "(choose from 'pinocchio', 'mujoco', 'franka:HOST')\n"
+        "(choose from 'pinocchio', 'mujoco', 'mujoco:KEY=VALUE,…', 'mujoco:franka', "
+        "'franka:HOST')\n"
     )
 
 

@@ -439,17 +439,33 @@ def _drive_config(path: Path) -> Path:
     return path
 
 
-def test_afismc_tracks_with_the_drive_stated(fr3, server, tmp_path) -> None:
-    """Issue 21: afismc ≤ 0.03 rad on every joint with franky-sim's drive stated (D25)."""
-    out = tmp_path / "o"
-    args = [a for a in _args(server, out) if a not in (str(FR3), "--joints", JOINTS)]
-    args[args.index("afismc-prior")] = "afismc"
+def test_afismc_tracks_with_the_drive_stated_and_mujoco_franka_predicts_it(
+    fr3, server, tmp_path
+) -> None:
+    """Issue 21: afismc ≤ 0.03 rad with franky-sim's drive stated (D25), and the same
+    command with ``--plant mujoco:franka`` gives the same tail errors on joints 1–6.
+
+    Joint 7 is not compared: franky-sim compensates gravity with another hand than the one
+    its MuJoCo model carries (docs/robots.md); both are far inside the target there.
+    """
     config = _drive_config(tmp_path / "fr3.toml")
-    assert main([*args, "--config", str(config), "--duration", "5"]) == 0
-    metrics = json.loads((out / "summary.json").read_text())["controllers"]["afismc"]
-    assert not metrics["diverged"]
-    assert max(metrics["rms_error_tail"]) < 0.03, metrics["rms_error_tail"]  # 20 s: 0.0015
-    assert max(metrics["plant"]["max_torque_rate"]) <= 1000.0
+    tails = {}
+    for plant in (f"franka:{server},{_OPTIONS}", "mujoco:franka"):
+        out = tmp_path / plant.partition(":")[0]
+        args = [
+            "run", "--config", str(config), "--plant", plant, "--yes", "--controller", "afismc",
+            "--duration", "5", "--out", str(out), "--quiet", "--no-figures",
+        ]  # fmt: skip
+        assert main(args) == 0
+        metrics = json.loads((out / "summary.json").read_text())["controllers"]["afismc"]
+        assert not metrics["diverged"]
+        tails[plant.partition(":")[0]] = np.array(metrics["rms_error_tail"])
+        if plant.startswith("franka"):
+            assert max(metrics["plant"]["max_torque_rate"]) <= 1000.0
+    assert tails["franka"].max() < 0.03, tails  # 5 s: 0.0024; 20 s: 0.0015
+    ratio = tails["mujoco"][:6] / tails["franka"][:6]
+    assert np.all((ratio > 1 / 1.5) & (ratio < 1.5)), ratio  # 5 s: 0.8–1.0
+    assert tails["mujoco"][6] < 0.005 and tails["franka"][6] < 0.005, tails
     _idle(fr3, server)
 
 

@@ -180,8 +180,36 @@ def test_a_plant_state_must_be_float_arrays(twolink) -> None:
 def test_unknown_plant_name(twolink) -> None:
     with pytest.raises(ConfigError) as info:
         make_plant("bullet", twolink)
-    assert str(info.value) == "unknown plant 'bullet'; plants: pinocchio, mujoco, franka:HOST"
+    assert str(info.value) == (
+        "unknown plant 'bullet'; plants: pinocchio, mujoco, mujoco:KEY=VALUE,…, mujoco:franka, "
+        "franka:HOST"
+    )
     assert PLANTS == ("pinocchio", "mujoco")
+
+
+def test_mujoco_specs_are_parsed_and_checked() -> None:
+    from genfuzz.plants import mujoco_options, robot_conventions
+
+    assert mujoco_options("pinocchio") is None and mujoco_options("mujoco") == {}
+    assert mujoco_options("mujoco:integrator=euler,substeps=2") == {
+        "integrator": "euler",
+        "substeps": 2,
+    }
+    assert mujoco_options("mujoco:franka,substeps=2") == {
+        "franka": True,
+        "integrator": "implicitfast",  # franky-sim's
+        "substeps": 2,
+    }
+    assert robot_conventions("mujoco:franka") and robot_conventions("franka:10.0.0.2")
+    assert not robot_conventions("mujoco") and not robot_conventions("pinocchio")
+    with pytest.raises(ConfigError) as info:
+        mujoco_options("mujoco:timestep=2")
+    assert str(info.value) == (
+        "--plant mujoco: unknown option 'timestep=2'; options: integrator=VALUE, substeps=VALUE"
+    )
+    with pytest.raises(ConfigError) as info:
+        mujoco_options("mujoco:substeps=x")
+    assert str(info.value) == "--plant mujoco: substeps must be an integer, got 'x'"
 
 
 # ------------------------------------------------------------------ MuJoCo
@@ -249,6 +277,24 @@ def test_mujoco_extras_change_the_motion(ur5) -> None:
         for _ in range(300):
             plant.advance(np.zeros(ur5.n), 1e-3)
     assert np.linalg.norm(damped.dq) < 0.5 * np.linalg.norm(free.dq)
+
+
+@needs_mujoco
+def test_mujoco_derives_its_constants_with_the_armature(ur5) -> None:
+    """dof_invweight0 (the dry-friction constraint's softness) is MuJoCo's with the armature.
+
+    Set after compiling, the armature left it at the bare links' (an FR3's wrist: 555
+    instead of 13, its friction 40× too soft against franky-sim's).
+    """
+    import mujoco
+
+    plant = MuJoCoPlant(ur5, armature=0.5, frictionloss=1.0)
+    bare = MuJoCoPlant(ur5)
+    model = mujoco.MjModel.from_xml_string(plant.xml)
+    model.dof_armature[:] = 0.5
+    mujoco.mj_setConst(model, mujoco.MjData(model))  # what compiling with the armature gives
+    np.testing.assert_allclose(plant.model.dof_invweight0, model.dof_invweight0, rtol=1e-9)
+    assert plant.model.dof_invweight0[-1] < 0.1 * bare.model.dof_invweight0[-1]
 
 
 @needs_mujoco

@@ -152,18 +152,19 @@ def add_lock(parser: argparse.ArgumentParser) -> None:
 
 
 def plant_name(text: str) -> str:
-    """``--plant``'s value: an engine of :data:`genfuzz.plants.PLANTS` or ``franka:HOST[,…]``."""
-    from ..plants import PLANTS, franka_options
+    """``--plant``'s value: a plant :func:`genfuzz.plants.make_plant` builds (options checked)."""
+    from ..plants import PLANTS, check_plant, franka_options, mujoco_options
 
     if text in PLANTS:
         return text
     try:
-        if franka_options(text) is not None:
-            return text
+        if franka_options(text) is not None or mujoco_options(text) is not None:
+            return check_plant(text)
     except ConfigError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     raise argparse.ArgumentTypeError(
-        f"invalid choice: {text!r} (choose from {', '.join(map(repr, PLANTS))}, 'franka:HOST')"
+        f"invalid choice: {text!r} (choose from {', '.join(map(repr, PLANTS))}, "
+        "'mujoco:KEY=VALUE,…', 'mujoco:franka', 'franka:HOST')"
     )
 
 
@@ -172,8 +173,10 @@ def add_plant(parser: argparse.ArgumentParser) -> None:
         "--plant",
         type=plant_name,
         default="pinocchio",
-        metavar="{pinocchio,mujoco,franka:HOST}",
-        help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco]), or "
+        metavar="{pinocchio,mujoco,mujoco:franka,franka:HOST}",
+        help="the engine of the true arm (default pinocchio; mujoco needs genfuzz[mujoco], "
+        "options after a colon: integrator=rk4|euler|implicitfast, substeps=N; mujoco:franka "
+        "simulates a --plant franka run: the robot's conventions, franky-sim's integrator), or "
         "a Franka at HOST through libfranka (genfuzz[franka]; options after commas: "
         "rate_limit=N·m/s, max_missed=TICKS, budget=S, position_margin=RAD, "
         "velocity_fraction=F, move_speed=RAD/S, realtime=1; docs/robots.md)",

@@ -168,6 +168,7 @@ def run_request(args: argparse.Namespace) -> RunRequest:
 
     """
     from ..controllers.registry import default_controllers_and_notes, parse_controllers
+    from ..plants import franka_options, robot_conventions
     from ..report.folder import default_out
 
     study = load_study_arg(args)
@@ -185,10 +186,10 @@ def run_request(args: argparse.Namespace) -> RunRequest:
     names = parse_controllers(spec)
     study = structure_gains(args, apply_gains(args, study, names))
     plant_options: dict[str, Any] = {}
-    if args.plant.startswith("franka:"):
+    if robot_conventions(args.plant):  # a Franka, or MuJoCo as one
         robot, plant_options = _franka(args, study, robot, base, len(names))
         notes += ("the nominal model has no gravity: the Franka compensates it itself",)
-    elif args.plant != "pinocchio":
+    if args.plant != "pinocchio" and franka_options(args.plant) is None:
         from ..plants import make_plant
 
         make_plant(args.plant, robot)  # mujoco installed, the URDF compiles: before any run
@@ -205,19 +206,23 @@ def run_request(args: argparse.Namespace) -> RunRequest:
 def _franka(
     args: argparse.Namespace, study: Study, robot: Robot, base: Scenario | None, runs: int
 ) -> tuple[Robot, dict[str, Any]]:
-    """The gravity-free model and the plant's options of ``--plant franka:HOST``.
+    """The gravity-free model and the options of ``--plant franka:HOST`` or ``mujoco:franka``.
 
     Refuses what does not apply to a robot (``--scenario``, the simulated
     uncertainty, sensing and actuation tables, gravity in the model, the live
     viewer), connects once (no robot at HOST, a robot in error: one line) and,
     where the robot is away from the reference's start or several
     controllers run, asks before moving it (``--yes``: without asking).
+    ``mujoco:franka``, its simulation, has the same conventions and starts
+    where the reference does.
     """
     import numpy as np
 
-    from ..plants import FrankaPlant, make_plant
+    from ..plants import FrankaPlant, franka_options, make_plant
     from ..plants.franka_plant import START_TOLERANCE, check_nominal
 
+    robot_plant = franka_options(args.plant) is not None
+    flag = "--plant franka" if robot_plant else "--plant mujoco:franka"
     given = [f"[{key}]" for key in ("uncertainty", "sensing", "actuation") if key in study.settings]
     if args.scenario or study.scenarios or given:
         what = "--scenario" if args.scenario or study.scenarios else " and ".join(given)
@@ -225,10 +230,10 @@ def _franka(
             "--plant",
             args.plant,
             "",
-            message=f"--plant franka: {what} does not apply to a robot (it brings its own "
+            message=f"{flag}: {what} does not apply to a robot (it brings its own "
             "uncertainty, sensing and actuation)",
         )
-    if args.viz:
+    if args.viz and robot_plant:
         raise ConfigError(
             "--viz",
             True,
@@ -239,6 +244,8 @@ def _franka(
     if study.settings.get("gravity"):
         check_nominal(robot.with_gravity(float(study.settings["gravity"])))
     robot = robot.with_gravity(0.0)
+    if not robot_plant:
+        return robot, {}
     scenario = study.scenario(robot, None, base)
     q0 = scenario.reference(0.0).q
     plant = make_plant(args.plant, robot)

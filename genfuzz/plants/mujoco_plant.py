@@ -195,6 +195,10 @@ class MuJoCoPlant(Plant):
         fr = self.uncertainty.friction
         if fr is not None and not np.any(fr.coulomb):
             self._mode &= ~1
+        # What MuJoCo derived from the model at compile, again with the armature set above:
+        # dof_invweight0 scales the softness of the dry-friction constraint (without it,
+        # 40× too soft on an FR3's wrist, whose armature is 38× its link's inertia).
+        mujoco.mj_setConst(model, self.data)
         self._q = np.zeros(n)
         self._dq = np.zeros(n)
         self._t = 0.0

@@ -11,7 +11,7 @@ import numpy as np
 from .. import _checks, limits
 from ..controllers.controller import StepController
 from ..exceptions import ConfigError
-from ..plants import PLANTS, PinocchioPlant, Plant, make_plant
+from ..plants import PinocchioPlant, Plant, check_plant, make_plant
 from ..plants.pinocchio_plant import INTEGRATORS
 from ..reference import Reference
 from ..result import SimResult
@@ -241,8 +241,8 @@ def simulate_scenario(
             actuation, torque limit; its gravity, when it sets one, applies
             to the plant (a copy of ``robot``; set it on ``robot`` too if a
             model-based controller uses it).
-        plant: An engine name of :data:`~genfuzz.plants.PLANTS` (built with
-            the scenario's uncertainty), a ready :class:`Plant` (used as it
+        plant: A plant name of :func:`~genfuzz.plants.make_plant` (built with
+            the scenario's uncertainty where it applies), a ready :class:`Plant` (used as it
             is), or None for ``"pinocchio"``.
         progress: As in :func:`simulate`.
         observer: As in :func:`simulate`.
@@ -254,8 +254,7 @@ def simulate_scenario(
     robot = robot.with_gravity(scenario.gravity)
     uncertainty: Uncertainty | None = scenario.uncertainty
     if isinstance(plant, str):
-        _checks.choice("plant", plant, PLANTS)
-        plant = make_plant(plant, robot, scenario.uncertainty)
+        plant = make_plant(check_plant(plant), robot, scenario.uncertainty)
     if plant is not None:
         uncertainty = None
     return simulate(
