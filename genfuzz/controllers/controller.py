@@ -250,10 +250,11 @@ class Controller(abc.ABC):
 
         added by :meth:`step` after :meth:`compute`, at the reference's
         velocity q̇_d (a feed-forward: no loop through the measured q̇) with
-        :data:`FRICTION_SLIP` v_s. A drive's friction the user states is
+        ``FRICTION_SLIP`` = 0.01 rad/s as v_s. A drive's friction the user states is
         known, and every controller compensates it this one way: the
-        registry gives each the robot's :attr:`~genfuzz.robot.Robot.drive`
-        (a controller built directly gets it from this call). What nobody
+        registry gives each the robot's ``drive``
+        (:meth:`~genfuzz.robot.Robot.with_drive`; a controller built
+        directly gets it from this call). What nobody
         states (a plant's own drive) is left to the law.
 
         Args:
