@@ -123,12 +123,14 @@ def _friction(  # pragma: no cover - compiled
     damping: np.ndarray,
     coulomb: np.ndarray,
     slip: float,
-) -> np.ndarray:
-    """τ + B v + F_c tanh(v / v_s), a new (n,) array: numpy's expression, element by element."""
-    out = np.empty(tau.shape[0])
+    out: np.ndarray,
+) -> None:
+    """``out`` = τ + B v + F_c tanh(v / v_s): numpy's expression, element by element.
+
+    ``out`` is numpy's (the loop takes the float64 array it makes as it is).
+    """
     for i in range(tau.shape[0]):
         out[i] = tau[i] + (damping[i] * v[i] + coulomb[i] * np.tanh(v[i] / slip))
-    return out
 
 
 def flatten_telemetry(telemetry: dict[str, np.ndarray], out: np.ndarray) -> None:
@@ -236,7 +238,9 @@ class Controller(abc.ABC):
         tau = self.compute(q, dq, ddq_des, TrackingError(e, de, ie), float(dt))
         friction = self._friction
         if friction is not None:  # the stated drive's friction, fed forward (D25)
-            tau = _friction(tau, dq_des, *friction, FRICTION_SLIP)
+            out = np.empty(self._shape)
+            _friction(tau, dq_des, *friction, FRICTION_SLIP, out)
+            tau = out
         gate = self._ie_gate
         _integrate(self._ie, e, dt, self._ones if gate is None else gate)  # ∫e += e dt (gated)
         return tau
@@ -275,7 +279,7 @@ class Controller(abc.ABC):
             return
         self._friction = (damping, coulomb)
         z = np.zeros(self.n)
-        _friction(z, z, damping, coulomb, FRICTION_SLIP)  # compiled now, not on a step
+        _friction(z, z, damping, coulomb, FRICTION_SLIP, z.copy())  # compiled now, not on a step
 
     @property
     def friction(self) -> Drive | None:
