@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from copy import deepcopy
+
 import numpy as np
 import pytest
 import tomllib
@@ -176,7 +178,7 @@ def test_every_controller_feeds_the_stated_friction_forward(name: str) -> None:
     robot = load_robot("ur5", drive=drive)
     scenario = arm_scenario(robot, 1.0)
     with_drive = CONTROLLERS[name](robot, scenario)
-    bare = CONTROLLERS[name](robot, scenario)
+    bare = deepcopy(with_drive)
     bare.set_friction(None)
     assert with_drive.friction is not None and bare.friction is None
     assert np.allclose(with_drive.friction.coulomb, drive.coulomb)
