@@ -7,6 +7,7 @@ import pytest
 
 from genfuzz import AdaptiveFuzzyISMC, ConfigError, LoopModel, Robot, Sinusoid
 from genfuzz.controllers import design
+from genfuzz.controllers.gains import AFISMCGains
 from genfuzz.robots import load_robot
 from genfuzz.robots.planar import planar_urdf
 from genfuzz.scenarios import arm_reference
@@ -354,3 +355,57 @@ def test_lagged_loop_leaves_afismc_out_where_3ptl_is_over_the_figure() -> None:
     panda = load_robot("panda")  # 3pTλ = 1.8: tracks in realistic (0.0077 rad)
     sc = scenario_variant(panda, default_scenario(panda, 20.0), "realistic")
     assert design.lagged_loop(panda, sc.reference, 20.0, sc.loop_model()) is None
+
+
+@pytest.mark.parametrize("prior", [False, True])
+def test_the_box_holds_m_and_a_drive_nobody_states(prior: bool) -> None:
+    """D23: M̂'s box holds M + the typical armature, F̂'s bound the driven arm's F.
+
+    UR5: the typical armature of a 28 N·m wrist (0.111 kg·m²) is 6.5 times
+    wrist_3's link inertia; afismc-prior in ``realistic`` with it went 0.0037 →
+    0.154 rad before the room (0.0059 with it).
+    """
+    from genfuzz.drive import typical_drive
+
+    robot = load_robot("ur5")
+    ref = arm_reference(robot)
+    g = AdaptiveFuzzyISMC.for_robot(robot, ref, 2 * np.pi, prior=prior).gains
+    u = design.universes_for(robot, ref, 2 * np.pi)
+    drive = typical_drive(robot)
+    room = design.unstated_drive(robot)
+    np.testing.assert_allclose(room.armature, design.DRIVE_ROOM * drive.armature)
+    _, loaded = design.design_models(robot)
+    driven = loaded.with_drive(drive)
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        q = rng.uniform(u.q_lower, u.q_upper)
+        dq = rng.uniform(u.dq_lower, u.dq_upper)
+        m = driven.mass_matrix(q)  # M + the payload's + diag(I_a)
+        f = driven.forward_dynamics(q, dq, -drive.torque(dq))  # with the drive's friction
+        if prior:  # what the fuzzy systems hold: the residual over the nominal model
+            m, f = m - robot.mass_matrix(q), f - robot.drift(q, dq)
+            assert np.all(np.diag(m) > g.m_floor)  # the residual's lower end: below
+        else:  # the floor stays under the drive-less M: the plant may have no drive
+            assert np.all(g.m_floor < np.diag(robot.mass_matrix(q)))
+        assert np.all(np.abs(m) < g.bound_m)
+        assert np.all(np.abs(f) < g.bound_f)
+    assert g.bound_m[5, 5] > 2.0 * drive.armature[5] > 10.0 * robot.mass_matrix(robot.home)[5, 5]
+    # A drive the robot states is in the nominal model: no room beyond it (the
+    # same box without the prior, M + I_a either way; the prior's residual has none).
+    stated = robot.with_drive(drive)
+    assert design.unstated_drive(stated).zero
+    told = AdaptiveFuzzyISMC.for_robot(stated, ref, 2 * np.pi, prior=prior).gains
+    if prior:
+        assert told.bound_m[5, 5] < 0.1 * g.bound_m[5, 5]
+    else:
+        assert told.bound_m[5, 5] == pytest.approx(g.bound_m[5, 5])
+
+
+def test_a_negative_floor_needs_the_nominal_model() -> None:
+    """D23: m_floor < 0 is the lower end of afismc-prior's residual, meaningless without it."""
+    gains = AFISMCGains(m_floor=-0.1)
+    with pytest.raises(ConfigError) as info:
+        AdaptiveFuzzyISMC(2, gains)
+    assert str(info.value) == (
+        "m_floor must be >= 0 without a nominal model (D12), got [-0.1, -0.1]"
+    )

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from genfuzz import ConfigError, Robot, paper_scenario
+from genfuzz import ConfigError, Drive, Robot, paper_scenario
+from genfuzz.drive import typical_drive
 from genfuzz.robots import load_robot
 from genfuzz.scenarios import (
     SCENARIOS,
@@ -106,7 +107,15 @@ def test_realistic_scenario(twolink) -> None:
 
     base = paper_scenario()
     sc = scenario_variant(twolink, base, "realistic")
-    assert sc.name == "realistic" and sc.uncertainty == base.uncertainty
+    assert sc.name == "realistic" and sc.uncertainty.payloads == base.uncertainty.payloads
+    # The drive of a geared arm, which no controller is told of (issue 20, D23) ...
+    drive = sc.uncertainty.drive
+    assert drive is not None
+    np.testing.assert_array_equal(drive.armature, typical_drive(twolink).armature)
+    np.testing.assert_array_equal(drive.coulomb, typical_drive(twolink).coulomb)
+    # ... and none beyond a drive the robot states.
+    stated = twolink.with_drive(Drive(armature=0.1))
+    assert scenario_variant(stated, base, "realistic").uncertainty.drive is None
     assert sc.sensing == REALISTIC_SENSING and sc.actuation == REALISTIC_ACTUATION
     assert REALISTIC_SENSING.counts_per_rev == 2**19 and REALISTIC_SENSING.velocity == "tracker"
     # 1 kHz: one sample measured late, one sample commanded late, 0.5 ms drive lag.

@@ -150,11 +150,17 @@ class AdaptiveFuzzyISMC(Controller):
         u = self.universes
         self.f_hat = FuzzyApproximator(structure.f, *u.f_bounds(), g.bound_f, g.projection)
         floor = None
-        if np.any(g.m_floor > 0) and nominal is None:  # keep M̂'s diagonal positive (D12)
+        lower = np.asarray(g.m_floor)
+        if nominal is None and np.any(lower < 0):
+            reason = "must be >= 0 without a nominal model (D12)"
+            raise ConfigError("m_floor", lower.tolist(), reason)
+        if nominal is None and np.any(lower > 0) or nominal is not None and np.any(lower < 0):
+            # without a model, M̂'s diagonal keeps its sign (D12); with one, the
+            # residual's box is [L_i, M_m,ii]: room above for an unstated drive (D23)
             if g.projection != "rule":
                 raise ConfigError("m_floor", g.m_floor, "needs the 'rule' (box) projection")
             floor = -np.ravel(g.bound_m).copy()
-            floor[:: self.n + 1] = g.m_floor
+            floor[:: self.n + 1] = np.maximum(lower, floor[:: self.n + 1])
         self.m_hat = FuzzyApproximator(
             structure.m, u.q_lower, u.q_upper, np.ravel(g.bound_m), g.projection, floor
         )

@@ -55,6 +55,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..drive import Drive, typical_drive
 from ..loop import LoopModel
 from ..reference import Reference
 from ..robot import Robot
@@ -132,6 +133,29 @@ def design_models(robot: Robot) -> list[Robot]:
     return [robot, loaded]
 
 
+#: The bounds leave room for this multiple of the drive a geared arm of the URDF's
+#: effort limits typically has and nobody states (:func:`unstated_drive`, D23).
+DRIVE_ROOM = 1.0
+
+
+def unstated_drive(robot: Robot) -> Drive:
+    """The drive M̂'s box and F̂'s bound leave room for, per joint (D23).
+
+    :data:`DRIVE_ROOM` times :func:`genfuzz.drive.typical_drive` (armature,
+    viscous and Coulomb friction from the URDF's effort limits); none where
+    the robot states its drive (:meth:`Robot.with_drive`): that one is in the
+    nominal model already.
+    """
+    if not robot.drive.zero:
+        return Drive().per_joint(robot.n)
+    typical = typical_drive(robot)
+    return Drive(
+        armature=DRIVE_ROOM * typical.armature,
+        damping=DRIVE_ROOM * typical.damping,
+        coulomb=DRIVE_ROOM * typical.coulomb,
+    )
+
+
 class ModelExtremes(NamedTuple):
     """Extremes of the nominal and the loaded model (:func:`design_models`) over samples."""
 
@@ -150,16 +174,32 @@ class ModelExtremes(NamedTuple):
     """Per entry max |M_ij − M₀,ij|, shape (n, n)."""
     m_inv_max: np.ndarray
     """Per joint max (M⁻¹)_ii of the nominal model [1/(kg·m²)], shape (n,)."""
+    f_drive: np.ndarray
+    """Per joint max of |F_i| and |h_i + D_i| / (M_ii + I_a,i) of the loaded arm with
+    the drive nobody states (:func:`unstated_drive`: friction D, armature I_a)
+    [rad/s²], shape (n,); 0 without one (D23)."""
+    f_drive_res: np.ndarray
+    """The same arm's |F_i − F₀,i| and |h_i + D_i − h₀,i| / (M_ii + I_a,i), shape (n,) (D23)."""
+    armature: np.ndarray
+    """Per joint I_a of the drive nobody states [kg·m²], shape (n,) (D23)."""
 
 
 def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtremes:
-    """The :class:`ModelExtremes` over :data:`BOUND_SAMPLES` uniform samples of the universes."""
+    """The :class:`ModelExtremes` over :data:`BOUND_SAMPLES` uniform samples of the universes.
+
+    ``f_drive`` and ``f_drive_res`` are those of the loaded arm with the
+    drive nobody states (:func:`unstated_drive`): its friction over
+    M_ii + I_a, and the F it gives (D23).
+    """
     rng = np.random.default_rng(seed)
     n = robot.n
     f_max, m_max, m_min = np.zeros(n), np.zeros((n, n)), np.full(n, np.inf)
     coupling, m_inv_max = np.ones(n), np.zeros(n)
     f_res, m_res = np.zeros(n), np.zeros((n, n))
+    f_drive, f_drive_res = np.zeros(n), np.zeros(n)
     nominal, loaded = design_models(robot)
+    drive = unstated_drive(robot)
+    driven = None if drive.zero else loaded.with_drive(drive)
     for _ in range(BOUND_SAMPLES):
         q = rng.uniform(universes.q_lower, universes.q_upper)
         dq = rng.uniform(universes.dq_lower, universes.dq_upper)
@@ -176,7 +216,19 @@ def model_bounds(robot: Robot, universes: Universes, seed: int = 0) -> ModelExtr
         m_inv_max = np.maximum(m_inv_max, inverse)
         f_res = np.maximum(f_res, np.maximum(np.abs(f1 - f0), np.abs(h1 - h0) / d1))
         m_res = np.maximum(m_res, np.abs(m1 - m0))
-    return ModelExtremes(f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max)
+        if driven is not None:  # the drive's friction and inertia (D23)
+            friction = drive.torque(dq)
+            f2 = driven.forward_dynamics(q, dq, -friction)
+            h2 = h1 + friction
+            d2 = d1 + drive.armature
+            f_drive = np.maximum(f_drive, np.maximum(np.abs(f2), np.abs(h2) / d2))
+            f_drive_res = np.maximum(
+                f_drive_res, np.maximum(np.abs(f2 - f0), np.abs(h2 - h0) / d2)
+            )
+    return ModelExtremes(
+        f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max,
+        f_drive, f_drive_res, drive.armature.copy(),
+    )  # fmt: skip
 
 
 def _inverse_diagonal(robot: Robot, q: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -280,21 +332,35 @@ def gains_for(
     """
     loop = loop or LoopModel()
     dt, lag, velocity_bandwidth = loop.dt, float(loop.lag or loop.dt), loop.velocity_bandwidth
-    f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max = model_bounds(robot, universes)
+    f_max, m_max, m_min, coupling, f_res, m_res, m_inv_max, f_drive, f_drive_res, armature = (
+        model_bounds(robot, universes)
+    )
     phi = 0.05
     diag = np.diag(m_max)
     m_floor = M_FLOOR * np.sqrt(np.outer(diag, diag))
     model_f = np.maximum(2.0 * f_max, F_FLOOR)  # (n,)
     model_m = np.maximum(2.0 * m_max, m_floor)  # (n, n)
     bound_f, bound_m = model_f, model_m
-    rate_f, rate_m = F_RATE * model_f, M_RATE * model_m
+    diag_floor = M_FLOOR_DIAG * m_min  # m̂_ii >= L_i (D12)
+    room_f = np.maximum(2.0 * f_drive, F_FLOOR)
     if prior:  # the residual covers what the loaded arm differs by (D13)
         bound_f = np.maximum(2.0 * f_res, F_FLOOR)
         bound_m = np.maximum(2.0 * m_res, m_floor)
-        rate_f = F_RATE * bound_f  # per unit of the residual's bound, as without the prior
-        rate_m = M_RATE * bound_m  # M̂'s law multiplies a: slow on a long chain
+        diag_floor = -np.diag(bound_m)  # the room is above it: a drive only adds inertia
+        room_f = np.maximum(2.0 * f_drive_res, F_FLOOR)
+    # Rates per unit of the bounds without the drive (D13); ...
+    rate_f = F_RATE * bound_f  # per unit of the residual's bound with the prior
+    rate_m = M_RATE * bound_m  # with the prior, M̂'s law multiplies a: slow on a long chain
     a_bound = np.maximum(2.0 * f_max, F_FLOOR)
     rate_m = rate_m * sampled_rate(rate_m, a_bound, m_inv_max, dt, lag or dt)[:, None]
+    # ... the boxes leave room for the drive nobody states, and M̂'s diagonal
+    # learns it as fast as a step of its law allows (D23).
+    room_m = 2.0 * armature  # (n,) [kg·m²]
+    rate_m[np.diag_indices(robot.n)] += room_rate(
+        M_RATE * room_m, rate_m, a_bound, m_inv_max, dt, lag or dt
+    )
+    bound_f = np.maximum(bound_f, room_f)
+    bound_m = bound_m + np.diag(room_m)
     kappa = np.full(robot.n, PHI_SAMPLING)
     layer_inertia = np.zeros(robot.n)
     if not prior:
@@ -318,10 +384,10 @@ def gains_for(
         phi_sampling=sliding.kappa,
         layer_inertia=layer_inertia,
         ring_decay=ring_decay,
-        rho_max=np.maximum(2.0 * f_max, F_FLOOR),
+        rho_max=np.maximum(2.0 * np.maximum(f_max, f_drive), F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,
-        m_floor=M_FLOOR_DIAG * m_min,
+        m_floor=diag_floor,
         projection="rule",
         m_law="gradient",
     )
@@ -384,9 +450,58 @@ def sampled_rate(
         lag: T [s], :attr:`genfuzz.loop.LoopModel.lag` (dt: no lag but the sample's).
 
     """
-    gain = dt * dt * m_inv_max * (rate_m * a_bound[None, :] ** 2).sum(axis=1)
+    gain = step_gain(rate_m, a_bound, m_inv_max, dt)
     cap = SAMPLED_RATE_GAIN * (dt / max(lag, dt)) ** 2
     return np.minimum(1.0, cap / np.maximum(gain, 1e-300))
+
+
+def step_gain(
+    rate_m: np.ndarray, a_bound: np.ndarray, m_inv_max: np.ndarray, dt: float
+) -> np.ndarray:
+    r"""The step gain :math:`g_i = dt^2 (M^{-1})_{ii} \sum_j \gamma_{m,ij} a_j^2`, shape (n,) (D17).
+
+    Its arguments are :func:`sampled_rate`'s.
+    """
+    return dt * dt * m_inv_max * (rate_m * a_bound[None, :] ** 2).sum(axis=1)
+
+
+#: The room's rate raises a row's step gain g (:func:`step_gain`) to at most this
+#: times (dt / T)² (D23): a thirtieth of :data:`SAMPLED_RATE_GAIN`.
+ROOM_RATE_GAIN = 0.1
+
+
+def room_rate(
+    rate: np.ndarray,
+    rate_m: np.ndarray,
+    a_bound: np.ndarray,
+    m_inv_max: np.ndarray,
+    dt: float,
+    lag: float,
+) -> np.ndarray:
+    r"""The rate γ_room,i M̂'s diagonal adds to learn a drive nobody states, shape (n,) (D23).
+
+    ``rate`` (M_RATE times the room, per joint) scaled so that the row's one
+    step gain g_i (:func:`step_gain`, with the rates ``rate_m`` already there)
+    rises to at most :data:`ROOM_RATE_GAIN` (dt / T)², and not at all where it
+    is there already. A drive's rotor inertia can be hundreds of times a light
+    wrist's (xArm7's joint 7: 670): at the full rate per unit of that box
+    the step gain of a drive-less arm would reach the stability cap (g = 3)
+    and M̂'s diagonal would wander over the room the drive leaves (measured
+    in the ideal loop: TIAGo's arm 0.0027 → 0.0090 rad, SO-ARM101 diverged).
+
+    Args:
+        rate: γ_m,ii of the room alone [1/s], shape (n,).
+        rate_m: γ_m,ij without it, shape (n, n).
+        a_bound: Bound of |a_j| [rad/s²], shape (n,).
+        m_inv_max: max (M⁻¹)_ii [1/(kg·m²)], shape (n,).
+        dt: Controller period [s].
+        lag: T [s] (dt: no lag but the sample's).
+
+    """
+    base = step_gain(rate_m, a_bound, m_inv_max, dt)
+    extra = dt * dt * m_inv_max * rate * a_bound**2
+    free = np.maximum(ROOM_RATE_GAIN * (dt / max(lag, dt)) ** 2 - base, 0.0)
+    return rate * np.minimum(1.0, free / np.maximum(extra, 1e-300))
 
 
 #: Samples of the arm's configurations for :func:`unmodelled_loop`.

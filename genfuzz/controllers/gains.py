@@ -50,10 +50,13 @@ class AFISMCGains:
             the paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f,i > 0 of f̂_i [rad/s²] (46), per joint.
         bound_m: Consequent bound M_m,ij > 0 of m̂_ij [kg·m²] (47), per entry.
-        m_floor: Floor L_i >= 0 of the diagonal consequents of m̂_ii [kg·m²],
-            per joint (box projection only; 0: the paper's symmetric bound).
-            M̂'s diagonal then starts at L_i and never falls below it: the
-            sign of the input gain is kept (docs/deviations.md D12).
+        m_floor: Lower end L_i of the box of m̂_ii's diagonal consequents
+            [kg·m²], per joint (box projection only; 0: the paper's symmetric
+            box, −M_m,ii). Without a nominal model L_i >= 0: M̂'s diagonal
+            then starts at L_i and never falls below it, so the sign of the
+            input gain is kept (docs/deviations.md D12). With one
+            (``afismc-prior``) L_i < 0 bounds the residual from below, while
+            M_m,ii above it leaves room for a drive nobody states (D23).
         projection: ``"rule"`` (|θ| ≤ M per consequent) or ``"ball"``
             (the paper's ‖θ‖ ≤ M per system), docs/deviations.md D5.
         m_law: ``"gradient"`` (genfuzz's, converges), ``"printed"`` or
@@ -84,8 +87,9 @@ class AFISMCGains:
     def __post_init__(self) -> None:
         for name in ("c", "k", "phi"):
             object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
-        for name in ("eta", "rho0", "m_floor"):
+        for name in ("eta", "rho0"):
             object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
+        object.__setattr__(self, "m_floor", _real_entries("m_floor", self.m_floor))
         for name in ("gamma_f", "gamma_m", "bound_f", "bound_m"):
             object.__setattr__(self, name, _positive_entries(name, getattr(self, name)))
         gamma_rho = _checks.positive("gamma_rho", self.gamma_rho)
@@ -256,6 +260,11 @@ def _positive_entries(name: str, value: Any) -> Any:
 
 def _nonnegative_entries(name: str, value: Any) -> Any:
     arr = _at_most(name, value, _checks.nonnegative_vector(name, np.atleast_1d(value)))
+    return float(arr[0]) if np.ndim(value) == 0 else arr
+
+
+def _real_entries(name: str, value: Any) -> Any:
+    arr = _at_most(name, value, _checks.vector(name, np.atleast_1d(value)))
     return float(arr[0]) if np.ndim(value) == 0 else arr
 
 

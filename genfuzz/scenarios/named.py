@@ -31,7 +31,7 @@ gravity and torque limits) with one kind of uncertainty (PAPER.md (8)–(9)):
 | ``payload`` | the default scenario's payload (Section 5's pick and place) |
 | ``friction`` | F_v q̇ + F_c sgn(q̇): F_c and F_v · (peak reference speed) each 5 % of τ̄ |
 | ``disturbance`` | τ_d,i = 10 % of τ̄_i · sin(π t + 2π i / n) |
-| ``realistic`` | the default scenario's uncertainty, seen and driven as on a real arm (below) |
+| ``realistic`` | the default scenario's uncertainty and a drive, as on a real arm (below) |
 
 The paper gives no friction or disturbance magnitudes (docs/deviations.md
 D3), so they scale with the arm and the motion: τ̄_i is the peak nominal
@@ -49,15 +49,22 @@ gives every controller what an industrial arm's 1 kHz loop gives it
 - one sample of measurement delay and one of command delay (2 ms in all at
   1 kHz, as a fieldbus master that latches at one sync and writes at the
   next);
-- a drive (current loop) lag of 0.5 ms, saturation at the effort limits.
+- a drive (current loop) lag of 0.5 ms, saturation at the effort limits;
+- the drive of a geared arm, which no controller is told of
+  (:attr:`~genfuzz.uncertainty.Uncertainty.drive` =
+  :func:`genfuzz.drive.typical_drive`: reflected rotor inertia, viscous and
+  Coulomb friction per joint from the URDF's effort limits; none beyond a
+  drive the robot states, :meth:`Robot.with_drive`; docs/design.md).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
+from ..drive import typical_drive
 from ..exceptions import ConfigError
 from ..reference import Reference, Sinusoid
 from ..robot import Robot
@@ -340,7 +347,15 @@ def scenario_variant(robot: Robot, base: Scenario, name: str) -> Scenario:
     if name == "nominal":
         return base.with_(name=name, uncertainty=Uncertainty())
     if name == "realistic":
-        return base.with_(name=name, sensing=REALISTIC_SENSING, actuation=REALISTIC_ACTUATION)
+        # a geared arm's drive, unstated; a drive the robot states is the whole drive
+        drive = typical_drive(robot) if robot.drive.zero else None
+        uncertainty = replace(base.uncertainty, drive=drive)
+        return base.with_(
+            name=name,
+            uncertainty=uncertainty,
+            sensing=REALISTIC_SENSING,
+            actuation=REALISTIC_ACTUATION,
+        )
     if name == "payload":
         if not base.uncertainty.payloads:
             raise ConfigError("scenario", name, "needs a base scenario with a payload")
