@@ -465,9 +465,9 @@ def step_gain(
     return dt * dt * m_inv_max * (rate_m * a_bound[None, :] ** 2).sum(axis=1)
 
 
-#: The room's rate raises a row's step gain g (:func:`step_gain`) to at most this
-#: times (dt / T)² (D23): a thirtieth of :data:`SAMPLED_RATE_GAIN`.
-ROOM_RATE_GAIN = 0.1
+#: The room's rate raises a row's step gain g (:func:`step_gain`) to at most this,
+#: whatever the loop (D23): 0.1 (dt / T)² at ``realistic``'s T = 6.7 dt.
+ROOM_RATE_GAIN = 0.0022
 
 
 def room_rate(
@@ -500,7 +500,7 @@ def room_rate(
     """
     base = step_gain(rate_m, a_bound, m_inv_max, dt)
     extra = dt * dt * m_inv_max * rate * a_bound**2
-    free = np.maximum(ROOM_RATE_GAIN * (dt / max(lag, dt)) ** 2 - base, 0.0)
+    free = np.maximum(ROOM_RATE_GAIN - base, 0.0)
     return rate * np.minimum(1.0, free / np.maximum(extra, 1e-300))
 
 
