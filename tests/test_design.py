@@ -385,9 +385,12 @@ def test_the_box_holds_m_and_a_drive_nobody_states(prior: bool) -> None:
         if prior:  # what the fuzzy systems hold: the residual over the nominal model
             m, f = m - robot.mass_matrix(q), f - robot.drift(q, dq)
             assert np.all(np.diag(m) > g.m_floor)  # the residual's lower end: below
+            # Only the room its rate learns (the test below): all of it on wrist_3.
+            assert np.all(np.abs(m - np.diag(drive.armature)) < g.bound_m)
+            assert m[5, 5] < g.bound_m[5, 5]
         else:  # the floor stays under the drive-less M: the plant may have no drive
             assert np.all(g.m_floor < np.diag(robot.mass_matrix(q)))
-        assert np.all(np.abs(m) < g.bound_m)
+            assert np.all(np.abs(m) < g.bound_m)
         assert np.all(np.abs(f) < g.bound_f)
     assert g.bound_m[5, 5] > 2.0 * drive.armature[5] > 10.0 * robot.mass_matrix(robot.home)[5, 5]
     # A drive the robot states is in the nominal model: no room beyond it (the
@@ -409,3 +412,29 @@ def test_a_negative_floor_needs_the_nominal_model() -> None:
     assert str(info.value) == (
         "m_floor must be >= 0 without a nominal model (D12), got [-0.1, -0.1]"
     )
+
+
+def test_the_prior_leaves_only_the_room_its_rate_learns() -> None:
+    """D23: where one step of M̂'s law is at its room's cap already, the prior's box has none.
+
+    xArm7's joint 7 (M₇₇ ≈ 2.6·10⁻⁴ kg·m², typical armature 0.094): with the
+    whole room and no rate to learn it, its residual drifted up into it and the
+    ideal loop's tail went 0.0018 → 0.0028 rad. afismc keeps the whole room: its
+    layer is bounded by what M̂ holds (D15).
+    """
+    from genfuzz.drive import Drive, typical_drive
+
+    xarm = load_robot("xarm7")
+    ref = arm_reference(xarm)
+    bare = xarm.with_drive(Drive(armature=1e-12))  # a drive stated: no room
+    armature = typical_drive(xarm).armature[6]
+    prior = AdaptiveFuzzyISMC.for_robot(xarm, ref, 2 * np.pi, prior=True).gains
+    told = AdaptiveFuzzyISMC.for_robot(bare, ref, 2 * np.pi, prior=True).gains
+    assert prior.bound_m[6, 6] == pytest.approx(told.bound_m[6, 6], rel=1e-6)
+    np.testing.assert_allclose(prior.gamma_m, told.gamma_m, rtol=1e-6)
+    plain = AdaptiveFuzzyISMC.for_robot(xarm, ref, 2 * np.pi).gains
+    assert plain.bound_m[6, 6] > 2.0 * armature
+    # UR5's wrist_3 learns its room at the full rate, with the prior too.
+    ur5 = load_robot("ur5")
+    g = AdaptiveFuzzyISMC.for_robot(ur5, arm_reference(ur5), 2 * np.pi, prior=True).gains
+    assert g.gamma_m[5, 5] == pytest.approx(design.M_RATE * g.bound_m[5, 5], rel=0.05)

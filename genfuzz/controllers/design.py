@@ -16,8 +16,17 @@ uncertainty), each default as documented here and in docs/design.md:
   never cuts a consequent the loaded arm needs; with the prior, twice what
   the loaded arm differs from the nominal by. M̂'s diagonal has a floor of
   half the nominal min M_ii (D12).
-- **Learning rates** per bound: γ_f,i = 1.25 M_f,i (the paper's 50/40),
-  γ_m,ij = 0.05 M_m,ij (D13).
+- **A drive nobody states** (:func:`unstated_drive`, D23): the drive a
+  geared arm of the URDF's effort limits typically has
+  (:func:`genfuzz.drive.typical_drive`), unless the robot states one. M̂'s
+  diagonal box gains twice its armature I_a (with the prior the residual's
+  box is [−2 m_res, 2 m_res + R], R the share of 2 I_a its rate learns: a
+  drive only adds inertia), and F̂'s
+  bound and ρ_max cover the loaded arm with that drive (its friction over
+  M_ii + I_a).
+- **Learning rates** per drive-less bound: γ_f,i = 1.25 M_f,i (the paper's
+  50/40), γ_m,ij = 0.05 M_m,ij (D13), and on M̂'s diagonal 0.05 · 2 I_a as
+  far as one step of the law allows (:func:`room_rate`, D23).
 - **Anti-windup** at the URDF effort limits, and the sampled layer's κ per
   joint without the prior (:func:`sampled_layer`, D15).
 - **Surface and robust term** (:func:`surface`, D16): c = 2p, k = 2p²
@@ -356,9 +365,10 @@ def gains_for(
     # ... the boxes leave room for the drive nobody states, and M̂'s diagonal
     # learns it as fast as a step of its law allows (D23).
     room_m = 2.0 * armature  # (n,) [kg·m²]
-    rate_m[np.diag_indices(robot.n)] += room_rate(
-        M_RATE * room_m, rate_m, a_bound, m_inv_max, dt, lag or dt
-    )
+    extra = room_rate(M_RATE * room_m, rate_m, a_bound, m_inv_max, dt, lag or dt)
+    rate_m[np.diag_indices(robot.n)] += extra
+    if prior:  # only the room its rate learns: the prior's κ has no online bound (D23)
+        room_m = extra / M_RATE
     bound_f = np.maximum(bound_f, room_f)
     bound_m = bound_m + np.diag(room_m)
     kappa = np.full(robot.n, PHI_SAMPLING)
