@@ -64,7 +64,13 @@ def test_bounds_cover_the_model_with_a_payload_per_joint_and_entry(name: str) ->
         assert np.all(g.m_floor < np.diag(robot.mass_matrix(q)))
     assert g.projection == "rule"
     np.testing.assert_allclose(g.gamma_f, design.F_RATE * g.bound_f)
-    np.testing.assert_allclose(g.gamma_m, design.M_RATE * g.bound_m)
+    off = ~np.eye(robot.n, dtype=bool)
+    np.testing.assert_allclose(g.gamma_m[off], design.M_RATE * g.bound_m[off])
+    # The diagonal: the drive-less bound's rate, and up to the room's (D23).
+    room = 2.0 * design.unstated_drive(robot).armature
+    rate = np.diag(g.gamma_m)
+    assert np.all(rate >= design.M_RATE * (np.diag(g.bound_m) - room) * (1 - 1e-9))
+    assert np.all(rate <= design.M_RATE * np.diag(g.bound_m) * (1 + 1e-9))
     # The wrist of a UR10 no longer shares the shoulder's bound (it diverged in 0.1).
     if name == "ur10":
         assert g.bound_m[5, 5] < g.bound_m[1, 1] / 50
@@ -248,7 +254,8 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
         diag = np.diag(b.m_max)
         floor = design.M_FLOOR * np.sqrt(np.outer(diag, diag))
         unscaled = design.M_RATE * np.maximum(2.0 * b.m_res, floor)
-        assert np.allclose(rate_m, unscaled) != changed
+        off = ~np.eye(robot.n, dtype=bool)  # the diagonal adds the room's rate (D23)
+        assert np.allclose(rate_m[off], unscaled[off]) != changed
 
 
 def test_loop_model_adds_what_the_loop_delays() -> None:
@@ -302,7 +309,9 @@ def test_bounds_see_the_gravity_a_lift_carries(write_urdf) -> None:
         assert np.all(g.rho_max[1:] > 1.5 * local[1:])
         if not prior:
             assert np.all(g.bound_f[1:] > 1.5 * local[1:])
-            np.testing.assert_allclose(g.gamma_f, design.F_RATE * g.bound_f)
+            # per unit of the drive-less bound; the box may hold a drive's friction (D23)
+            assert np.all(g.gamma_f[1:] > design.F_RATE * 1.5 * local[1:])
+            assert np.all(g.gamma_f <= design.F_RATE * g.bound_f * (1 + 1e-9))
     # With the prior F̂ holds the payload's residual: its torque over the loaded inertia.
     nominal, loaded = design.design_models(robot)
     q = robot.home
