@@ -217,6 +217,8 @@ class _Nominal:
         (2, {"phi_sampling": 0.4, "layer_inertia": 0.3, "gamma_rho": 50.0}, "full", False),
         (3, {"phi_sampling": 0.3, "layer_inertia": [0.1, 2.0, 0.0], "rho0": 4.0}, "local", True),
         (2, {"phi_sampling": 0.4, "ring_decay": 0.2, "rho0": 3.0}, "full", False),
+        (3, {"learning_lag": [5.0, 0.0, 20.0], "phi_sampling": 0.3}, "full", True),
+        (2, {"learning_lag": 8.0, "layer_inertia": 0.3, "phi_sampling": 0.4}, "full", False),
         (2, {"m_law": "printed"}, "full", False),
         (2, {"m_law": "printed-tau"}, "full", False),
     ],
@@ -361,6 +363,30 @@ def test_noise_cap_lowers_the_layer_where_dq_is_not_q_s_derivative(fast: bool) -
     assert np.all(np.isinf(plain.noise_cap))  # 0 decay: off
     noisy.reset()
     assert np.all(np.isinf(noisy.noise_cap))
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_learning_scale_slows_m_hat_where_its_loop_outruns_the_layer(fast: bool) -> None:
+    """D24: ω_i² T = (h_i / m̂_ii) Σ_j γ_m,ij a_j² is kept ≤ 2 K_i, row by row; h_i = 0 is off."""
+    universes = Universes.symmetric(2, 1.0, 1.5)
+    gains = AFISMCGains(gamma_m=4.0, learning_lag=[0.5, 0.0], m_floor=1.0)
+    ctrl = AdaptiveFuzzyISMC(2, gains, universes, fast=fast)
+    plain = AdaptiveFuzzyISMC(2, gains.replace(learning_lag=0.0), universes, fast=fast)
+    z = np.zeros(2)
+    ddq = np.array([3.0, 3.0])  # a ≈ 3 rad/s², m̂_ii at its floor 1 kg·m²
+    ctrl.step(z, z, z, z, ddq, 1e-3)
+    plain.step(z, z, z, z, ddq, 1e-3)
+    a = ctrl.last_a
+    g = ctrl.gains  # per joint
+    gain = (g.rho0 + g.eta) / g.phi  # K_i = (ρ + η)/Φ: no widening (κ = 0)
+    omega2_t = 0.5 / 1.0 * 4.0 * (a @ a)  # h_0 / m̂_00 Σ_j γ_m a_j²
+    assert omega2_t > _kernels.LAG_DAMPING * gain[0]  # over the room: slowed to it
+    assert ctrl.learning_scale == pytest.approx(
+        [_kernels.LAG_DAMPING * gain[0] / omega2_t, 1.0], rel=1e-9
+    )
+    assert np.all(plain.learning_scale == 1.0)
+    ctrl.reset()
+    assert np.all(ctrl.learning_scale == 1.0)
 
 
 def test_step_allocations_do_not_grow_with_the_rule_count() -> None:

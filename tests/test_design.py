@@ -337,6 +337,38 @@ def test_a_loop_it_was_not_told_of_does_not_shake_the_arm(name: str) -> None:
     assert chatter["afismc-prior"] <= 1.5 * chatter["ctc"]
 
 
+def test_m_hat_learns_no_faster_than_the_layer_damps_over_the_lag() -> None:
+    """D24: with the prior, in a loop that lags, M̂'s rows are slowed to the layer's damping.
+
+    The double pendulum in ``realistic`` (its two joints share one light mode,
+    (M⁻¹)_ii M_ii up to 9.5): without it M̂'s law and the arm rang at a few Hz
+    from 1.6 s (0.2 rad, 12 N·m/s against ctc's 0.4), 2.83× ctc's chattering
+    over 20 s; with it 1.21×.
+    """
+    from genfuzz.controllers.registry import CONTROLLERS
+    from genfuzz.metrics import compute_metrics
+    from genfuzz.scenarios import default_scenario, scenario_variant
+    from genfuzz.sim import simulate_scenario
+
+    robot = load_robot("double_pendulum")
+    ideal = default_scenario(robot, 4.0)
+    real = scenario_variant(robot, ideal, "realistic")
+    lag = real.loop_model().lag
+    gains = AdaptiveFuzzyISMC.for_robot(robot, prior=True, loop=real.loop_model()).gains
+    coupling = design.model_bounds(robot, design.universes_for(robot, None, 0.0)).coupling
+    np.testing.assert_allclose(gains.learning_lag, coupling * lag)
+    for prior, loop in ((False, real.loop_model()), (True, ideal.loop_model())):
+        other = AdaptiveFuzzyISMC.for_robot(robot, prior=prior, loop=loop).gains
+        assert np.all(other.learning_lag == 0.0)  # without the prior, or in the exact loop: off
+    chatter, tail = {}, {}
+    for controller in ("afismc-prior", "ctc"):
+        result = simulate_scenario(robot, CONTROLLERS[controller](robot, real), real)
+        m = compute_metrics(result, tail_s=1.0)
+        chatter[controller], tail[controller] = sum(m.chattering), max(m.rms_error_tail)
+    assert chatter["afismc-prior"] <= 1.5 * chatter["ctc"]
+    assert tail["afismc-prior"] < 0.005
+
+
 def test_lagged_loop_leaves_afismc_out_where_3ptl_is_over_the_figure() -> None:
     """D21: the velocity loop's gain against the loop's lag along the lightest mode."""
     from genfuzz.controllers.registry import default_controllers_and_notes

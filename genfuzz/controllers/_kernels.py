@@ -34,12 +34,13 @@ WORK_FIELDS = (
 #: Rows of the ``ring`` field: s and Δs of the last step, the average r of
 #: sign(Δs_k) sign(Δs_k−1), the layer's scale, κ_i this step (:func:`layer_ring`),
 #: the cap of κ_i where q̇ is noisy (inf: none yet), q and q̇ of the last step
-#: (NaN before the first) and the share ν of steps whose q̇ is not q's derivative
-#: (:func:`layer_noise`).
+#: (NaN before the first), the share ν of steps whose q̇ is not q's derivative
+#: (:func:`layer_noise`), the layer's gain K_i this step and the scale of M̂'s row i
+#: this step (:func:`learning_scale`).
 RING_S, RING_DS, RING_R, RING_SCALE, RING_KAPPA = 0, 1, 2, 3, 4
-RING_CAP, RING_Q, RING_DQ, RING_N = 5, 6, 7, 8
+RING_CAP, RING_Q, RING_DQ, RING_N, RING_GAIN, RING_LEARN = 5, 6, 7, 8, 9, 10
 #: Rows of the ``ring`` field.
-RING_ROWS = 9
+RING_ROWS = 11
 #: Steps the average r spans (its weight 1/RING_STEPS per step).
 RING_STEPS = 20.0
 #: r below this: s alternates from one sample to the next, the layer rings.
@@ -54,12 +55,15 @@ NOISE_AMPLITUDE = 0.02
 #: ν_i above this: q̇_i is noisy (a reversal under Coulomb friction, a wrap of a
 #: continuous joint, are single steps).
 NOISE_SHARE = 0.5
+#: Share of the layer's gain K_i that M̂'s loop may take over the loop's lag:
+#: ω_i² T ≤ LAG_DAMPING K_i (:func:`learning_scale`, D24).
+LAG_DAMPING = 2.0
 
 
 def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
     """Shape of each of :data:`WORK_FIELDS` for n joints (the layout :func:`afismc_step` reads)."""
     return (
-        (4, n), (3,), (4, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
+        (4, n), (3,), (5, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
         (n,), (RING_ROWS, n), (n,), (n,), (n,), (n,), (n * n,),
     )  # fmt: skip
 
@@ -94,8 +98,8 @@ def afismc_step(
     o += 4 * n
     scalars = work[o : o + 3]
     o += 3
-    rates = work[o : o + 4 * n].reshape((4, n))
-    o += 4 * n
+    rates = work[o : o + 5 * n].reshape((5, n))
+    o += 5 * n
     rates_m = work[o : o + nn]
     o += nn
     x = work[o : o + 2 * n]
@@ -222,6 +226,34 @@ def layer_noise(
 
 
 @_jit
+def learning_scale(
+    rates: np.ndarray, rates_m: np.ndarray, m_hat: np.ndarray, a: np.ndarray, gain: float, i: int
+) -> float:
+    r"""The scale of M̂'s row i this step: its loop no faster than the layer damps (D24).
+
+    One row of θ̇_mij = −γ_m,ij s_i a_j ξ and the arm make an oscillator,
+    :math:`\ddot s_i \approx -\omega_i^2 s_i` with
+    :math:`\omega_i^2 = (M^{-1})_{ii} \sum_j \gamma_{m,ij} a_j^2`, which the layer
+    damps with its gain K_i = (ρ_i + η_i)/Φ_i. With the torque answering T late,
+    the loop's damping is K_i − ω_i² T: the row is scaled so that
+    ω_i² T ≤ :data:`LAG_DAMPING` K_i. (M⁻¹)_ii ≈ coupling_i / m̂_ii, and
+    rates[4, i] = T coupling_i [s] (0: off, scale 1).
+    """
+    lag = rates[4, i]
+    if lag <= 0.0:
+        return 1.0
+    m_ii = m_hat[i * a.shape[0] + i]
+    w2 = 0.0
+    for j in range(a.shape[0]):
+        w2 += rates_m[i * a.shape[0] + j] * a[j] * a[j]
+    if m_ii <= 0.0 or w2 <= 0.0:
+        return 1.0
+    w2 *= lag / m_ii
+    room = LAG_DAMPING * gain
+    return 1.0 if w2 <= room else room / w2
+
+
+@_jit
 def afismc_law(
     q: np.ndarray,
     dq: np.ndarray,
@@ -265,8 +297,9 @@ def afismc_law(
         gains: Rows c, k, Φ, η, shape (4, n).
         rho: ρ, shape (n,), updated in place.
         scalars: γ_ρ, ρ dead zone, the layer's ring decay (:func:`layer_ring`).
-        rates: Rows γ_f,i, ρ_max,i, κ_i of the sampled layer and its inertia
-            b_i [kg·m²] (κ_i ≤ b_i / m̂_ii at each step where b_i > 0), shape (4, n).
+        rates: Rows γ_f,i, ρ_max,i, κ_i of the sampled layer, its inertia
+            b_i [kg·m²] (κ_i ≤ b_i / m̂_ii at each step where b_i > 0) and the
+            lag of M̂'s row T coupling_i [s] (:func:`learning_scale`), shape (5, n).
         rates_m: γ_m,ij row-major, shape (n·n,).
         m_law: GRADIENT, PRINTED or PRINTED_TAU.
         dt: Step [s].
@@ -316,6 +349,7 @@ def afismc_law(
         ring[RING_KAPPA, i] = kappa
         if kappa > 0.0:  # the layer's sampled gain (ρ + η)/Φ at most κ/dt
             phi = max(phi, (rho[i] + eta) * dt / kappa)
+        ring[RING_GAIN, i] = (rho[i] + eta) / phi  # K_i this step [1/s]
         sat = min(max(si / phi, -1.0), 1.0)
         v[i] = ddq_des[i] - c * de[i] - k * e[i] - (rho[i] + eta) * sat  # (39)
         s[i] = si
@@ -333,8 +367,10 @@ def afismc_law(
             acc += m_hat[i * n + j] * a[j]
         tau[i] = acc  # (23): τ = M̂ (−F̂ + v')
     for i in range(n):
+        ring[RING_LEARN, i] = learning_scale(rates, rates_m, m_hat, a, ring[RING_GAIN, i], i)
+    for i in range(n):
         for j in range(n):
-            gamma_m = rates_m[i * n + j] * hold[i]
+            gamma_m = rates_m[i * n + j] * hold[i] * ring[RING_LEARN, i]
             if m_law == GRADIENT:  # θ̇_mij = −γ_m s_i a_j ξ (docs/deviations.md D1)
                 mgain[i * n + j] = -gamma_m * (s[i] * a[j])
             elif m_law == PRINTED:

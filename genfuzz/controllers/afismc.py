@@ -173,8 +173,8 @@ class AdaptiveFuzzyISMC(Controller):
         self._gains[...] = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
         self._scalars[...] = (g.gamma_rho, g.rho_deadzone, g.ring_decay)
         self._rates[...] = np.array(
-            [g.gamma_f, g.rho_max, g.phi_sampling, g.layer_inertia], dtype=float
-        )  # (4, n)
+            [g.gamma_f, g.rho_max, g.phi_sampling, g.layer_inertia, g.learning_lag], dtype=float
+        )  # (5, n)
         self._rates_m[...] = np.ravel(g.gamma_m).astype(float)  # (n·n,), row-major
         if torque_limit is None:
             self.torque_limit = np.full(n, np.inf)
@@ -313,6 +313,7 @@ class AdaptiveFuzzyISMC(Controller):
         self._ring[_kernels.RING_CAP] = np.inf  # no noise seen yet (D20)
         self._ring[_kernels.RING_Q] = np.nan  # no last sample
         self._ring[_kernels.RING_DQ] = np.nan
+        self._ring[_kernels.RING_LEARN] = 1.0  # M̂'s rows as designed (D24)
         self._norms_current = False
         if self._initial is not None:
             theta_f, theta_m, rho, ie, s = self._initial
@@ -460,10 +461,12 @@ class AdaptiveFuzzyISMC(Controller):
         if np.any(kappa > 0.0):  # Φ widened so that the layer's gain (ρ + η)/Φ ≤ κ/dt
             phi = np.maximum(phi, wide)
         sat = np.clip(s / phi, -1.0, 1.0)
+        self._ring[_kernels.RING_GAIN] = (self.rho + self._eta) / phi  # K_i this step [1/s]
         v = ddq_des - self._c * err.de - self._k * err.e - (self.rho + self._eta) * sat  # (39)
         a = v - f_hat  # (n,) [rad/s²]
         tau = m_hat @ a  # (23), (n,) [N·m]
         hold = self._hold.copy()  # 0 where the last torque was clipped (D15)
+        learn = self._learning_scale(a, np.diag(m_hat))  # M̂ no faster than the layer damps (D24)
 
         # Adaptive laws (26)–(28), explicit Euler over dt, then projection (46)–(49).
         self.f_hat.adapt(f_act, g.gamma_f * s * hold, dt)
@@ -473,7 +476,7 @@ class AdaptiveFuzzyISMC(Controller):
             m_gain = g.gamma_m * np.outer(s, a)
         else:  # "printed-tau": u_j = τ_j as in (27) read literally
             m_gain = g.gamma_m * np.outer(s, tau)
-        self.m_hat.adapt(m_act, (m_gain * hold[:, None]).ravel(), dt)
+        self.m_hat.adapt(m_act, (m_gain * (hold * learn)[:, None]).ravel(), dt)
         zone = np.maximum(g.rho_deadzone, wide)  # the dead zone is the layer, however wide (D8)
         growth = np.maximum(np.abs(s) - zone, 0.0) if g.rho_deadzone > 0.0 else np.abs(s)
         self.rho = np.minimum(self.rho + dt * g.gamma_rho * growth * hold, g.rho_max)  # (28)
@@ -503,6 +506,18 @@ class AdaptiveFuzzyISMC(Controller):
         ring[_kernels.RING_DS] = ds
         return ring[_kernels.RING_SCALE].copy()
 
+    def _learning_scale(self, a: np.ndarray, m_ii: np.ndarray) -> np.ndarray:
+        """:func:`_kernels.learning_scale` for every row, in numpy (the reference path)."""
+        lag = np.asarray(self.gains.learning_lag, dtype=float)
+        rows = np.asarray(self.gains.gamma_m) @ (a * a)  # Σ_j γ_m,ij a_j²
+        on = (lag > 0.0) & (m_ii > 0.0) & (rows > 0.0)
+        w2 = lag * rows / np.where(on, m_ii, 1.0)  # ω_i² T [1/s]
+        room = _kernels.LAG_DAMPING * self._ring[_kernels.RING_GAIN]
+        fast = on & (w2 > room)
+        scale = np.where(fast, room / np.where(fast, w2, 1.0), 1.0)
+        self._ring[_kernels.RING_LEARN] = scale
+        return scale
+
     def _noise_cap(
         self, q: np.ndarray, dq: np.ndarray, kappa: np.ndarray, width: np.ndarray, dt: float
     ) -> np.ndarray:
@@ -529,6 +544,11 @@ class AdaptiveFuzzyISMC(Controller):
     def noise_cap(self) -> np.ndarray:
         """Cap of each joint's κ set by a noisy q̇ (inf: none seen; D20), shape (n,)."""
         return self._ring[_kernels.RING_CAP].copy()
+
+    @property
+    def learning_scale(self) -> np.ndarray:
+        """Scale of each row of M̂'s law at the last step (1: as designed; D24), shape (n,)."""
+        return self._ring[_kernels.RING_LEARN].copy()
 
     @property
     def layer_scale(self) -> np.ndarray:

@@ -46,6 +46,9 @@ uncertainty), each default as documented here and in docs/design.md:
   most p (κ = p dt; up to 4p on a light joint, :data:`LIGHT_JOINT_GAIN`, D22).
   Its velocity gain c + p = 3p = 24 /s is that of the
   computed-torque baseline (k_v = 20) that sees the same noise.
+- **A loop that lags** (T > dt), with the prior: M̂'s rows learn no faster
+  than the layer damps over the lag (``learning_lag`` = T coupling_i;
+  docs/deviations.md D24).
 """
 
 from __future__ import annotations
@@ -305,6 +308,10 @@ def gains_for(
     # quantisation, not with the layer.
     exact = not np.isfinite(velocity_bandwidth)
     ring_decay = RING_DECAY if exact else 0.0
+    # With the prior, M̂'s rows no faster than the layer damps over the loop's
+    # lag (D24); without it 1/m̂_ii overstates (M⁻¹)_ii while M̂ learns from its
+    # floor. The exact loop (T = dt) as before.
+    learning_lag = coupling * lag if (prior and lag > dt) else np.zeros(robot.n)
     return AFISMCGains(
         c=sliding.c,
         k=sliding.k,
@@ -318,6 +325,7 @@ def gains_for(
         phi_sampling=sliding.kappa,
         layer_inertia=layer_inertia,
         ring_decay=ring_decay,
+        learning_lag=learning_lag,
         rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,

@@ -46,6 +46,11 @@ class AFISMCGains:
             next beyond Φ_i (the sampled layer rings), joint i's κ is
             multiplied by 1 − δ_r each step, for good, down to a tenth
             (0: off; docs/deviations.md D18).
+        learning_lag: h_i >= 0 [s], per joint: T coupling_i, the loop's lag T
+            times how far (M⁻¹)_ii exceeds 1/M_ii; where h_i > 0, row i of M̂'s
+            law is slowed at each step so that its loop with the arm,
+            ω_i² = (coupling_i / m̂_ii) Σ_j γ_m,ij a_j², keeps ω_i² T ≤ 2 K_i,
+            K_i the layer's gain (0: off; docs/deviations.md D24).
         rho_max: Upper bound on ρ_i [rad/s²], per joint (projection; inf for
             the paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f,i > 0 of f̂_i [rad/s²] (46), per joint.
@@ -75,6 +80,7 @@ class AFISMCGains:
     phi_sampling: Any = 0.0
     layer_inertia: Any = 0.0
     ring_decay: float = 0.0
+    learning_lag: Any = 0.0
     bound_f: Any = 40.0
     bound_m: Any = 80.0
     m_floor: Any = 0.0
@@ -97,7 +103,7 @@ class AFISMCGains:
         object.__setattr__(
             self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
         )
-        for name in ("phi_sampling", "layer_inertia"):
+        for name in ("phi_sampling", "layer_inertia", "learning_lag"):
             object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
         try:
             rho_max = np.array(self.rho_max, dtype=float)
@@ -129,6 +135,7 @@ class AFISMCGains:
                 "m_floor",
                 "phi_sampling",
                 "layer_inertia",
+                "learning_lag",
             )
         }
         rho_max = (
