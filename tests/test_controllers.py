@@ -219,6 +219,7 @@ class _Nominal:
         (2, {"phi_sampling": 0.4, "ring_decay": 0.2, "rho0": 3.0}, "full", False),
         (3, {"learning_lag": [5.0, 0.0, 20.0], "phi_sampling": 0.3}, "full", True),
         (2, {"learning_lag": 8.0, "layer_inertia": 0.3, "phi_sampling": 0.4}, "full", False),
+        (2, {"ring_decay": 0.05, "noisy_rate": [0.3, 1.0], "noisy_lag": 6.0}, "full", True),
         (2, {"m_law": "printed"}, "full", False),
         (2, {"m_law": "printed-tau"}, "full", False),
     ],
@@ -387,6 +388,27 @@ def test_learning_scale_slows_m_hat_where_its_loop_outruns_the_layer(fast: bool)
     assert np.all(plain.learning_scale == 1.0)
     ctrl.reset()
     assert np.all(ctrl.learning_scale == 1.0)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_m_hat_takes_the_unknown_loop_s_rate_once_dq_is_seen_noisy(fast: bool) -> None:
+    """D24: where D20 sees q̇ noisy, M̂'s row i is scaled by noisy_rate_i; exact q̇: untouched."""
+    gains = paper_controller().gains.replace(
+        phi_sampling=0.4, ring_decay=0.05, projection="rule", noisy_rate=[0.25, 1.0]
+    )
+    exact = AdaptiveFuzzyISMC(2, gains, paper_controller().universes, fast=fast)
+    noisy = AdaptiveFuzzyISMC(2, gains, exact.universes, fast=fast)
+    rng = np.random.default_rng(1)
+    z = np.zeros(2)
+    dt = 1e-3
+    for k in range(100):
+        t = k * dt
+        q = np.array([0.3 * np.sin(t), 0.1 * t * t])
+        dq = np.array([0.3 * np.cos(t), 0.2 * t])
+        exact.step(q, dq, z, z, z, dt)
+        noisy.step(q, dq + 0.01 * rng.standard_normal(2), z, z, z, dt)
+    assert np.all(exact.learning_scale == 1.0)
+    assert noisy.learning_scale == pytest.approx([0.25, 1.0])
 
 
 @pytest.mark.parametrize("fast", [True, False])

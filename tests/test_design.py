@@ -340,6 +340,9 @@ def test_a_loop_it_was_not_told_of_does_not_shake_the_arm(name: str) -> None:
 def test_m_hat_learns_no_faster_than_the_layer_damps_over_the_lag() -> None:
     """D24: with the prior, in a loop that lags, M̂'s rows are slowed to the layer's damping.
 
+    Designed for the exact loop, the same once q̇ is seen noisy, at the
+    unknown loop's lag (4.6× ctc's chattering over 20 s without it).
+
     The double pendulum in ``realistic`` (its two joints share one light mode,
     (M⁻¹)_ii M_ii up to 9.5): without it M̂'s law and the arm rang at a few Hz
     from 1.6 s (0.2 rad, 12 N·m/s against ctc's 0.4), 2.83× ctc's chattering
@@ -357,16 +360,40 @@ def test_m_hat_learns_no_faster_than_the_layer_damps_over_the_lag() -> None:
     gains = AdaptiveFuzzyISMC.for_robot(robot, prior=True, loop=real.loop_model()).gains
     coupling = design.model_bounds(robot, design.universes_for(robot, None, 0.0)).coupling
     np.testing.assert_allclose(gains.learning_lag, coupling * lag)
+    assert design.UNKNOWN_LAG == pytest.approx(lag, rel=1e-3)  # a real arm's loop: realistic's
+    assert np.all(gains.noisy_rate == 1.0) and np.all(gains.noisy_lag == 0.0)  # told: no guess
     for prior, loop in ((False, real.loop_model()), (True, ideal.loop_model())):
         other = AdaptiveFuzzyISMC.for_robot(robot, prior=prior, loop=loop).gains
         assert np.all(other.learning_lag == 0.0)  # without the prior, or in the exact loop: off
+    untold = AdaptiveFuzzyISMC.for_robot(robot, prior=True, loop=ideal.loop_model()).gains
+    np.testing.assert_allclose(untold.noisy_lag, coupling * design.UNKNOWN_LAG)
     chatter, tail = {}, {}
-    for controller in ("afismc-prior", "ctc"):
-        result = simulate_scenario(robot, CONTROLLERS[controller](robot, real), real)
+    for name, designed in (("told", real), ("not told", ideal), ("ctc", real)):
+        controller = "ctc" if name == "ctc" else "afismc-prior"
+        result = simulate_scenario(robot, CONTROLLERS[controller](robot, designed), real)
         m = compute_metrics(result, tail_s=1.0)
-        chatter[controller], tail[controller] = sum(m.chattering), max(m.rms_error_tail)
-    assert chatter["afismc-prior"] <= 1.5 * chatter["ctc"]
-    assert tail["afismc-prior"] < 0.005
+        chatter[name], tail[name] = sum(m.chattering), max(m.rms_error_tail)
+    assert chatter["told"] <= 1.5 * chatter["ctc"] and tail["told"] < 0.005
+    assert chatter["not told"] <= 1.5 * chatter["ctc"] and tail["not told"] < 0.005
+
+
+def test_a_loop_it_was_not_told_of_does_not_throw_a_light_arm() -> None:
+    """D24: SO-ARM101 designed for the exact loop diverged in 0.19 s of ``realistic`` (M̂'s rate)."""
+    from dataclasses import replace
+
+    from genfuzz.controllers.registry import CONTROLLERS
+    from genfuzz.scenarios import default_scenario, scenario_variant
+    from genfuzz.sim import simulate_scenario
+
+    robot = load_robot("so101")
+    told = default_scenario(robot, 1.0)
+    real = scenario_variant(robot, told, "realistic")
+    real = real.with_(uncertainty=replace(real.uncertainty, drive=None))  # the loop alone
+    ctrl = CONTROLLERS["afismc-prior"](robot, told)
+    result = simulate_scenario(robot, ctrl, real)
+    assert not result.diverged
+    assert np.max(np.abs(result.e[-100:])) < 0.5  # the start's transient, held
+    assert np.min(ctrl.learning_scale) < 1.0  # the unknown loop's rate took over
 
 
 def test_lagged_loop_leaves_afismc_out_where_3ptl_is_over_the_figure() -> None:

@@ -63,7 +63,7 @@ LAG_DAMPING = 2.0
 def work_shapes(n: int) -> tuple[tuple[int, ...], ...]:
     """Shape of each of :data:`WORK_FIELDS` for n joints (the layout :func:`afismc_step` reads)."""
     return (
-        (4, n), (3,), (5, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
+        (4, n), (3,), (7, n), (n * n,), (2 * n,), (n,), (n, n), (n,), (n * n,), (n,), (n * n,),
         (n,), (RING_ROWS, n), (n,), (n,), (n,), (n,), (n * n,),
     )  # fmt: skip
 
@@ -98,8 +98,8 @@ def afismc_step(
     o += 4 * n
     scalars = work[o : o + 3]
     o += 3
-    rates = work[o : o + 5 * n].reshape((5, n))
-    o += 5 * n
+    rates = work[o : o + 7 * n].reshape((7, n))
+    o += 7 * n
     rates_m = work[o : o + nn]
     o += nn
     x = work[o : o + 2 * n]
@@ -232,7 +232,13 @@ def layer_noise(
 
 @_jit
 def learning_scale(
-    rates: np.ndarray, rates_m: np.ndarray, m_hat: np.ndarray, a: np.ndarray, gain: float, i: int
+    rates: np.ndarray,
+    rates_m: np.ndarray,
+    m_hat: np.ndarray,
+    a: np.ndarray,
+    gain: float,
+    noisy: bool,
+    i: int,
 ) -> float:
     r"""The scale of M̂'s row i this step: its loop no faster than the layer damps (D24).
 
@@ -243,19 +249,28 @@ def learning_scale(
     the loop's damping is K_i − ω_i² T: the row is scaled so that
     ω_i² T ≤ :data:`LAG_DAMPING` K_i. (M⁻¹)_ii ≈ coupling_i / m̂_ii, and
     rates[4, i] = T coupling_i [s] (0: off, scale 1).
+
+    Once ``noisy`` (the q̇_i seen is not q_i's derivative, :func:`layer_noise`:
+    a loop the design was not told of), the row takes the unknown loop's
+    scale rates[5, i] (D17's cap at its assumed lag) and lag rates[6, i]
+    where it is longer.
     """
     lag = rates[4, i]
+    rate = 1.0
+    if noisy:
+        lag = max(lag, rates[6, i])
+        rate = rates[5, i]
     if lag <= 0.0:
-        return 1.0
+        return rate
     m_ii = m_hat[i * a.shape[0] + i]
     w2 = 0.0
     for j in range(a.shape[0]):
         w2 += rates_m[i * a.shape[0] + j] * a[j] * a[j]
     if m_ii <= 0.0 or w2 <= 0.0:
-        return 1.0
-    w2 *= lag / m_ii
+        return rate
+    w2 *= rate * lag / m_ii
     room = LAG_DAMPING * gain
-    return 1.0 if w2 <= room else room / w2
+    return rate if w2 <= room else rate * room / w2
 
 
 @_jit
@@ -304,7 +319,8 @@ def afismc_law(
         scalars: γ_ρ, ρ dead zone, the layer's ring decay (:func:`layer_ring`).
         rates: Rows γ_f,i, ρ_max,i, κ_i of the sampled layer, its inertia
             b_i [kg·m²] (κ_i ≤ b_i / m̂_ii at each step where b_i > 0) and the
-            lag of M̂'s row T coupling_i [s] (:func:`learning_scale`), shape (5, n).
+            lag of M̂'s row T coupling_i [s], and the scale and lag of M̂'s row
+            once q̇_i is seen noisy (:func:`learning_scale`), shape (7, n).
         rates_m: γ_m,ij row-major, shape (n·n,).
         m_law: GRADIENT, PRINTED or PRINTED_TAU.
         dt: Step [s].
@@ -372,7 +388,10 @@ def afismc_law(
             acc += m_hat[i * n + j] * a[j]
         tau[i] = acc  # (23): τ = M̂ (−F̂ + v')
     for i in range(n):
-        ring[RING_LEARN, i] = learning_scale(rates, rates_m, m_hat, a, ring[RING_GAIN, i], i)
+        noisy = ring[RING_CAP, i] < np.inf  # the loop is not the one the design was told of
+        ring[RING_LEARN, i] = learning_scale(
+            rates, rates_m, m_hat, a, ring[RING_GAIN, i], noisy, i
+        )
     for i in range(n):
         for j in range(n):
             gamma_m = rates_m[i * n + j] * hold[i] * ring[RING_LEARN, i]

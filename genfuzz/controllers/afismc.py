@@ -173,8 +173,12 @@ class AdaptiveFuzzyISMC(Controller):
         self._gains[...] = np.array([g.c, g.k, g.phi, g.eta], dtype=float)  # (4, n)
         self._scalars[...] = (g.gamma_rho, g.rho_deadzone, g.ring_decay)
         self._rates[...] = np.array(
-            [g.gamma_f, g.rho_max, g.phi_sampling, g.layer_inertia, g.learning_lag], dtype=float
-        )  # (5, n)
+            [
+                g.gamma_f, g.rho_max, g.phi_sampling, g.layer_inertia, g.learning_lag,
+                g.noisy_rate, g.noisy_lag,
+            ],
+            dtype=float,
+        )  # (7, n)
         self._rates_m[...] = np.ravel(g.gamma_m).astype(float)  # (n·n,), row-major
         if torque_limit is None:
             self.torque_limit = np.full(n, np.inf)
@@ -508,13 +512,16 @@ class AdaptiveFuzzyISMC(Controller):
 
     def _learning_scale(self, a: np.ndarray, m_ii: np.ndarray) -> np.ndarray:
         """:func:`_kernels.learning_scale` for every row, in numpy (the reference path)."""
-        lag = np.asarray(self.gains.learning_lag, dtype=float)
-        rows = np.asarray(self.gains.gamma_m) @ (a * a)  # Σ_j γ_m,ij a_j²
+        g = self.gains
+        noisy = self._ring[_kernels.RING_CAP] < np.inf  # a loop the design was not told of
+        lag = np.where(noisy, np.maximum(g.learning_lag, g.noisy_lag), g.learning_lag)
+        rate = np.where(noisy, g.noisy_rate, 1.0)
+        rows = rate * (np.asarray(g.gamma_m) @ (a * a))  # Σ_j γ_m,ij a_j²
         on = (lag > 0.0) & (m_ii > 0.0) & (rows > 0.0)
         w2 = lag * rows / np.where(on, m_ii, 1.0)  # ω_i² T [1/s]
         room = _kernels.LAG_DAMPING * self._ring[_kernels.RING_GAIN]
         fast = on & (w2 > room)
-        scale = np.where(fast, room / np.where(fast, w2, 1.0), 1.0)
+        scale = rate * np.where(fast, room / np.where(fast, w2, 1.0), 1.0)
         self._ring[_kernels.RING_LEARN] = scale
         return scale
 

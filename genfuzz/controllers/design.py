@@ -81,6 +81,10 @@ KAPPA_BOX = 0.8
 COUPLING = 1.0
 #: Per-step decay of a ringing layer's κ with exact q̇ (D18): halved in 70 ms of ringing.
 RING_DECAY = 0.01
+#: T [s] a design that believes q̇ exact assumes once it sees q̇ noisy (D24): the lag
+#: of a real arm's loop, ``realistic``'s (1 kHz, one sample of delay each way,
+#: a 0.5 ms drive, q̇ by a 50 Hz filter: 6.68 ms).
+UNKNOWN_LAG = 6.68e-3
 #: Samples of the nominal model used to size the bounds.
 BOUND_SAMPLES = 512
 
@@ -312,6 +316,13 @@ def gains_for(
     # lag (D24); without it 1/m̂_ii overstates (M⁻¹)_ii while M̂ learns from its
     # floor. The exact loop (T = dt) as before.
     learning_lag = coupling * lag if (prior and lag > dt) else np.zeros(robot.n)
+    # A design that believes q̇ exact holds, for the loop it was not told of
+    # (D20 sees q̇ noisy), M̂'s rows as a real arm's loop would have them (D17, D24).
+    noisy_rate, noisy_lag = np.ones(robot.n), np.zeros(robot.n)
+    if exact:
+        noisy_rate = sampled_rate(rate_m, a_bound, m_inv_max, dt, max(UNKNOWN_LAG, dt))
+        if prior:
+            noisy_lag = coupling * max(UNKNOWN_LAG, dt)
     return AFISMCGains(
         c=sliding.c,
         k=sliding.k,
@@ -326,6 +337,8 @@ def gains_for(
         layer_inertia=layer_inertia,
         ring_decay=ring_decay,
         learning_lag=learning_lag,
+        noisy_rate=np.maximum(noisy_rate, 1e-300),
+        noisy_lag=noisy_lag,
         rho_max=np.maximum(2.0 * f_max, F_FLOOR),
         bound_f=bound_f,
         bound_m=bound_m,

@@ -51,6 +51,12 @@ class AFISMCGains:
             law is slowed at each step so that its loop with the arm,
             ω_i² = (coupling_i / m̂_ii) Σ_j γ_m,ij a_j², keeps ω_i² T ≤ 2 K_i,
             K_i the layer's gain (0: off; docs/deviations.md D24).
+        noisy_rate: σ_i in (0, 1], per joint: once the q̇_i seen is not the
+            derivative of q_i (a loop the design was not told of, D20), row i
+            of M̂'s law is scaled by σ_i (D17's cap at the unknown loop's lag;
+            1: none; D24).
+        noisy_lag: h'_i >= 0 [s], per joint: ``learning_lag`` from then on,
+            where larger (D24).
         rho_max: Upper bound on ρ_i [rad/s²], per joint (projection; inf for
             the paper's unbounded law, docs/deviations.md D6).
         bound_f: Consequent bound M_f,i > 0 of f̂_i [rad/s²] (46), per joint.
@@ -81,6 +87,8 @@ class AFISMCGains:
     layer_inertia: Any = 0.0
     ring_decay: float = 0.0
     learning_lag: Any = 0.0
+    noisy_rate: Any = 1.0
+    noisy_lag: Any = 0.0
     bound_f: Any = 40.0
     bound_m: Any = 80.0
     m_floor: Any = 0.0
@@ -103,8 +111,12 @@ class AFISMCGains:
         object.__setattr__(
             self, "rho_deadzone", _checks.nonnegative("rho_deadzone", self.rho_deadzone)
         )
-        for name in ("phi_sampling", "layer_inertia", "learning_lag"):
+        for name in ("phi_sampling", "layer_inertia", "learning_lag", "noisy_lag"):
             object.__setattr__(self, name, _nonnegative_entries(name, getattr(self, name)))
+        rate = _positive_entries("noisy_rate", self.noisy_rate)
+        if np.any(np.asarray(rate) > 1.0):
+            raise ConfigError("noisy_rate", self.noisy_rate, "must be in (0, 1]")
+        object.__setattr__(self, "noisy_rate", rate)
         try:
             rho_max = np.array(self.rho_max, dtype=float)
         except (TypeError, ValueError):
@@ -136,6 +148,8 @@ class AFISMCGains:
                 "phi_sampling",
                 "layer_inertia",
                 "learning_lag",
+                "noisy_rate",
+                "noisy_lag",
             )
         }
         rho_max = (
