@@ -7,6 +7,7 @@ import pytest
 
 from genfuzz import AdaptiveFuzzyISMC, ConfigError, LoopModel, Robot, Sinusoid
 from genfuzz.controllers import design
+from genfuzz.controllers.gains import AFISMCGains
 from genfuzz.robots import load_robot
 from genfuzz.robots.planar import planar_urdf
 from genfuzz.scenarios import arm_reference
@@ -63,7 +64,13 @@ def test_bounds_cover_the_model_with_a_payload_per_joint_and_entry(name: str) ->
         assert np.all(g.m_floor < np.diag(robot.mass_matrix(q)))
     assert g.projection == "rule"
     np.testing.assert_allclose(g.gamma_f, design.F_RATE * g.bound_f)
-    np.testing.assert_allclose(g.gamma_m, design.M_RATE * g.bound_m)
+    off = ~np.eye(robot.n, dtype=bool)
+    np.testing.assert_allclose(g.gamma_m[off], design.M_RATE * g.bound_m[off])
+    # The diagonal: the drive-less bound's rate, and up to the room's (D23).
+    room = 2.0 * design.unstated_drive(robot).armature
+    rate = np.diag(g.gamma_m)
+    assert np.all(rate >= design.M_RATE * (np.diag(g.bound_m) - room) * (1 - 1e-9))
+    assert np.all(rate <= design.M_RATE * np.diag(g.bound_m) * (1 + 1e-9))
     # The wrist of a UR10 no longer shares the shoulder's bound (it diverged in 0.1).
     if name == "ur10":
         assert g.bound_m[5, 5] < g.bound_m[1, 1] / 50
@@ -247,7 +254,8 @@ def test_sampled_rate_bounds_one_step_of_the_m_law(write_urdf) -> None:
         diag = np.diag(b.m_max)
         floor = design.M_FLOOR * np.sqrt(np.outer(diag, diag))
         unscaled = design.M_RATE * np.maximum(2.0 * b.m_res, floor)
-        assert np.allclose(rate_m, unscaled) != changed
+        off = ~np.eye(robot.n, dtype=bool)  # the diagonal adds the room's rate (D23)
+        assert np.allclose(rate_m[off], unscaled[off]) != changed
 
 
 def test_loop_model_adds_what_the_loop_delays() -> None:
@@ -301,7 +309,9 @@ def test_bounds_see_the_gravity_a_lift_carries(write_urdf) -> None:
         assert np.all(g.rho_max[1:] > 1.5 * local[1:])
         if not prior:
             assert np.all(g.bound_f[1:] > 1.5 * local[1:])
-            np.testing.assert_allclose(g.gamma_f, design.F_RATE * g.bound_f)
+            # per unit of the drive-less bound; the box may hold a drive's friction (D23)
+            assert np.all(g.gamma_f[1:] > design.F_RATE * 1.5 * local[1:])
+            assert np.all(g.gamma_f <= design.F_RATE * g.bound_f * (1 + 1e-9))
     # With the prior F̂ holds the payload's residual: its torque over the loaded inertia.
     nominal, loaded = design.design_models(robot)
     q = robot.home
@@ -413,3 +423,86 @@ def test_lagged_loop_leaves_afismc_out_where_3ptl_is_over_the_figure() -> None:
     panda = load_robot("panda")  # 3pTλ = 1.8: tracks in realistic (0.0077 rad)
     sc = scenario_variant(panda, default_scenario(panda, 20.0), "realistic")
     assert design.lagged_loop(panda, sc.reference, 20.0, sc.loop_model()) is None
+
+
+@pytest.mark.parametrize("prior", [False, True])
+def test_the_box_holds_m_and_a_drive_nobody_states(prior: bool) -> None:
+    """D23: M̂'s box holds M + the typical armature, F̂'s bound the driven arm's F.
+
+    UR5: the typical armature of a 28 N·m wrist (0.111 kg·m²) is 6.5 times
+    wrist_3's link inertia; afismc-prior in ``realistic`` with it went 0.0037 →
+    0.154 rad before the room (0.0059 with it).
+    """
+    from genfuzz.drive import typical_drive
+
+    robot = load_robot("ur5")
+    ref = arm_reference(robot)
+    g = AdaptiveFuzzyISMC.for_robot(robot, ref, 2 * np.pi, prior=prior).gains
+    u = design.universes_for(robot, ref, 2 * np.pi)
+    drive = typical_drive(robot)
+    room = design.unstated_drive(robot)
+    np.testing.assert_allclose(room.armature, design.DRIVE_ROOM * drive.armature)
+    _, loaded = design.design_models(robot)
+    driven = loaded.with_drive(drive)
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        q = rng.uniform(u.q_lower, u.q_upper)
+        dq = rng.uniform(u.dq_lower, u.dq_upper)
+        m = driven.mass_matrix(q)  # M + the payload's + diag(I_a)
+        f = driven.forward_dynamics(q, dq, -drive.torque(dq))  # with the drive's friction
+        if prior:  # what the fuzzy systems hold: the residual over the nominal model
+            m, f = m - robot.mass_matrix(q), f - robot.drift(q, dq)
+            assert np.all(np.diag(m) > g.m_floor)  # the residual's lower end: below
+            # Only the room its rate learns (the test below): all of it on wrist_3.
+            assert np.all(np.abs(m - np.diag(drive.armature)) < g.bound_m)
+            assert m[5, 5] < g.bound_m[5, 5]
+        else:  # the floor stays under the drive-less M: the plant may have no drive
+            assert np.all(g.m_floor < np.diag(robot.mass_matrix(q)))
+            assert np.all(np.abs(m) < g.bound_m)
+        assert np.all(np.abs(f) < g.bound_f)
+    assert g.bound_m[5, 5] > 2.0 * drive.armature[5] > 10.0 * robot.mass_matrix(robot.home)[5, 5]
+    # A drive the robot states is in the nominal model: no room beyond it (the
+    # same box without the prior, M + I_a either way; the prior's residual has none).
+    stated = robot.with_drive(drive)
+    assert design.unstated_drive(stated).zero
+    told = AdaptiveFuzzyISMC.for_robot(stated, ref, 2 * np.pi, prior=prior).gains
+    if prior:
+        assert told.bound_m[5, 5] < 0.1 * g.bound_m[5, 5]
+    else:
+        assert told.bound_m[5, 5] == pytest.approx(g.bound_m[5, 5])
+
+
+def test_a_negative_floor_needs_the_nominal_model() -> None:
+    """D23: m_floor < 0 is the lower end of afismc-prior's residual, meaningless without it."""
+    gains = AFISMCGains(m_floor=-0.1)
+    with pytest.raises(ConfigError) as info:
+        AdaptiveFuzzyISMC(2, gains)
+    assert str(info.value) == (
+        "m_floor must be >= 0 without a nominal model (D12), got [-0.1, -0.1]"
+    )
+
+
+def test_the_prior_leaves_only_the_room_its_rate_learns() -> None:
+    """D23: where one step of M̂'s law is at its room's cap already, the prior's box has none.
+
+    xArm7's joint 7 (M₇₇ ≈ 2.6·10⁻⁴ kg·m², typical armature 0.094): with the
+    whole room and no rate to learn it, its residual drifted up into it and the
+    ideal loop's tail went 0.0018 → 0.0028 rad. afismc keeps the whole room: its
+    layer is bounded by what M̂ holds (D15).
+    """
+    from genfuzz.drive import Drive, typical_drive
+
+    xarm = load_robot("xarm7")
+    ref = arm_reference(xarm)
+    bare = xarm.with_drive(Drive(armature=1e-12))  # a drive stated: no room
+    armature = typical_drive(xarm).armature[6]
+    prior = AdaptiveFuzzyISMC.for_robot(xarm, ref, 2 * np.pi, prior=True).gains
+    told = AdaptiveFuzzyISMC.for_robot(bare, ref, 2 * np.pi, prior=True).gains
+    assert prior.bound_m[6, 6] == pytest.approx(told.bound_m[6, 6], rel=1e-6)
+    np.testing.assert_allclose(prior.gamma_m, told.gamma_m, rtol=1e-6)
+    plain = AdaptiveFuzzyISMC.for_robot(xarm, ref, 2 * np.pi).gains
+    assert plain.bound_m[6, 6] > 2.0 * armature
+    # UR5's wrist_3 learns its room at the full rate, with the prior too.
+    ur5 = load_robot("ur5")
+    g = AdaptiveFuzzyISMC.for_robot(ur5, arm_reference(ur5), 2 * np.pi, prior=True).gains
+    assert g.gamma_m[5, 5] == pytest.approx(design.M_RATE * g.bound_m[5, 5], rel=0.05)
