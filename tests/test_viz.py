@@ -287,8 +287,13 @@ def browser():
         yield b
 
 
-def _visible_robot(browser, url: str, path: list[str], out: Path, stem: str, times=()):
-    """Screenshots of the page with the scene under ``path`` shown and hidden."""
+def _visible_robot(
+    browser, url: str, path: list[str], out: Path, stem: str, times=(), drawn: float = 0.003
+):
+    """Screenshots of the page with the scene under ``path`` shown and hidden.
+
+    At least ``drawn`` of the pixels differ where the robot is shown.
+    """
     from tests.browser import drawn_fraction
 
     node = f"viewer.scene_tree.find({json.dumps(path)})"
@@ -304,7 +309,7 @@ def _visible_robot(browser, url: str, path: list[str], out: Path, stem: str, tim
     browser.evaluate(f"{node}.object.visible = true; viewer.set_dirty()")
     for shot in shots:
         assert drawn_fraction(shot) > 0.01  # not a blank page
-        assert _changed(shot, hidden) > 0.003, "the robot is not drawn"
+        assert _changed(shot, hidden) > drawn, "the robot is not drawn"
     return shots
 
 
@@ -347,9 +352,9 @@ def test_live_page_on_loopback(browser, tmp_path) -> None:
 
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        # 4 s per controller at real time: the page (slow under swiftshader on a
+        # 6 s per controller at real time: the page (slow under swiftshader on a
         # loaded machine) must see the arm move before the run ends.
-        [sys.executable, "-m", "genfuzz", "run", str(TWOLINK), "--duration", "4", "--viz"]
+        [sys.executable, "-m", "genfuzz", "run", str(TWOLINK), "--duration", "6", "--viz"]
         + ["--quiet", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -372,18 +377,20 @@ def test_live_page_on_loopback(browser, tmp_path) -> None:
             f"window.viewer && Object.keys(viewer.scene_tree.find({json.dumps(robot_node)})"
             ".children).length >= 3"
         )
-        before = browser.evaluate(
+        pose = (
             "JSON.stringify(viewer.scene_tree.find(['meshcat','genfuzz','live','robot','link2'])"
             ".object.matrix.elements)"
         )
-        _visible_robot(browser, url, robot_node, tmp_path, "live")
-        after, deadline = before, time.monotonic() + 10.0
+        before = after = browser.evaluate(pose)
+        # The paper's arm is thin: 0.45 % of the pixels are its, 0.19 % at some
+        # poses of the run (1 431 pixels), where a hidden arm changes none.
+        _visible_robot(browser, url, robot_node, tmp_path, "live", drawn=0.001)
+        # The arm must move while the run lasts (the screenshots above are slow
+        # under swiftshader on a loaded machine): looked for up to 10 s.
+        deadline = time.monotonic() + 10.0
         while after == before and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-            after = browser.evaluate(
-                "JSON.stringify(viewer.scene_tree.find(['meshcat','genfuzz','live','robot',"
-                "'link2']).object.matrix.elements)"
-            )
+            time.sleep(0.1)
+            after = browser.evaluate(pose)
         assert before != after, "the live robot does not move"
         assert remote_requests(browser.requests) == []
         stdout, stderr = proc.communicate(timeout=60)
