@@ -26,8 +26,8 @@ uncertainty), each default as documented here and in docs/design.md:
   M_ii + I_a).
 - **Learning rates** per drive-less bound: γ_f,i = 1.25 M_f,i (the paper's
   50/40), γ_m,ij = 0.05 M_m,ij (D13), and on M̂'s diagonal 0.05 · 2 I_a as
-  far as one step of the law allows (:func:`room_rate`), whole with the
-  prior in a lagged loop, where D24's online scale reads m̂_ii (D23).
+  far as one step of the law allows (:func:`room_rate`), whole in a loop
+  that lags (D23; D24's online scale reads m̂_ii there with the prior).
 - **Anti-windup** at the URDF effort limits, and the sampled layer's κ per
   joint without the prior (:func:`sampled_layer`, D15).
 - **Surface and robust term** (:func:`surface`, D16): c = 2p, k = 2p²
@@ -369,7 +369,7 @@ def gains_for(
     # ... the boxes leave room for the drive nobody states, and M̂'s diagonal
     # learns it as fast as a step of its law allows (D23).
     room_m = 2.0 * armature  # (n,) [kg·m²]
-    if prior and lag > dt:  # D24 scales the row online by 1/m̂_ii: it learns what M̂ holds
+    if lag > dt:  # a lagged loop: the whole room's rate (D23; D24 scales the prior's rows)
         extra = M_RATE * room_m
     else:
         extra = room_rate(M_RATE * room_m, rate_m, a_bound, m_inv_max, dt, lag or dt)
