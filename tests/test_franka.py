@@ -420,7 +420,12 @@ def test_a_short_run_tracks_within_the_rate_limit(fr3, server, tmp_path, capsys)
     assert max(metrics["rms_error_tail"]) < 0.15
     assert max(metrics["peak_torque_rate"]) <= 1000.0
     lines = (tmp_path / "o" / "cycles_afismc-prior.csv").read_text().splitlines()
-    assert lines[0] == "cycle,t,period_ms,compute_ms,missed" and len(lines) == 1001
+    assert lines[0] == "cycle,t,period_ms,compute_ms,missed"
+    rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    # The robot's clock: 1 s of periods, one cycle per period (a missed tick is a longer one).
+    assert 900 <= len(rows) <= 1000 and np.all(rows[:, 2] >= 1.0 - 1e-6)
+    assert rows[-1, 1] >= 1.0 - 1e-9 and rows[-2, 1] < 1.0
+    assert rows[-1, 1] == pytest.approx(rows[:, 2].sum() / 1e3)
     assert "note: fr3: the nominal model has no gravity" in capsys.readouterr().err
     _idle(fr3, server)
 
@@ -492,6 +497,24 @@ def test_without_a_server_the_error_is_one_line(fr3, capsys) -> None:
         f"genfuzz: error: franka {host}: no robot answers (Connection to FCI refused. Please "
         "install FCI feature or enable FCI mode in Desk.)\n"
     )
+
+
+def _realtime_kernel() -> bool:
+    path = Path("/sys/kernel/realtime")
+    return path.is_file() and path.read_text().strip() == "1"
+
+
+def test_realtime_without_a_real_time_kernel_is_one_line(fr3, server, capsys) -> None:
+    if _realtime_kernel():
+        pytest.skip("this kernel is real-time: realtime=1 connects")
+    argv = ["run", str(FR3), "--joints", JOINTS, "--plant", f"franka:{server},realtime=1"]
+    assert main([*argv, "--yes", "--quiet"]) == 1
+    assert capsys.readouterr().err == (
+        f"genfuzz: error: franka {server}: realtime=1 needs a real-time (PREEMPT_RT) kernel "
+        "and the right to use it (Running kernel does not have realtime capabilities.); "
+        "without one, leave realtime out (docs/robots.md)\n"
+    )
+    _idle(fr3, server)
 
 
 class _Cli:

@@ -472,7 +472,14 @@ class FrankaPlant(Plant):
         try:
             self._robot = franka.Robot(self.host, config)
         except Exception as exc:  # noqa: BLE001
-            raise PlantError(self.name, f"no robot answers ({_reason(exc)})") from None
+            reason = _reason(exc)
+            if self.realtime and "realtime" in reason.lower():  # libfranka's kEnforce check
+                raise PlantError(
+                    self.name,
+                    f"realtime=1 needs a real-time (PREEMPT_RT) kernel and the right to use "
+                    f"it ({reason}); without one, leave realtime out (docs/robots.md)",
+                ) from None
+            raise PlantError(self.name, f"no robot answers ({reason})") from None
 
     def _read_idle(self) -> Any:
         """The robot's state outside a motion; refuses a robot in an error state."""
