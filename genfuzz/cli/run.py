@@ -122,16 +122,19 @@ class RunRequest:
 def cmd_run(args: argparse.Namespace) -> int:
     """``genfuzz run``."""
     from .._process import interrupted_exit_code
-    from ..runner import run
+    from ..runner import check_run, run
 
     request = run_request(args)
     progress = None if args.quiet else ProgressBar(sys.stderr)
     viewer = _viewer(args, request.robot)
     failed = False
+    scenarios = [request.scenario(name) for name in request.scenarios]
     try:
-        for k, name in enumerate(request.scenarios):
-            scenario = request.scenario(name)
+        for k, scenario in enumerate(scenarios):
             _announce(request.robot, scenario, first=k == 0, notes=request.notes)
+            if k == 0:  # every scenario through the run's gate before the first runs
+                for each in scenarios:
+                    check_run(request.robot, each)
             report = run(
                 request.robot,
                 scenario,
@@ -323,16 +326,13 @@ def _viewer(args: argparse.Namespace, robot: Robot) -> LiveViewer | None:
 
 
 def _announce(robot: Robot, scenario: Scenario, first: bool, notes: tuple[str, ...]) -> None:
-    """Print what was adapted to the arm, then refuse a run it cannot do (the run's gate).
+    """Print what was adapted to the arm.
 
     The scenario's notes come first (the default scenario's first names the
     home), then, before the first scenario, ``notes`` (the controllers').
     """
-    from ..runner import check_run
-
     for line in scenario.notes + (notes if first else ()):
         print(f"note: {robot.name}: {line}", file=sys.stderr)
-    check_run(robot, scenario)
     if first:
         for joint in robot.joints:
             if joint.effort == float("inf") and scenario.torque_limit == "urdf":
